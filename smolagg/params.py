@@ -170,8 +170,10 @@ class Particles:
         """
         v = positive("normal_velocity", normal_velocity, "m/s")
         a0 = self.equilibrium_contact_radius
-        return 4.0 * math.sqrt(a0 * self.effective_modulus / (6.0 * self.mass)) * (
-            self.critical_overlap / v
+        return (
+            4.0
+            * math.sqrt(a0 * self.effective_modulus / (6.0 * self.mass))
+            * (self.critical_overlap / v)
         )
 
 
@@ -272,7 +274,13 @@ class Turbulence:
 
 # --------------------------------------------------------------------------------------------
 #: The paper's particle densities [kg/m³] and the Stokes numbers it quotes for them.
-PAPER_STOKES_DENSITIES: dict[float, float] = {0.72: 10.0, 2.9: 40.0, 5.8: 80.0, 12.0: 160.0, 23.0: 320.0}
+PAPER_STOKES_DENSITIES: dict[float, float] = {
+    0.72: 10.0,
+    2.9: 40.0,
+    5.8: 80.0,
+    12.0: 160.0,
+    23.0: 320.0,
+}
 #: The paper's adhesion numbers.
 PAPER_ADHESION_NUMBERS: tuple[float, ...] = (0.013, 1.3, 13.0, 64.0, 128.0, 256.0)
 
@@ -291,7 +299,9 @@ class Scene:
     fluid: Fluid = field(default_factory=Fluid, metadata=_unit(""))
     particles: Particles = field(default_factory=Particles, metadata=_unit(""))
     turbulence: Turbulence = field(default_factory=Turbulence.paper, metadata=_unit(""))
-    number_density: float = field(default=40000 / (2 * math.pi * 1e-3) ** 3, metadata=_unit("1/m^3"))
+    number_density: float = field(
+        default=40000 / (2 * math.pi * 1e-3) ** 3, metadata=_unit("1/m^3")
+    )
 
     def __post_init__(self) -> None:
         for name, cls in (("fluid", Fluid), ("particles", Particles), ("turbulence", Turbulence)):
@@ -343,14 +353,14 @@ class Scene:
         gamma = ad * rho_p * turb.u_rms**2 * r_p
         unknown = sorted(set(particle_overrides) - {f.name for f in dataclasses.fields(Particles)})
         if unknown or {"radius", "density", "surface_energy"} & set(particle_overrides):
-            bad = unknown or sorted({"radius", "density", "surface_energy"} & set(particle_overrides))
+            bad = unknown or sorted(
+                {"radius", "density", "surface_energy"} & set(particle_overrides)
+            )
             raise ValueError(
                 f"unknown or fixed parameter(s) for Scene.paper: {', '.join(bad)}; "
                 "radius, density and surface_energy follow from the preset, St_k and Ad"
             )
-        particles = Particles(
-            radius=r_p, density=rho_p, surface_energy=gamma, **particle_overrides
-        )
+        particles = Particles(radius=r_p, density=rho_p, surface_energy=gamma, **particle_overrides)
         n0 = 40000 / (2.0 * math.pi * units.length) ** 3
         return cls(fluid=fluid, particles=particles, turbulence=turb, number_density=n0)
 
@@ -410,9 +420,10 @@ class Scene:
     def saffman_turner_kernel(self) -> float:
         """Γ0 = (8πε/(15ν))^(1/2) (2r_p)³ [m³/s], the zero-inertia monomer kernel."""
         t = self.turbulence
-        return math.sqrt(8.0 * math.pi * t.dissipation_rate / (15.0 * t.kinematic_viscosity)) * (
-            2.0 * self.particles.radius
-        ) ** 3
+        return (
+            math.sqrt(8.0 * math.pi * t.dissipation_rate / (15.0 * t.kinematic_viscosity))
+            * (2.0 * self.particles.radius) ** 3
+        )
 
     @property
     def collision_time(self) -> float:
