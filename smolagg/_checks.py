@@ -14,9 +14,7 @@ def _as_float(name: str, value: object) -> float:
         x = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    if math.isnan(x):
-        raise ValueError(f"{name} must be a number, got NaN")
-    return x
+    return x  # NaN fails every range check below, whose message names the range
 
 
 def positive(name: str, value: object, unit: str = "") -> float:

@@ -42,3 +42,29 @@ def zww_matrix(
             out[i, j] = v
             out[j, i] = v
     return out
+
+
+@numba.njit(cache=True)
+def table_lookup(log_table, log_st_grid, log_re_grid, i, j, log_st, log_re):
+    """Bilinear interpolation of ``log_table`` (N, N, nS, nR) in (log St, log Re_λ) at sizes
+    (i, j) (1-based); returns exp of the interpolated value. Points must lie inside the grid."""
+    m = i.size
+    out = np.empty(m)
+    ns = log_st_grid.size
+    nr = log_re_grid.size
+    for p in range(m):
+        ks = np.searchsorted(log_st_grid, log_st[p], side="right") - 1
+        ks = min(max(ks, 0), ns - 2)
+        kr = np.searchsorted(log_re_grid, log_re[p], side="right") - 1
+        kr = min(max(kr, 0), nr - 2)
+        ws = (log_st[p] - log_st_grid[ks]) / (log_st_grid[ks + 1] - log_st_grid[ks])
+        wr = (log_re[p] - log_re_grid[kr]) / (log_re_grid[kr + 1] - log_re_grid[kr])
+        a = i[p] - 1
+        b = j[p] - 1
+        f00 = log_table[a, b, ks, kr]
+        f01 = log_table[a, b, ks, kr + 1]
+        f10 = log_table[a, b, ks + 1, kr]
+        f11 = log_table[a, b, ks + 1, kr + 1]
+        v = (1.0 - ws) * ((1.0 - wr) * f00 + wr * f01) + ws * ((1.0 - wr) * f10 + wr * f11)
+        out[p] = math.exp(v)
+    return out

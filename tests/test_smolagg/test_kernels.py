@@ -1,0 +1,242 @@
+"""Collision kernels against their limits and the ZWW spec's example tables (zww-kernel.md §9).
+
+Table values carry 3–4 significant digits; the tolerance is 1e-3 relative or half a unit of
+the table's last digit, whichever is larger.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from smolagg.fractal import AgglomerateModel
+from smolagg.kernels import (
+    AbrahamsonKernel,
+    AdditiveKernel,
+    ConstantKernel,
+    ProductKernel,
+    SaffmanTurnerKernel,
+    ZWWKernel,
+    ZWWOptions,
+    accelerative_variance,
+    rdf_bidisperse,
+    rdf_onishi,
+    rdf_reade_collins,
+    rho12,
+    saffman_turner,
+    shear_variance,
+)
+from smolagg.params import Scene, Turbulence
+
+TURB = Turbulence.paper()
+R_P = 1e-5
+MU = 1e-5
+STOKES = [0.72, 2.9, 5.8, 12.0, 23.0]
+G0 = saffman_turner(2 * R_P, TURB.dissipation_rate, TURB.kinematic_viscosity)
+W0 = math.sqrt(2 / math.pi) * math.sqrt(
+    shear_variance(2 * R_P, TURB.dissipation_rate, TURB.kinematic_viscosity)
+)
+
+
+def close(value, table):
+    digits = len(f"{table}".split(".")[-1]) if "." in f"{table}" else 0
+    tol = max(1e-3 * abs(table), 0.5 * 10.0 ** (-digits) + 1e-12)
+    return abs(value - table) <= tol
+
+
+def mono_kernel(st, **options):
+    """Monomers of radius r_p whose response time is exactly St·τ_k."""
+    rho = st * TURB.kolmogorov_time * 9 * MU / (2 * R_P**2)
+    return ZWWKernel(TURB, AgglomerateModel(R_P, rho, MU), ZWWOptions(**options))
+
+
+def onishi93_table():
+    st = np.array(STOKES)
+    return (tuple(st), tuple(rdf_onishi(st, 93.0)))
+
+
+def test_rho12_values():
+    got = rho12([1, 2, 3, 5, 10, 50])
+    for g, t in zip(got, [0.960099, 0.3753, 0.2258, 0.1991, 0.1670, 0.0732], strict=True):
+        assert close(g, t)
+
+
+def test_onishi_fit_crossovers_and_values():
+    assert close(float(rdf_onishi(1.0, 93.0)), 24.8)
+    assert close(float(rdf_onishi(5.8, 93.0)), 2.26)
+    assert close(float(rdf_onishi(5.8, 500.0)), 6.5)
+    # small-St limit g11 - 1 = A1 St^2 with A1 = 110
+    assert float(rdf_onishi(1e-3, 93.0)) - 1 == pytest.approx(110e-6, rel=2e-3)
+
+
+@pytest.mark.parametrize(
+    ("st", "ratio1", "ratio_third", "ratio3", "g_onishi", "g_rc"),
+    [
+        (0.72, 1.032, 1.011, 1.092, 26.28, 4.328),
+        (2.9, 2.211, 1.515, 3.559, 5.254, 2.180),
+        (5.8, 4.150, 2.531, 7.047, 2.260, 1.431),
+        (12.0, 6.594, 3.894, 11.33, 1.559, 1.147),
+        (23.0, 8.067, 4.728, 13.90, 1.359, 1.056),
+    ],
+)
+def test_spec_relative_velocity_and_rdf_table(st, ratio1, ratio_third, ratio3, g_onishi, g_rc):
+    for fa, expect in ((1.0, ratio1), (1 / 3, ratio_third), (3.0, ratio3)):
+        w = float(mono_kernel(st, accel_factor=fa).parts(1, 1)["mean_radial_velocity"])
+        assert close(w / W0, expect), (fa, w / W0, expect)
+    assert close(float(rdf_onishi(st, 93.0)), g_onishi)
+    assert close(float(rdf_reade_collins(st, 2 * R_P / TURB.kolmogorov_length)), g_rc)
+
+
+@pytest.mark.parametrize(
+    ("st", "default", "libcloud", "rc1", "rc3", "onishi3"),
+    [
+        (0.72, 27.11, 26.56, 4.46, 4.73, 28.69),
+        (2.9, 11.62, 7.96, 4.82, 7.76, 18.70),
+        (5.8, 9.38, 5.72, 5.94, 10.08, 15.93),
+        (12.0, 10.28, 6.07, 7.56, 13.00, 17.67),
+        (23.0, 10.96, 6.42, 8.52, 14.67, 18.88),
+    ],
+)
+def test_spec_kernel_table(st, default, libcloud, rc1, rc3, onishi3):
+    tab = {"g11_model": "tabulated", "g11_table": onishi93_table()}
+    cases = [
+        ({**tab}, default),
+        ({**tab, "accel_factor": 1 / 3}, libcloud),
+        ({"g11_model": "reade-collins"}, rc1),
+        ({"g11_model": "reade-collins", "accel_factor": 3.0}, rc3),
+        ({**tab, "accel_factor": 3.0}, onishi3),
+    ]
+    for options, expect in cases:
+        got = float(mono_kernel(st, **options)(1, 1) / G0)
+        assert close(got, expect), (options, got, expect)
+
+
+def test_raw_g12_lowers_the_monodisperse_kernel():
+    tab = {"g11_model": "tabulated", "g11_table": onishi93_table()}
+    raw = float(mono_kernel(5.8, g12_mode="raw", **tab)(1, 1) / G0)
+    assert close(raw, 9.17)
+
+
+@pytest.mark.parametrize(
+    ("st1", "st2", "rho", "ratio_psi", "ratio_nopsi", "g12", "kernel"),
+    [
+        (2.9, 5.8, 0.3753, 4.897, 4.784, 1.869, 9.15),
+        (5.8, 12.0, 0.3548, 6.439, 6.512, 1.298, 8.36),
+        (0.72, 5.8, 0.1745, 8.310, 7.585, 1.985, 16.49),
+        (5.8, 23.0, 0.2143, 8.593, 8.903, 1.144, 9.83),
+    ],
+)
+def test_spec_bidisperse_table(st1, st2, rho, ratio_psi, ratio_nopsi, g12, kernel):
+    tk = TURB.kolmogorov_time
+    t1, t2 = st1 * tk, st2 * tk
+    s = shear_variance(2 * R_P, TURB.dissipation_rate, TURB.kinematic_viscosity)
+    args = (t1, t2, TURB.u_rms, TURB.eddy_turnover_time, TURB.kolmogorov_velocity)
+    r_psi = math.sqrt(s + accelerative_variance(*args)) / math.sqrt(s)
+    r_nopsi = math.sqrt(s + accelerative_variance(*args, gamma_times_psi=False)) / math.sqrt(s)
+    psi = max(st1 / st2, st2 / st1)
+    g = float(rdf_bidisperse(rdf_onishi(st1, 93.0), rdf_onishi(st2, 93.0), psi, "raw"))
+    assert close(float(rho12(psi)), rho)
+    assert close(r_psi, ratio_psi) and close(r_nopsi, ratio_nopsi)
+    assert close(g, g12)
+    assert close(r_psi * g, kernel)
+
+
+def test_zero_inertia_limit_is_saffman_turner():
+    k = mono_kernel(1e-3)
+    assert float(k(1, 1) / G0) == pytest.approx(1.0, abs=1e-3)
+    # the identity (pi eps / 120 nu)^(1/2) (D1 + D2)^3 = Gamma0 (particula's form)
+    d = 2 * R_P
+    g_particula = math.sqrt(math.pi * TURB.dissipation_rate / (120 * TURB.kinematic_viscosity))
+    assert g_particula * (d + d) ** 3 == pytest.approx(G0, rel=1e-14)
+
+
+def test_large_inertia_limit_returns_slowly_to_the_shear_floor():
+    tab = {
+        "g11_model": "tabulated",
+        "g11_table": (
+            (50.0, 100.0, 1000.0),
+            tuple(rdf_onishi(np.array([50.0, 100.0, 1000.0]), 93.0)),
+        ),
+    }
+    got = [float(mono_kernel(st, **tab)(1, 1) / G0) for st in (50.0, 100.0, 1000.0)]
+    assert close(got[0], 10.1) and close(got[1], 8.4) and close(got[2], 3.3)
+
+
+def test_matrix_symmetric_positive_and_compiled_matches_numpy():
+    k = ZWWKernel.for_scene(Scene.paper())
+    m = k.matrix(40)
+    ref = k.matrix(40, compiled=False)
+    assert np.array_equal(m, m.T) and np.all(m > 0)
+    np.testing.assert_allclose(m, ref, rtol=1e-13)
+    np.testing.assert_allclose(m[4, 9], k(5, 10), rtol=1e-13)
+
+
+@pytest.mark.numba
+def test_compiled_matrix_raw_mode_small():
+    k = ZWWKernel.for_scene(Scene.paper(St_k=12), g12_mode="raw", gamma_times_psi=False)
+    np.testing.assert_allclose(k.matrix(6), k.matrix(6, compiled=False), rtol=1e-13)
+
+
+def test_gyration_collision_spheres_and_own_stokes_numbers():
+    sc = Scene.paper()
+    k = ZWWKernel.for_scene(sc)
+    p = k.parts(3, 7)
+    rg = k.structure.radius(np.array([3, 7]))
+    assert float(p["collision_radius"]) == pytest.approx(rg.sum())
+    st = k.stokes(np.array([3, 7]))
+    assert float(p["St_i"]) == pytest.approx(st[0]) and float(p["St_j"]) == pytest.approx(st[1])
+    assert st[1] > st[0] > sc.stokes  # mass-gyration: tau_A grows as A^(1 - 1/D_f)
+
+
+def test_velocity_table_calibration():
+    k = mono_kernel(5.8)
+    st = (1.0, 5.8, 30.0)
+    model = tuple(float(mono_kernel(s).parts(1, 1)["mean_radial_velocity"] / W0) for s in st)
+    same = k.with_options(velocity_table=(st, model))
+    assert float(same(1, 1)) == pytest.approx(float(k(1, 1)), rel=1e-12)
+    double = k.with_options(velocity_table=(st, tuple(2 * v for v in model)))
+    assert float(double(1, 1)) == pytest.approx(2 * float(k(1, 1)), rel=1e-12)
+
+
+def test_analytic_kernels_and_sticking():
+    i, j = np.array([1, 2, 5]), np.array([3, 2, 1])
+    np.testing.assert_allclose(ConstantKernel(2.0)(i, j), 2.0)
+    np.testing.assert_allclose(AdditiveKernel(0.5)(i, j), 0.5 * (i + j))
+    np.testing.assert_allclose(ProductKernel(0.5)(i, j), 0.5 * i * j)
+    m = ProductKernel(1.0).matrix(4)
+    assert m[2, 3] == 12.0 and np.array_equal(m, m.T)
+    k = ConstantKernel(2.0).with_sticking(0.25)
+    np.testing.assert_allclose(k.matrix(3), 0.5)
+    assert k.describe()["theta"] == 0.25
+    with pytest.raises(ValueError, match="theta"):
+        ConstantKernel(1.0).with_sticking(1.5)
+    with pytest.raises(ValueError, match="i must contain"):
+        ConstantKernel(1.0)(0, 1)
+
+
+def test_saffman_turner_and_abrahamson_kernels():
+    sc = Scene.paper()
+    st = SaffmanTurnerKernel.for_scene(sc)
+    assert float(st(1, 1)) == pytest.approx(sc.saffman_turner_kernel, rel=1e-14)
+    rg = st.structure.radius(np.array([4, 9]))
+    assert float(st(4, 9)) == pytest.approx(
+        float(saffman_turner(rg.sum(), TURB.dissipation_rate, TURB.kinematic_viscosity))
+    )
+    ab = AbrahamsonKernel.for_scene(sc)
+    tau = sc.particle_response_time
+    v2 = TURB.u_rms**2 / (1 + tau / TURB.eddy_turnover_time)
+    expect = math.sqrt(8 * math.pi) * (2 * R_P) ** 2 * math.sqrt(2 * v2)
+    assert float(ab(1, 1)) == pytest.approx(expect, rel=1e-12)
+
+
+def test_bad_options_and_low_reynolds_number():
+    with pytest.raises(ValueError, match="g11_model"):
+        ZWWOptions(g11_model="bessel")
+    with pytest.raises(ValueError, match="g11_table"):
+        ZWWOptions(g11_model="tabulated")
+    with pytest.raises(ValueError, match="increasing"):
+        ZWWOptions(g11_model="tabulated", g11_table=((2.0, 1.0), (1.0, 1.0)))
+    low = Turbulence.from_re_lambda(15.0, TURB.dissipation_rate, TURB.kinematic_viscosity)
+    k = ZWWKernel(low, AgglomerateModel(R_P, 80.0, MU))
+    with pytest.raises(ValueError, match="Re_lambda > ~21"):
+        k(1, 1)
