@@ -1,0 +1,71 @@
+"""Seed Sec. III A: the non-adhesive St_k = 5.8 collision kernel is Γ/Γ0 = 11.1 (DNS-DEM).
+
+Compares smolagg's monomer ZWW kernel Γ(1, 1)/Γ0 under each documented model option with
+the paper's value, with the error and the evaluation time of each option.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass
+
+import pandas as pd
+
+from smolagg.kernels import ZWWKernel
+from smolagg.params import Scene
+
+PAPER_VALUE = 11.1
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Which options to sweep and at which Stokes number."""
+
+    stokes: float = 5.8
+    accel_factors: tuple[float, ...] = (1.0 / 3.0, 1.0, 3.0)
+    g11_models: tuple[str, ...] = ("onishi", "reade-collins", "reade-collins-relambda", "none")
+    g12_modes: tuple[str, ...] = ("normalised", "raw")
+
+
+def run(settings: Settings = Settings()) -> pd.DataFrame:
+    """One row per option set: Γ(1,1)/Γ0, relative error against 11.1, evaluation time."""
+    scene = Scene.paper(St_k=settings.stokes, Ad=1.3)
+    g0 = scene.saffman_turner_kernel
+    rows = []
+    for fa, g11, g12 in itertools.product(
+        settings.accel_factors, settings.g11_models, settings.g12_modes
+    ):
+        start = time.perf_counter()
+        k = ZWWKernel.for_scene(scene, accel_factor=fa, g11_model=g11, g12_mode=g12)
+        ratio = float(k(1, 1)) / g0
+        rows.append(
+            {
+                "accel_factor": round(fa, 4),
+                "g11_model": g11,
+                "g12_mode": g12,
+                "gamma_over_gamma0": ratio,
+                "relative_error": ratio / PAPER_VALUE - 1.0,
+                "run_time_s": time.perf_counter() - start,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def report(frame: pd.DataFrame) -> str:
+    """Markdown table, best options first, with the default marked."""
+    f = frame.assign(abs_error=frame.relative_error.abs()).sort_values("abs_error")
+    lines = [
+        f"## Sec. III A: Γ/Γ0 at St_k = 5.8 against the paper's {PAPER_VALUE}",
+        "",
+        "| F_A | g11 | g12 | Γ/Γ0 | error | time [ms] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in f.itertuples():
+        default = r.accel_factor == 1.0 and r.g11_model == "onishi" and r.g12_mode == "normalised"
+        mark = " (default)" if default else ""
+        lines.append(
+            f"| {r.accel_factor:.3g} | {r.g11_model}{mark} | {r.g12_mode} | "
+            f"{r.gamma_over_gamma0:.3f} | {r.relative_error:+.1%} | {r.run_time_s * 1e3:.2f} |"
+        )
+    return "\n".join(lines) + "\n"
