@@ -1,0 +1,89 @@
+"""numba kernels of the discrete Smoluchowski equation (seed Eq. 11).
+
+Thin loops over arrays, kept apart from the formulas in :mod:`smolagg.pbe`. Index ``a`` holds
+agglomerates of size ``a + 1``; a pair (i, j) of indices forms size ``i + j + 2``, i.e. index
+``i + j + 1``. Every kernel has a plain numpy reference in :mod:`smolagg.pbe`
+(``gain_reference``, ``jacobian_reference``) and a test that they agree.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+_JIT = {"nopython": True, "cache": True, "fastmath": False}
+
+
+@numba.jit(**_JIT)
+def coagulation_gain(kernel: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
+    """out[a] = ½ Σ_{i+j=a-1} K[i, j] u[i] u[j] (sizes i+1 + j+1 = a+1), for a = 0..N-1.
+
+    Scattered row by row (i <= j, the pair i = j counted half) so K is read contiguously.
+    """
+    n = u.shape[0]
+    for a in range(n):
+        out[a] = 0.0
+    for i in range(n):
+        ui = u[i]
+        if 2 * i + 1 < n:
+            out[2 * i + 1] += 0.5 * kernel[i, i] * ui * ui
+        for j in range(i + 1, n - 1 - i):
+            out[i + j + 1] += kernel[i, j] * ui * u[j]
+
+
+@numba.jit(**_JIT)
+def coagulation_gain_tangent(
+    kernel: np.ndarray, u: np.ndarray, v: np.ndarray, out: np.ndarray
+) -> None:
+    """out[a] = Σ_{i+j=a-1} K[i, j] u[i] v[j]: the gain term's derivative along ``v``
+    (scattered row by row like :func:`coagulation_gain`)."""
+    n = u.shape[0]
+    for a in range(n):
+        out[a] = 0.0
+    for i in range(n):
+        ui = u[i]
+        vi = v[i]
+        if 2 * i + 1 < n:
+            out[2 * i + 1] += kernel[i, i] * ui * vi
+        for j in range(i + 1, n - 1 - i):
+            out[i + j + 1] += kernel[i, j] * (ui * v[j] + vi * u[j])
+
+
+@numba.jit(**_JIT)
+def coagulation_jacobian(
+    kernel: np.ndarray, u: np.ndarray, loss: np.ndarray, out: np.ndarray
+) -> None:
+    """Fill out[a, k] = ∂f_a/∂u_k of f = gain − u·loss with loss = K u (dense N×N block).
+
+    ∂f_a/∂u_k = K[k, a-1-k] u[a-1-k] (k < a)  −  u[a] K[a, k]  −  δ_ak loss[a].
+    """
+    n = u.shape[0]
+    for a in range(n):
+        ua = u[a]
+        for k in range(n):
+            out[a, k] = -ua * kernel[a, k]
+        for k in range(a):
+            out[a, k] += kernel[k, a - 1 - k] * u[a - 1 - k]
+        out[a, a] -= loss[a]
+
+
+@numba.jit(**_JIT)
+def drop_rhs(kernel: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
+    """Eq. (11) with the ``drop`` truncation, fused: out[:N] = gain − u (K u) and
+    out[N] = Σ_A A (u_A (K u)_A − gain_A), the primaries' flux past N (one pass over K)."""
+    n = kernel.shape[0]
+    for a in range(n):
+        out[a] = 0.0
+    loss = kernel @ np.ascontiguousarray(y[:n])
+    for i in range(n):
+        ui = y[i]
+        out[i] -= ui * loss[i]
+        if 2 * i + 1 < n:
+            out[2 * i + 1] += 0.5 * kernel[i, i] * ui * ui
+        for j in range(i + 1, n - 1 - i):
+            out[i + j + 1] += kernel[i, j] * ui * y[j]
+    # Σ A dn_A/dt = −(flux past N)
+    flux = 0.0
+    for a in range(n):
+        flux -= (a + 1.0) * out[a]
+    out[n] = flux
