@@ -1,0 +1,193 @@
+"""Tests of smolagg.sticking_headon: the a-priori head-on sticking probability Θ(Ad_n)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from smolagg import collision, jkr
+from smolagg import sticking_headon as sh
+from smolagg.params import Scene
+
+S_PAPER = 5.4945e7 / (80.0 * 2.0**2)  # E_ij/(ρ_p⟨v⟩²), paper material at ⟨v_cn⟩ = 2 m/s
+
+
+def test_rayleigh_is_the_flux_weighted_gaussian():
+    # Monte Carlo of the derivation: Gaussian radial velocities, collisions weighted by |w|
+    rng = np.random.default_rng(1)
+    sigma = 1.7
+    w = rng.normal(0.0, sigma, 400_000)
+    approaching = w < 0
+    v = -w[approaching]
+    weight = v / v.sum()
+    mean = float(np.sum(weight * v))
+    assert mean == pytest.approx(sigma * math.sqrt(math.pi / 2), rel=5e-3)
+    # the all-pairs mean |w| is σ(2/π)^{1/2}, so ⟨v_cn⟩ = (π/2)⟨|w|⟩
+    assert sh.mean_normal_velocity_from_radial(float(np.mean(np.abs(w)))) == pytest.approx(
+        mean, rel=5e-3
+    )
+    # weighted CDF against the Rayleigh law of mean ⟨v_cn⟩
+    for x in (0.5, 1.0, 2.0):
+        cdf = float(np.sum(weight[v < x * mean]))
+        assert cdf == pytest.approx(1.0 - math.exp(-math.pi / 4 * x * x), abs=5e-3)
+
+
+@pytest.mark.parametrize("dist", ["rayleigh", "maxwell"])
+def test_quantiles_have_unit_mean(dist):
+    n = 20_000
+    u = (np.arange(n) + 0.5) / n
+    assert float(np.mean(sh.normal_velocity_quantile(u, dist))) == pytest.approx(1.0, abs=2e-3)
+
+
+def test_closed_form_against_quadrature():
+    alpha = 0.2
+    bc = collision.critical_collision_parameter(alpha)
+    ad = np.array([0.5, 2.0, 8.0, 20.0, 45.0])
+    # closed form in the test: v_c/⟨v⟩ = B_n/B_c, σ = ⟨v⟩(2/π)^{1/2}
+    b_n = jkr.B_PREFACTOR * S_PAPER ** (-1 / 3) * ad ** (5 / 6)
+    x = b_n / bc
+    sigma = math.sqrt(2 / math.pi)
+    closed = 1.0 - np.exp(-(x**2) / (2 * sigma**2))
+    n = 400
+    quad = sh.head_on_sticking_probability(
+        ad, stiffness_ratio=S_PAPER, alpha=alpha, method="quadrature", n_nodes=n
+    )
+    thr = sh.head_on_sticking_probability(ad, stiffness_ratio=S_PAPER, alpha=alpha)
+    np.testing.assert_allclose(thr, closed, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(quad, closed, rtol=0, atol=0.5 / n + 1e-12)
+
+
+def test_maxwell_and_delta_quadrature_agree_with_threshold():
+    ad = np.array([1.0, 10.0, 30.0])
+    for dist in ("maxwell", "delta"):
+        kw = {"stiffness_ratio": 1e5, "alpha": 0.3, "distribution": dist}
+        a = sh.head_on_sticking_probability(ad, **kw)
+        b = sh.head_on_sticking_probability(ad, method="quadrature", n_nodes=400, **kw)
+        np.testing.assert_allclose(a, b, atol=0.5 / 400 + 1e-12)
+    d = sh.head_on_sticking_probability(ad, stiffness_ratio=1e5, alpha=0.3, distribution="delta")
+    assert set(np.unique(d)) <= {0.0, 1.0}
+
+
+def test_theta_limits_and_monotonicity():
+    ad = np.geomspace(1e-4, 1e4, 60)
+    for s in (1e3, S_PAPER, 1e8):
+        th = sh.head_on_sticking_probability(ad, stiffness_ratio=s, alpha=0.2)
+        assert np.all(np.diff(th) >= 0.0)
+        assert np.all((th >= 0.0) & (th <= 1.0))
+    th = sh.head_on_sticking_probability([0.0, 1e-4, 1e5], stiffness_ratio=S_PAPER, alpha=0.2)
+    assert th[0] == 0.0
+    assert th[1] < 1e-6
+    assert th[2] > 1.0 - 1e-12
+
+
+def test_theta_depends_on_stiffness_and_damping():
+    kw = {"Ad_n": 10.0}
+    soft = sh.head_on_sticking_probability(stiffness_ratio=1e4, alpha=0.2, **kw)
+    stiff = sh.head_on_sticking_probability(stiffness_ratio=1e7, alpha=0.2, **kw)
+    assert soft > stiff  # B ∝ S^{-1/3}
+    damped = sh.head_on_sticking_probability(stiffness_ratio=1e7, alpha=0.6, **kw)
+    assert damped > stiff
+    lammps = sh.head_on_sticking_probability(
+        stiffness_ratio=1e7, alpha=0.2, break_rule="force-max", **kw
+    )
+    assert lammps < stiff  # an earlier break costs less energy to escape: larger B_c
+
+
+def test_comparison_table_structure():
+    df = sh.compare_with_eq21(stiffness_ratio=S_PAPER, alpha=0.2, n_nodes=200)
+    assert isinstance(df, pd.DataFrame)
+    assert list(df.columns) == [
+        "Ad_n",
+        "B_n",
+        "vc_over_mean",
+        "theta_head_on",
+        "theta_head_on_quadrature",
+        "theta_eq21_linear_bridge",
+        "eq21_segment",
+        "ratio",
+    ]
+    assert len(df) == len(sh.EQ21_COMPARISON_AD_N)
+    assert df["Ad_n"].between(1.0, 50.0, inclusive="neither").all()
+    assert df["Ad_n"].is_monotonic_increasing
+    assert df["theta_head_on"].is_monotonic_increasing
+    low = df["Ad_n"] <= 30
+    np.testing.assert_allclose(df.loc[low, "theta_eq21_linear_bridge"], 0.017 * df.loc[low, "Ad_n"])
+    assert set(df.loc[low, "eq21_segment"]) == {"0.017 Ad_n"}
+    assert set(df.loc[~low, "eq21_segment"]) == {"linear bridge 30-50"}
+    np.testing.assert_allclose(
+        df["theta_head_on_quadrature"], df["theta_head_on"], atol=0.5 / 200 + 1e-12
+    )
+    np.testing.assert_allclose(df["ratio"], df["theta_head_on"] / df["theta_eq21_linear_bridge"])
+    assert df.attrs["B_c"] == pytest.approx(0.3626, abs=1e-4)
+    assert {"stiffness_ratio", "alpha", "distribution", "break_rule"} <= set(df.attrs)
+
+
+def test_eq21_linear_bridge():
+    th = sh.theta_eq21_linear_bridge([1.0, 30.0, 40.0, 50.0, 80.0])
+    np.testing.assert_allclose(th, [0.017, 0.51, 0.755, 1.0, 1.0], rtol=1e-14)
+
+
+def test_scene_theta_matches_the_dimensional_critical_velocity():
+    scene = Scene.paper(Ad=1.3)
+    v = 2.0
+    th = sh.head_on_theta_for_scene(scene, v)
+    # independent route: v_c from the particles, Rayleigh with mean ⟨v_cn⟩
+    vc = collision.critical_velocity(scene.particles)
+    sigma = v * math.sqrt(2 / math.pi)
+    assert th == pytest.approx(1.0 - math.exp(-(vc**2) / (2 * sigma**2)), rel=1e-8)
+    # Ad_n given: vary γ at fixed material; the scene's own Ad_n reproduces th
+    ad_scene = scene.adhesion_normal(v)
+    arr = sh.head_on_theta_for_scene(scene, v, Ad_n=[ad_scene, 2 * ad_scene])
+    assert arr[0] == pytest.approx(th, rel=1e-12)
+    assert arr[1] > arr[0]
+    df = sh.compare_with_eq21_for_scene(scene, v, n_nodes=100)
+    assert df.attrs["mean_normal_velocity"] == v
+    assert df.attrs["stiffness_ratio"] == pytest.approx(
+        scene.particles.effective_modulus / (scene.particles.density * v * v), rel=1e-14
+    )
+
+
+@pytest.mark.numba
+def test_quadrature_small():
+    th = sh.head_on_sticking_probability(
+        [5.0], stiffness_ratio=1e4, alpha=0.2, method="quadrature", n_nodes=10
+    )
+    thr = sh.head_on_sticking_probability([5.0], stiffness_ratio=1e4, alpha=0.2)
+    assert abs(th[0] - thr[0]) <= 0.05 + 1e-12
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"Ad_n": -1.0},
+        {"Ad_n": math.nan},
+        {"Ad_n": 1.0, "stiffness_ratio": 0.0},
+        {"Ad_n": 1.0, "alpha": -0.1},
+        {"Ad_n": 1.0, "distribution": "gauss"},
+        {"Ad_n": 1.0, "break_rule": "x"},
+        {"Ad_n": 1.0, "method": "mc"},
+        {"Ad_n": 1.0, "n_nodes": 3},
+        {"Ad_n": 1.0, "n_nodes": 10.5},
+    ],
+)
+def test_bad_input_raises(kwargs):
+    args = {"stiffness_ratio": 1e5, "alpha": 0.2, **kwargs}
+    ad = args.pop("Ad_n")
+    with pytest.raises(ValueError):
+        sh.head_on_sticking_probability(ad, **args)
+
+
+def test_bad_scene_and_table_input_raise():
+    with pytest.raises(ValueError):
+        sh.head_on_theta_for_scene("scene", 1.0)  # type: ignore[arg-type]
+    with pytest.raises(ValueError):
+        sh.head_on_theta_for_scene(Scene.paper(), 0.0)
+    with pytest.raises(ValueError):
+        sh.compare_with_eq21(stiffness_ratio=1e5, alpha=0.2, Ad_n=[])
+    with pytest.raises(ValueError):
+        sh.theta_eq21_linear_bridge([-1.0])
+    with pytest.raises(ValueError):
+        sh.normal_velocity_quantile([0.0, 0.5])
