@@ -1,0 +1,270 @@
+"""Regularised δ kernels: interpolation of grid fields to particles and spreading of particle
+forces back to the grid (``dnsdem-models.md`` §2; seed Sec. II.A.1, the f_P term of Eq. 1b).
+
+The kernel is a tensor product δ_h(x) = h^{-3} φ(x/h) φ(y/h) φ(z/h) with h = Δx, on the nodes
+x_j = j h of a triply periodic box of N nodes per side (node indices wrap).
+
+* ``"roma3"`` (default): Roma, Peskin & Berger (1999), 3-point,
+  φ(r) = (1 + √(1 − 3r²))/3 for |r| ≤ 1/2, (5 − 3|r| − √(1 − 3(1 − |r|)²))/6 for
+  1/2 ≤ |r| ≤ 3/2, else 0.
+* ``"peskin4"``: Peskin (2002), 4-point,
+  φ(r) = (3 − 2|r| + √(1 + 4|r| − 4r²))/8 for |r| ≤ 1, (5 − 2|r| − √(−7 + 12|r| − 4r²))/8 for
+  1 ≤ |r| ≤ 2, else 0.
+
+Interpolation and spreading form an adjoint pair under the grid inner product
+⟨f, g⟩ = h³ Σ_i f(x_i)·g(x_i):
+
+* interpolation  u(X) = Σ_i u(x_i) φ_i(X), with φ_i(X) = h³ δ_h(x_i − X) (weights summing to 1);
+* spreading      s(x_i) = Σ_n F_n δ_h(x_i − X_n) [force per unit volume],
+
+so that ⟨spread(F), u⟩ = Σ_n F_n·u(X_n) exactly, and h³ Σ_i s(x_i) = Σ_n F_n. The seed's particle
+body force is f_P = −spread(F^F)/ρ_f (the sign and ρ_f are the caller's).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from smolagg._checks import choice, positive
+
+__all__ = [
+    "KERNELS",
+    "interpolate",
+    "interpolate_reference",
+    "kernel_weights",
+    "phi_peskin4",
+    "phi_roma3",
+    "spread",
+    "spread_reference",
+]
+
+#: Kernel name → (integer code used by the compiled loops, support in nodes per axis).
+KERNELS: dict[str, tuple[int, int]] = {"roma3": (0, 3), "peskin4": (1, 4)}
+
+_JIT = {"cache": True, "nogil": True, "fastmath": False}
+
+
+@numba.extending.register_jitable
+def phi_roma3(r: float) -> float:
+    """Roma–Peskin–Berger 3-point kernel φ(r) [-] of the offset r = (x − X)/h [-]."""
+    a = abs(r)
+    if a <= 0.5:
+        return (1.0 + math.sqrt(1.0 - 3.0 * a * a)) / 3.0
+    if a <= 1.5:
+        b = 1.0 - a
+        return (5.0 - 3.0 * a - math.sqrt(max(1.0 - 3.0 * b * b, 0.0))) / 6.0
+    return 0.0
+
+
+@numba.extending.register_jitable
+def phi_peskin4(r: float) -> float:
+    """Peskin (2002) 4-point kernel φ(r) [-] of the offset r = (x − X)/h [-]."""
+    a = abs(r)
+    if a <= 1.0:
+        return (3.0 - 2.0 * a + math.sqrt(1.0 + 4.0 * a - 4.0 * a * a)) / 8.0
+    if a <= 2.0:
+        return (5.0 - 2.0 * a - math.sqrt(max(-7.0 + 12.0 * a - 4.0 * a * a, 0.0))) / 8.0
+    return 0.0
+
+
+@numba.extending.register_jitable
+def _weights_1d(x: float, h: float, n: int, code: int, idx, w) -> None:
+    # Node indices (wrapped) and 1-D weights along one axis for the coordinate x [length].
+    s = x / h
+    if code == 0:
+        base = int(math.floor(s + 0.5)) - 1  # noqa: RUF046 (numba typing)
+        for k in range(3):
+            j = base + k
+            w[k] = phi_roma3(s - j)
+            idx[k] = j % n
+    else:
+        base = int(math.floor(s)) - 1  # noqa: RUF046 (numba typing)
+        for k in range(4):
+            j = base + k
+            w[k] = phi_peskin4(s - j)
+            idx[k] = j % n
+
+
+@numba.njit(parallel=True, **_JIT)
+def _interpolate(field, pos, h, code, support, out):  # pragma: no cover - compiled
+    nc = field.shape[0]
+    n = field.shape[1]
+    for p in numba.prange(pos.shape[0]):
+        ix = np.empty(4, np.int64)
+        iy = np.empty(4, np.int64)
+        iz = np.empty(4, np.int64)
+        wx = np.empty(4)
+        wy = np.empty(4)
+        wz = np.empty(4)
+        _weights_1d(pos[p, 0], h, n, code, ix, wx)
+        _weights_1d(pos[p, 1], h, n, code, iy, wy)
+        _weights_1d(pos[p, 2], h, n, code, iz, wz)
+        for c in range(nc):
+            acc = 0.0
+            for a in range(support):
+                for b in range(support):
+                    wab = wx[a] * wy[b]
+                    for d in range(support):
+                        acc += wab * wz[d] * field[c, ix[a], iy[b], iz[d]]
+            out[p, c] = acc
+
+
+@numba.njit(**_JIT)
+def _spread(forces, pos, h, code, support, out):  # pragma: no cover - compiled
+    nc = out.shape[0]
+    n = out.shape[1]
+    inv_h3 = 1.0 / (h * h * h)
+    ix = np.empty(4, np.int64)
+    iy = np.empty(4, np.int64)
+    iz = np.empty(4, np.int64)
+    wx = np.empty(4)
+    wy = np.empty(4)
+    wz = np.empty(4)
+    for p in range(pos.shape[0]):
+        _weights_1d(pos[p, 0], h, n, code, ix, wx)
+        _weights_1d(pos[p, 1], h, n, code, iy, wy)
+        _weights_1d(pos[p, 2], h, n, code, iz, wz)
+        for a in range(support):
+            for b in range(support):
+                wab = wx[a] * wy[b] * inv_h3
+                for d in range(support):
+                    wabd = wab * wz[d]
+                    for c in range(nc):
+                        out[c, ix[a], iy[b], iz[d]] += wabd * forces[p, c]
+
+
+def _check(field_shape: tuple[int, ...], pos: np.ndarray, box: float, kernel: str):
+    code, support = KERNELS[choice("kernel", kernel, KERNELS)]
+    box = positive("box", box)
+    if len(field_shape) != 4 or not (field_shape[1] == field_shape[2] == field_shape[3]):
+        raise ValueError(f"field must have shape (ncomp, N, N, N), got {field_shape}")
+    n = field_shape[1]
+    if n < support:
+        raise ValueError(f"grid must have at least {support} nodes per side for {kernel!r}")
+    p = np.ascontiguousarray(pos, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"positions must have shape (n, 3), got {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("positions must be finite")
+    return code, support, box / n, p
+
+
+def interpolate(
+    field: np.ndarray,
+    positions: np.ndarray,
+    *,
+    box: float = 2.0 * math.pi,
+    kernel: str = "roma3",
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """Field values at particle positions, u(X_n) = Σ_i u(x_i) h³ δ_h(x_i − X_n).
+
+    Parameters
+    ----------
+    field : (ncomp, N, N, N) float64 on the nodes x_j = j·box/N [any unit]
+    positions : (n, 3) particle positions [length]; any real value (wrapped periodically)
+    box : side of the periodic box [length]; kernel : ``"roma3"`` or ``"peskin4"``
+    out : optional (n, ncomp) float64 output
+
+    Returns
+    -------
+    (n, ncomp) interpolated values [unit of the field].
+    """
+    code, support, h, p = _check(field.shape, positions, box, kernel)
+    f = np.ascontiguousarray(field, dtype=np.float64)
+    if out is None:
+        out = np.empty((p.shape[0], f.shape[0]))
+    elif out.shape != (p.shape[0], f.shape[0]) or out.dtype != np.float64:
+        raise ValueError(f"out must be float64 of shape {(p.shape[0], f.shape[0])}")
+    _interpolate(f, p, h, code, support, out)
+    return out
+
+
+def spread(
+    forces: np.ndarray,
+    positions: np.ndarray,
+    n_nodes: int,
+    *,
+    box: float = 2.0 * math.pi,
+    kernel: str = "roma3",
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """Spread particle forces to the nodes, s(x_i) = Σ_n F_n δ_h(x_i − X_n).
+
+    Parameters
+    ----------
+    forces : (n, ncomp) per-particle vectors [force]
+    positions : (n, 3) [length]; n_nodes : N, nodes per side
+    box, kernel : as in :func:`interpolate`
+    out : optional (ncomp, N, N, N) float64 array that is **added to** (zeroed when omitted)
+
+    Returns
+    -------
+    (ncomp, N, N, N) force per unit volume [force/length³]; h³ Σ_i s(x_i) = Σ_n F_n.
+    """
+    fr = np.ascontiguousarray(forces, dtype=np.float64)
+    if fr.ndim != 2:
+        raise ValueError(f"forces must have shape (n, ncomp), got {fr.shape}")
+    shape = (fr.shape[1], int(n_nodes), int(n_nodes), int(n_nodes))
+    code, support, h, p = _check(shape, positions, box, kernel)
+    if fr.shape[0] != p.shape[0]:
+        raise ValueError("forces and positions must have the same number of rows")
+    if out is None:
+        out = np.zeros(shape)
+    elif out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous:
+        raise ValueError(f"out must be a C-contiguous float64 array of shape {shape}")
+    _spread(fr, p, h, code, support, out)
+    return out
+
+
+def kernel_weights(offsets: np.ndarray, kernel: str = "roma3") -> np.ndarray:
+    """φ(r) of the named kernel at the offsets r [-] (vectorised, plain numpy)."""
+    choice("kernel", kernel, KERNELS)
+    r = np.abs(np.asarray(offsets, dtype=float))
+    if kernel == "roma3":
+        inner = (1.0 + np.sqrt(np.clip(1.0 - 3.0 * r**2, 0.0, None))) / 3.0
+        b = 1.0 - r
+        outer = (5.0 - 3.0 * r - np.sqrt(np.clip(1.0 - 3.0 * b**2, 0.0, None))) / 6.0
+        return np.where(r <= 0.5, inner, np.where(r <= 1.5, outer, 0.0))
+    inner = (3.0 - 2.0 * r + np.sqrt(np.clip(1.0 + 4.0 * r - 4.0 * r**2, 0.0, None))) / 8.0
+    outer = (5.0 - 2.0 * r - np.sqrt(np.clip(-7.0 + 12.0 * r - 4.0 * r**2, 0.0, None))) / 8.0
+    return np.where(r <= 1.0, inner, np.where(r <= 2.0, outer, 0.0))
+
+
+def _dense_weights(positions: np.ndarray, n: int, box: float, kernel: str) -> np.ndarray:
+    # (n_particles, N, N, N) weights h³δ_h(x_i − X_n) from minimum-image offsets on every node.
+    h = box / n
+    nodes = np.arange(n) * h
+    w1 = []
+    for axis in range(3):
+        d = nodes[None, :] - positions[:, axis, None]
+        d -= box * np.round(d / box)
+        w1.append(kernel_weights(d / h, kernel))
+    return w1[0][:, :, None, None] * w1[1][:, None, :, None] * w1[2][:, None, None, :]
+
+
+def interpolate_reference(
+    field: np.ndarray, positions: np.ndarray, *, box: float = 2.0 * math.pi, kernel: str = "roma3"
+) -> np.ndarray:
+    """Plain-numpy twin of :func:`interpolate` (dense weights on every node; tests only)."""
+    p = np.asarray(positions, dtype=float)
+    w = _dense_weights(p, field.shape[1], box, kernel)
+    return np.einsum("pijk,cijk->pc", w, field)
+
+
+def spread_reference(
+    forces: np.ndarray,
+    positions: np.ndarray,
+    n_nodes: int,
+    *,
+    box: float = 2.0 * math.pi,
+    kernel: str = "roma3",
+) -> np.ndarray:
+    """Plain-numpy twin of :func:`spread` (tests only)."""
+    p = np.asarray(positions, dtype=float)
+    w = _dense_weights(p, int(n_nodes), box, kernel)
+    h = box / n_nodes
+    return np.einsum("pijk,pc->cijk", w, np.asarray(forces, dtype=float)) / h**3

@@ -1,0 +1,85 @@
+"""Regularised δ kernels: moments, adjointness, conservation, compiled vs numpy twin."""
+
+import math
+
+import numpy as np
+import pytest
+
+from dnsdem import interpolation as ip
+
+pytestmark = pytest.mark.numba
+
+KERNELS = ("roma3", "peskin4")
+BOX = 2.0 * math.pi
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_partition_of_unity_and_first_moment(kernel):
+    # Σ_j φ(r − j) = 1 and Σ_j (r − j) φ(r − j) = 0 for every offset r (to round-off).
+    r = np.linspace(-0.5, 0.5, 101)
+    j = np.arange(-3, 4)
+    w = ip.kernel_weights(r[:, None] - j[None, :], kernel)
+    assert np.max(np.abs(w.sum(axis=1) - 1.0)) < 1e-14
+    assert np.max(np.abs(((r[:, None] - j[None, :]) * w).sum(axis=1))) < 1e-14
+    # the scalar compiled-able law agrees with the vectorised one
+    phi = ip.phi_roma3 if kernel == "roma3" else ip.phi_peskin4
+    for x in (0.0, 0.3, 0.5, 0.77, 1.0, 1.49, 1.9, 2.5):
+        assert abs(phi(x) - float(ip.kernel_weights(x, kernel))) < 1e-15
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_interpolation_exact_for_constant_and_linear_fields(kernel, rng):
+    n = 12
+    pos = rng.uniform(0.0, BOX, (20, 3))
+    const = np.ones((3, n, n, n)) * np.array([1.0, -2.0, 0.5])[:, None, None, None]
+    out = ip.interpolate(const, pos, kernel=kernel)
+    assert np.max(np.abs(out - np.array([1.0, -2.0, 0.5]))) < 1e-13
+    # a linear field x (first moment): exact away from the periodic seam
+    h = BOX / n
+    x = np.arange(n) * h
+    lin = np.broadcast_to(x[:, None, None], (n, n, n))[None].copy()
+    inner = rng.uniform(3 * h, BOX - 4 * h, (20, 3))
+    assert np.max(np.abs(ip.interpolate(lin, inner, kernel=kernel)[:, 0] - inner[:, 0])) < 1e-12
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_spread_conserves_total_force_and_is_adjoint(kernel, rng):
+    n = 10
+    h = BOX / n
+    pos = rng.uniform(-BOX, 2 * BOX, (50, 3))  # also outside the box: wrapped
+    F = rng.standard_normal((50, 3))
+    s = ip.spread(F, pos, n, kernel=kernel)
+    assert np.max(np.abs(s.sum(axis=(1, 2, 3)) * h**3 - F.sum(axis=0))) < 1e-12
+    u = rng.standard_normal((3, n, n, n))
+    lhs = h**3 * np.sum(s * u)
+    rhs = np.sum(F * ip.interpolate(u, pos, kernel=kernel))
+    assert abs(lhs - rhs) < 1e-12 * max(1.0, abs(rhs))
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_compiled_matches_numpy_reference(kernel, rng):
+    n = 8
+    pos = rng.uniform(0.0, BOX, (15, 3))
+    pos[0] = [0.0, BOX - 1e-12, 0.5 * BOX / n]  # on a node, at the seam, half-way
+    u = rng.standard_normal((6, n, n, n))
+    a = ip.interpolate(u, pos, kernel=kernel)
+    b = ip.interpolate_reference(u, pos, kernel=kernel)
+    assert np.max(np.abs(a - b)) < 1e-13
+    F = rng.standard_normal((15, 3))
+    sa = ip.spread(F, pos, n, kernel=kernel)
+    sb = ip.spread_reference(F, pos, n, kernel=kernel)
+    assert np.max(np.abs(sa - sb)) / np.max(np.abs(sb)) < 1e-13
+
+
+def test_spread_accumulates_into_out_and_validates(rng):
+    pos = rng.uniform(0.0, BOX, (4, 3))
+    F = rng.standard_normal((4, 3))
+    out = np.ones((3, 8, 8, 8))
+    ip.spread(F, pos, 8, out=out)
+    assert np.allclose(out - 1.0, ip.spread(F, pos, 8), rtol=0, atol=1e-13)
+    with pytest.raises(ValueError, match="kernel"):
+        ip.interpolate(out, pos, kernel="cubic")
+    with pytest.raises(ValueError, match="positions"):
+        ip.interpolate(out, np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="positions must be finite"):
+        ip.interpolate(out, np.full((1, 3), np.nan))
