@@ -521,12 +521,13 @@ def _pair_scales(velocity, radius, density, youngs_modulus, poisson_ratio, surfa
         raise ValueError("poisson_ratio must contain values in (-1, 0.5)")
     g = _finite_array("surface_energy", surface_energy, allow_zero=False)
     v, r, rho, E, nu, g = np.broadcast_arrays(v, r, rho, E, nu, g)
-    e_ij = E / (2.0 * (1.0 - nu**2))
-    r_ij = 0.5 * r
-    m_ij = 0.5 * (4.0 / 3.0 * math.pi * rho * r**3)
-    a0 = (9.0 * math.pi * g * r_ij**2 / e_ij) ** (1.0 / 3.0)
-    dc = a0**2 / (2.0 * 6.0 ** (1.0 / 3.0) * r_ij)
-    b = 2.0 * np.sqrt(a0 * e_ij / (3.0 * m_ij)) * dc / v
+    # identical spheres, with the array-capable laws of smolagg.jkr
+    e_ij = jkr.effective_modulus(E, nu, E, nu)
+    r_ij = jkr.reduced_radius(r, r)
+    mass = 4.0 / 3.0 * math.pi * rho * r**3
+    m_ij = jkr.reduced_mass(mass, mass)
+    dc = jkr.critical_overlap(g, r_ij, e_ij)
+    b = jkr.collision_parameter(v, m_ij, r_ij, e_ij, g)
     return b, dc, dc / v
 
 

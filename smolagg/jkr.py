@@ -6,6 +6,8 @@ same function serves a Python call, an ODE right-hand side and a numba kernel:
 registered with :func:`numba.extending.register_jitable`, which returns them unchanged, so that
 they may also call one another from compiled code). ``dnsdem`` compiles these functions for its
 DEM, and :mod:`smolagg.collision` for the head-on integrator, so the two cannot drift apart.
+The functions without branches or :mod:`math` calls (:data:`ARRAY_FUNCTIONS`: pair properties,
+JKR scales, η_N and B) also take numpy arrays.
 
 Conventions (``dnsdem-models.md`` §4.1–4.3):
 
@@ -34,6 +36,7 @@ import math
 from numba.extending import register_jitable
 
 __all__ = [
+    "ARRAY_FUNCTIONS",
     "A_HAT_BREAK",
     "A_HAT_MAX_TENSION",
     "A_HAT_TOUCH",
@@ -83,6 +86,20 @@ FORCE_COEFFICIENT = 2.0 * _CBRT6
 #: B = B_PREFACTOR (E_ij/(ρ_p v²))^{-1/3} (γ/(ρ_p v² r_p))^{5/6} for identical spheres:
 #: 4(9π/4)^{5/6}/((8π)^{1/2} 6^{1/3}) = 2.2407 (the seed writes 2.24) [-]. Seed Eq. (19).
 B_PREFACTOR = 4.0 * (9.0 * math.pi / 4.0) ** (5.0 / 6.0) / (math.sqrt(8.0 * math.pi) * _CBRT6)
+
+
+#: Names of the functions that also accept numpy arrays (no branches, no math calls).
+ARRAY_FUNCTIONS = (
+    "reduced_radius",
+    "reduced_mass",
+    "effective_modulus",
+    "pull_off_force",
+    "equilibrium_contact_radius",
+    "critical_overlap",
+    "normal_damping_coefficient",
+    "collision_parameter",
+    "collision_parameter_identical",
+)
 
 
 # --------------------------------------------------------------------------------------------
@@ -347,7 +364,7 @@ def normal_damping_coefficient(
     α [-], m_ij [kg] (reduced mass), contact radius a [m], E_ij [Pa]. Equivalently
     η_N = α(m_ij k_N)^{1/2} with k_N = (4/3)E_ij a.
     """
-    return 2.0 * alpha * math.sqrt(reduced_mass * contact_radius * effective_modulus / 3.0)
+    return 2.0 * alpha * (reduced_mass * contact_radius * effective_modulus / 3.0) ** 0.5
 
 
 @register_jitable
@@ -372,7 +389,7 @@ def collision_parameter(
     """
     a0 = equilibrium_contact_radius(surface_energy, reduced_radius, effective_modulus)
     dc = critical_overlap(surface_energy, reduced_radius, effective_modulus)
-    return 2.0 * math.sqrt(a0 * effective_modulus / (3.0 * reduced_mass)) * dc / normal_velocity
+    return 2.0 * (a0 * effective_modulus / (3.0 * reduced_mass)) ** 0.5 * dc / normal_velocity
 
 
 @register_jitable

@@ -287,6 +287,16 @@ _SAMPLES = {
 }
 
 
+def test_array_functions_accept_arrays():
+    for name in jkr.ARRAY_FUNCTIONS:
+        fn = getattr(jkr, name)
+        args = _SAMPLES[name]
+        arrays = [np.array([a, 1.5 * a]) for a in args]
+        got = fn(*arrays)
+        expected = [fn(*[x[k] for x in arrays]) for k in range(2)]
+        np.testing.assert_allclose(got, expected, rtol=1e-14, err_msg=name)
+
+
 def test_every_public_function_has_a_sample():
     funcs = {n for n in jkr.__all__ if callable(getattr(jkr, n))}
     assert funcs == set(_SAMPLES)
