@@ -33,6 +33,15 @@ iff v < v_c = ⟨v_cn⟩ B_n/B_c(α). So Θ = P(v < v_c), which for the Rayleigh
 uses this closed form (the CDF at v_c); ``method="quadrature"`` integrates the integrator's
 actual outcome over the distribution (midpoint rule in probability, v_k = F^{-1}((k + ½)/N)),
 which needs no threshold property; the two agree to 1/(2N).
+
+Caveats
+-------
+The model knows only normal, head-on impacts of two primaries. The DNS-DEM behind Eq. (21)
+also has oblique impacts (sliding, rolling and twisting dissipation), collisions with and
+between agglomerates (several contacts), and a sticking probability inferred from κ(t) rather
+than counted per collision. ⟨v_cn⟩ is measured there after lubrication. The stiffness ratio is
+not reported in the paper (E is not given), and Θ here moves with S^{-1/3}: compare at the
+material actually simulated.
 """
 
 from __future__ import annotations
@@ -248,7 +257,7 @@ def compare_with_eq21(
             "theta_head_on_quadrature": thq,
             "theta_eq21_linear_bridge": eq21,
             "eq21_segment": [_segment(a) for a in ad],
-            "ratio": th / eq21,
+            "ratio": np.divide(th, eq21, out=np.full_like(th, np.nan), where=eq21 > 0),
         }
     )
     df.attrs.update(

@@ -125,6 +125,12 @@ def test_comparison_table_structure():
     assert {"stiffness_ratio", "alpha", "distribution", "break_rule"} <= set(df.attrs)
 
 
+def test_table_with_zero_adhesion_has_no_ratio():
+    df = sh.compare_with_eq21(stiffness_ratio=1e5, alpha=0.2, Ad_n=[0.0, 10.0], n_nodes=50)
+    assert df["theta_head_on"].iloc[0] == 0.0
+    assert math.isnan(df["ratio"].iloc[0]) and math.isfinite(df["ratio"].iloc[1])
+
+
 def test_eq21_linear_bridge():
     th = sh.theta_eq21_linear_bridge([1.0, 30.0, 40.0, 50.0, 80.0])
     np.testing.assert_allclose(th, [0.017, 0.51, 0.755, 1.0, 1.0], rtol=1e-14)
