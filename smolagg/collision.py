@@ -16,9 +16,14 @@ Dormand–Prince 5(4) with error control on (δ̂, δ̂′) and the viscous diss
 third component; the JKR law is called through the compiled scalar functions of
 :mod:`smolagg.jkr` (the same ones ``dnsdem`` compiles), with â warm-started from the step start.
 The step adapts to the local contact frequency, which for large B is ≈ B (a stiff, fast
-oscillation): the work per collision is independent of B. Events (first compression peak
-δ̂′ = 0, break δ̂ = δ̂_b) are located by taking the Runge–Kutta step of exactly the length that
-lands on them (regula falsi on the step length), so they carry the method's full order.
+oscillation): the work per collision is independent of B (about 90–480 steps over
+B ∈ [1e-3, 1e8], α ∈ [0, 2]). The damping rate is at most of the order of that frequency for
+α ≲ 2, so an explicit method is not stability-limited there; for α ≫ 2 (over-damped creep) the
+step count grows (≈ 2e3 at α = 10, 5e4 at α = 100) but stays bounded by ``max_steps``.
+Events (first compression peak δ̂′ = 0, outward turning point, break δ̂ = δ̂_b) are located by
+taking the Runge–Kutta step of exactly the length that lands on them (regula falsi on the step
+length), so they carry the method's full order; a step whose end hides a break crossing
+(overshoot and turn back within one step) is caught at its turning point.
 
 **Bounded work.** With U(δ̂) the elastic potential measured from first touch (closed form,
 :func:`smolagg.jkr.elastic_energy_ratio`), the attractive part of the stable branch has U
