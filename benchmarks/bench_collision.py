@@ -8,7 +8,8 @@ Prints
    critical sticking velocity v_c of the paper scene's particles;
 3. the a-priori head-on Θ(Ad_n) against seed Eq. (21) at the paper scene's material
    (Scene.paper(): E = 100 MPa, σ = 0.3, ρ_p = 80 kg/m³, r_p = 10 µm, α = 0.2), for
-   ⟨v_cn⟩ = 0.2 m/s and 2 m/s. The paper does not report ⟨v_cn⟩; 2 m/s is 0.2 in its units
+   ⟨v_cn⟩ = 0.2 m/s, 2 m/s and the a-priori ZWW estimate of ``smolagg.sticking`` at
+   St_k = 5.8 (≈ 0.87 m/s). The paper does not report ⟨v_cn⟩; 2 m/s is 0.2 in its units
    (U0 = 10 m/s), of the order of u′ = 2.8 m/s; 0.2 m/s is ten times slower.
 
 Run: ``.venv/bin/python -m benchmarks.bench_collision``.
@@ -107,11 +108,15 @@ def _critical_table() -> None:
 
 
 def _theta_tables() -> None:
+    from smolagg.sticking import mean_normal_collision_velocity
+
     scene = Scene.paper()
-    for v in MEAN_NORMAL_VELOCITIES:
+    v_zww = mean_normal_collision_velocity(scene)
+    cases = [(v, "") for v in MEAN_NORMAL_VELOCITIES] + [(v_zww, " (a-priori ZWW, St_k = 5.8)")]
+    for v, label in cases:
         df = compare_with_eq21_for_scene(scene, v)
         print(
-            f"== a-priori head-on Theta vs seed Eq. (21), <v_cn> = {v:g} m/s: "
+            f"== a-priori head-on Theta vs seed Eq. (21), <v_cn> = {v:.4g} m/s{label}: "
             f"S = E_ij/(rho_p <v_cn>^2) = {df.attrs['stiffness_ratio']:.4g}, "
             f"alpha = {df.attrs['alpha']:g}, Rayleigh, break at -delta_C, "
             f"B_c = {df.attrs['B_c']:.4f} =="
