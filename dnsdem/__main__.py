@@ -34,6 +34,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--kf", type=float, default=5.0, help="forced band 0 < |k| < kf")
     s.add_argument("--tau-r", type=float, default=0.05, help="energy relaxation time")
     s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--k-peak", type=float, default=2.5, help="peak of the initial spectrum")
     s.add_argument("--dealias", default="2/3")
     s.add_argument("--steps", type=int, default=5000)
     s.add_argument("--average-steps", type=int, default=3000)
@@ -87,7 +88,9 @@ def _spinup(a) -> dict:
     from dnsdem.spinup import SpinupSettings, reference_record, spinup
 
     forcing = LundgrenForcing(q0=a.q0 if a.q0 is not None else 0.1176, k_f=a.kf, tau_r=a.tau_r)
-    cfg = FluidConfig(N=a.N, nu=a.nu, dt=a.dt, dealias=a.dealias, forcing=forcing, seed=a.seed)
+    cfg = FluidConfig(
+        N=a.N, nu=a.nu, dt=a.dt, dealias=a.dealias, forcing=forcing, seed=a.seed, k_peak=a.k_peak
+    )
     settings = SpinupSettings(a.steps, a.average_steps, a.sample_every)
     if not (a.checkpoint_minutes > 0):
         raise ValueError(f"checkpoint-minutes must be > 0, got {a.checkpoint_minutes!r}")

@@ -125,26 +125,40 @@ def ab2_update(
 
     With N̂ = P(k)·(scale·nl) + A û [0 < |k|² < kf2] and E = exp(−ν|k|²Δt):
     û ← E û + (Δt/2)(3E N̂ − E² N̂_prev)  (``first``: û ← E(û + Δt N̂), forward Euler);
-    N̂_prev ← N̂. Modes outside the dealiasing mask and k = 0 are set to zero.
-    Also writes out6 = (û, i k × û) of the new field and, per k_x plane,
+    N̂_prev ← N̂. Also writes out6 = (û, i k × û) of the new field and, per k_x plane,
     partial[i] = (q, q_f, Σ k²|û|²/2) of the new field (Parseval-weighted).
+
+    Modes outside the dealiasing mask and k = 0 are zero in out6. In ``uh`` and ``nprev``
+    they are assumed zero already (the solver keeps them so) and are not touched: skipping
+    them saves ~70 % of the writes with the 2/3 rule.
     """
     nx, ny, nz = uh.shape[1], uh.shape[2], uh.shape[3]
     half_dt = 0.5 * dt
     for i in nb.prange(nx):
-        a = kx[i]
         q = 0.0
         qf = 0.0
         ens = 0.0
+        if not keep_x[i]:
+            for d in range(6):
+                for j in range(ny):
+                    for m in range(nz):
+                        out6[d, i, j, m] = 0.0
+            partial[i, 0] = 0.0
+            partial[i, 1] = 0.0
+            partial[i, 2] = 0.0
+            continue
+        a = kx[i]
         for j in range(ny):
             b = ky[j]
+            if not keep_y[j]:
+                for d in range(6):
+                    for m in range(nz):
+                        out6[d, i, j, m] = 0.0
+                continue
             for m in range(nz):
                 c = kz[m]
                 k2 = a * a + b * b + c * c
-                if not (keep_x[i] and keep_y[j] and keep_z[m]) or k2 >= k2max or k2 == 0.0:
-                    for d in range(3):
-                        uh[d, i, j, m] = 0.0
-                        nprev[d, i, j, m] = 0.0
+                if not keep_z[m] or k2 >= k2max or k2 == 0.0:
                     for d in range(6):
                         out6[d, i, j, m] = 0.0
                     continue
