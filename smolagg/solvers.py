@@ -86,7 +86,9 @@ class PBESolver(abc.ABC):
     def __init__(self, system: PBESystem, rtol: float, atol: float, max_steps: int) -> None:
         self.system = system
         self.rtol = rtol
-        self.atol = atol
+        # a system may weight the absolute tolerance per state (e.g. by the mass it carries)
+        weights = getattr(system, "absolute_tolerance", None)
+        self.atol = weights(atol) if weights is not None else atol
         self.max_steps = max_steps
         self.nfev = 0
         self.njev = 0
