@@ -206,7 +206,9 @@ class DesignResult:
     Attributes
     ----------
     inputs : the :class:`DesignInputs`
-    timeseries : DataFrame over time: t_s, t_T0, kappa, kappa_error, beta, fit_r_squared,
+    timeseries : DataFrame over time: t_s, t_T0, kappa, kappa_error (1σ), kappa_moment
+        (:func:`kappa_from_number`), beta,
+        fit_rms_log_residual, fit_points,
         mean_size, mass_mean_size, fraction_in_agglomerates, gamma_over_gamma0, theta, regime,
         mass_defect, truncation_loss, truncation_flux
     distributions : tidy DataFrame at the snapshot times: t_s, t_T0, size, n_over_n0, P, and
@@ -263,9 +265,21 @@ def effective_kernel_ratio(kernel_matrix: np.ndarray, n: np.ndarray, n0: float, 
     return np.einsum("ti,ij,tj->t", n, kernel_matrix, n) / (n0**2 * g0)
 
 
+def kappa_from_number(m0_over_n0):
+    """κ = −1/ln(1 − M0/n0) [-]: the κ of Eq. (14) with the same total number M0 = Σ n(A).
+
+    For Eq. (14), Σ_A n(A)/n0 = β q/(1 − q) = 1 − q with q = e^{−1/κ}. Unlike the paper's
+    least-squares fit (whose point set jumps when a size crosses the 0.3 % cut), it is smooth
+    in time; where the two differ, the distribution departs from the exponential form.
+    """
+    x = np.clip(np.asarray(m0_over_n0, dtype=float), 0.0, 1.0)
+    with np.errstate(divide="ignore"):
+        return np.where(x < 1.0, -1.0 / np.log1p(-np.minimum(x, 1.0 - 1e-300)), 0.0)
+
+
 def design_call(inputs: DesignInputs | None = None) -> DesignResult:
     """Predict the agglomerate evolution for ``inputs`` (default: the paper scene)."""
-    from smolagg.distribution import fit_kappa
+    from smolagg.distribution import exponential_distribution, fit_kappa_series
     from smolagg.solvers import solve_pbe
     from smolagg.sticking import (
         adhesion_normal,
@@ -302,16 +316,18 @@ def design_call(inputs: DesignInputs | None = None) -> DesignResult:
         estimate_error=inputs.estimate_error,
     )
     n = pbe.n
-    fits = [fit_kappa(row, n0) for row in n]
+    fits = fit_kappa_series(pbe.t, n, n0)
     g0 = scene.saffman_turner_kernel
     ts = pd.DataFrame(
         {
             "t_s": pbe.t,
             "t_T0": pbe.t / PAPER_UNITS.time,
-            "kappa": [f.kappa for f in fits],
-            "kappa_error": [f.kappa_error for f in fits],
-            "beta": [f.beta for f in fits],
-            "fit_r_squared": [f.r_squared for f in fits],
+            "kappa": fits.kappa,
+            "kappa_error": fits.kappa_std,
+            "kappa_moment": kappa_from_number(pbe.M0 / n0),
+            "beta": fits.beta,
+            "fit_rms_log_residual": fits.rms_log_residual,
+            "fit_points": fits.n_points,
             "mean_size": pbe.M1 / np.where(pbe.M0 > 0, pbe.M0, np.nan),
             "mass_mean_size": pbe.M2 / np.where(pbe.M1 > 0, pbe.M1, np.nan),
             "fraction_in_agglomerates": 1.0 - n[:, 0] / n0,
@@ -327,7 +343,8 @@ def design_call(inputs: DesignInputs | None = None) -> DesignResult:
     sizes = np.arange(1, inputs.sizes + 1)
     for t_snap in inputs.snapshot_times:
         k = int(np.argmin(np.abs(pbe.t - t_snap)))
-        f = fits[k]
+        kappa = fits.kappa[k]
+        fit = exponential_distribution(sizes, kappa) if kappa > 0 else np.full(sizes.size, np.nan)
         rows.append(
             pd.DataFrame(
                 {
@@ -336,7 +353,7 @@ def design_call(inputs: DesignInputs | None = None) -> DesignResult:
                     "size": sizes,
                     "n_over_n0": n[k] / n0,
                     "P": sizes * n[k] / n0,
-                    "n_fit_over_n0": f.beta * np.exp(-sizes / f.kappa),
+                    "n_fit_over_n0": fit,
                 }
             )
         )
@@ -385,8 +402,9 @@ def _plots(result: DesignResult, out: Path) -> dict[str, Path]:
 
     ts = result.timeseries
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    ax.plot(ts.t_T0, ts.kappa, "-", label="κ (Eq. 14 fit)")
+    ax.plot(ts.t_T0, ts.kappa, "-", label="κ, Eq. (14) fit (n/n0 ≥ 0.3 %)")
     ax.fill_between(ts.t_T0, ts.kappa - ts.kappa_error, ts.kappa + ts.kappa_error, alpha=0.3)
+    ax.plot(ts.t_T0, ts.kappa_moment, ":", color="C0", label="κ from M0 (same number)")
     ax.set_xlabel("t / T0 (paper time units, T0 = 0.1 ms)")
     ax.set_ylabel("κ")
     ax2 = ax.twinx()
@@ -458,7 +476,7 @@ def summary_markdown(result: DesignResult, paths: dict[str, Path] | None = None)
         "## Accuracy and cost",
         "",
         f"Solver `{pbe.method}` (rtol {pbe.rtol:g}, atol {pbe.atol:g}), N = {inp.sizes}, "
-        f"truncation `{pbe.truncation}`: {pbe.nsteps} steps, {pbe.nfev} RHS and {pbe.njev} "
+        f"truncation `{pbe.truncation}`: {_steps(pbe.nsteps)}, {pbe.nfev} RHS and {pbe.njev} "
         f"Jacobian evaluations, integrator wall time {pbe.wall_time * 1e3:.2f} ms; whole call "
         f"{result.run_time * 1e3:.0f} ms.",
         f"Error estimate: {pbe.error_estimate:.2e} (max |n − n_ref|/n0, {pbe.error_method}); "
@@ -480,3 +498,7 @@ def summary_markdown(result: DesignResult, paths: dict[str, Path] | None = None)
         if "plot_distributions" in paths:
             lines += ["", "![n(A)/n0](distributions.png)", "", "![kappa](kappa.png)"]
     return "\n".join(lines) + "\n"
+
+
+def _steps(n: int) -> str:
+    return f"{n} steps" if n >= 0 else "steps not reported"

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
+from smolagg import jkr
 from smolagg._checks import in_open_interval, non_negative, positive
 from smolagg.units import PAPER_UNITS, PaperUnits
 
@@ -122,17 +123,18 @@ class Particles:
     @property
     def reduced_radius(self) -> float:
         """R_ij = (1/r_i + 1/r_j)^-1 = r_p/2 for identical spheres [m]. Seed Eq. (6a) text."""
-        return 0.5 * self.radius
+        return jkr.reduced_radius(self.radius, self.radius)
 
     @property
     def reduced_mass(self) -> float:
         """m_ij = m_i m_j/(m_i + m_j) = m/2 [kg] (the paper's "(m_i + m_j)^-1" is a misprint)."""
-        return 0.5 * self.mass
+        return jkr.reduced_mass(self.mass, self.mass)
 
     @property
     def effective_modulus(self) -> float:
         """E_ij with 1/E_ij = (1 − σ²)/E + (1 − σ²)/E, i.e. E/(2(1 − σ²)) [Pa]."""
-        return self.youngs_modulus / (2.0 * (1.0 - self.poisson_ratio**2))
+        e, nu = self.youngs_modulus, self.poisson_ratio
+        return jkr.effective_modulus(e, nu, e, nu)
 
     @property
     def shear_modulus(self) -> float:
@@ -142,19 +144,21 @@ class Particles:
     @property
     def pull_off_force(self) -> float:
         """F_C = 3πγR_ij [N]. Seed Eq. (6a) text."""
-        return 3.0 * math.pi * self.surface_energy * self.reduced_radius
+        return jkr.pull_off_force(self.surface_energy, self.reduced_radius)
 
     @property
     def equilibrium_contact_radius(self) -> float:
         """a_0 = (9πγR_ij²/E_ij)^(1/3) [m]. Seed Eq. (6a) text."""
-        return (
-            9.0 * math.pi * self.surface_energy * self.reduced_radius**2 / self.effective_modulus
-        ) ** (1.0 / 3.0)
+        return jkr.equilibrium_contact_radius(
+            self.surface_energy, self.reduced_radius, self.effective_modulus
+        )
 
     @property
     def critical_overlap(self) -> float:
         """δ_C = a_0²/(2·6^(1/3) R_ij) [m]. Seed Eq. (7) text."""
-        return self.equilibrium_contact_radius**2 / (2.0 * 6.0 ** (1.0 / 3.0) * self.reduced_radius)
+        return jkr.critical_overlap(
+            self.surface_energy, self.reduced_radius, self.effective_modulus
+        )
 
     def adhesion_parameter(self, velocity: float) -> float:
         """Ad(U) = γ/(ρ_p U² r_p) [-] for a velocity scale U [m/s]. Seed Eqs. (9), (20)."""
@@ -169,11 +173,8 @@ class Particles:
         reduced mass m/2), whose prefactor is the 2.24.
         """
         v = positive("normal_velocity", normal_velocity, "m/s")
-        a0 = self.equilibrium_contact_radius
-        return (
-            4.0
-            * math.sqrt(a0 * self.effective_modulus / (6.0 * self.mass))
-            * (self.critical_overlap / v)
+        return jkr.collision_parameter(
+            v, self.reduced_mass, self.reduced_radius, self.effective_modulus, self.surface_energy
         )
 
 

@@ -1,0 +1,178 @@
+"""The engineering design call: contents, identities, files, scene files and the CLI."""
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from smolagg.cli import main
+from smolagg.design import (
+    DesignInputs,
+    design_call,
+    effective_kernel_ratio,
+    kappa_from_number,
+    summary_markdown,
+)
+from smolagg.distribution import exponential_distribution
+from smolagg.kernels import ZWWKernel
+from smolagg.pbe import GelationWarning
+from smolagg.units import PAPER_UNITS
+
+T0 = PAPER_UNITS.time
+
+
+@pytest.fixture(scope="module")
+def paper_result():
+    return design_call(DesignInputs.paper(n_times=41))
+
+
+def test_paper_default_call(paper_result):
+    r = paper_result
+    ts = r.timeseries
+    assert r.regime == "saturated" and r.theta == 1.0  # Ad = 64 is the strong-adhesion limit
+    assert ts.t_T0.iloc[-1] == pytest.approx(20.0)
+    for col in (
+        "kappa",
+        "kappa_error",
+        "kappa_moment",
+        "beta",
+        "mean_size",
+        "fraction_in_agglomerates",
+        "gamma_over_gamma0",
+        "theta",
+        "regime",
+        "mass_defect",
+        "truncation_loss",
+        "truncation_flux",
+    ):
+        assert col in ts
+    assert np.all(np.diff(ts.kappa_moment) > 0)
+    assert np.all(np.diff(ts.fraction_in_agglomerates) > 0)
+    assert np.all(np.diff(ts.gamma_over_gamma0) < 0)  # fewer, larger agglomerates collide less
+    k = ZWWKernel.for_scene(r.inputs.scene)
+    assert ts.gamma_over_gamma0.iloc[0] == pytest.approx(
+        float(k(1, 1)) / r.inputs.scene.saffman_turner_kernel, rel=1e-12
+    )
+    assert np.max(np.abs(ts.mass_defect)) < 1e-10
+    assert r.pbe.error_estimate < 1e-6
+    d = r.distributions
+    assert sorted(d.t_T0.unique()) == pytest.approx([5.0, 10.0, 15.0, 20.0])
+    one = d[d.t_T0 == d.t_T0.max()]
+    assert one.P.sum() == pytest.approx(1.0 - ts.truncation_loss.iloc[-1], abs=1e-9)
+
+
+def test_effective_kernel_of_a_constant_kernel_is_k_m0_squared():
+    rng = np.random.default_rng(0)
+    n = rng.random((3, 6))
+    kmat = np.full((6, 6), 2.0)
+    got = effective_kernel_ratio(kmat, n, n0=4.0, g0=0.5)
+    np.testing.assert_allclose(got, 2.0 * n.sum(axis=1) ** 2 / (16.0 * 0.5))
+
+
+def test_kappa_from_number_is_exact_for_eq14():
+    sizes = np.arange(1, 4000)
+    for kappa in (0.3, 1.0, 4.0):
+        m0 = exponential_distribution(sizes, kappa).sum()
+        assert float(kappa_from_number(m0)) == pytest.approx(kappa, rel=1e-10)
+    assert float(kappa_from_number(1.0)) == 0.0
+
+
+def test_given_theta_rescales_time():
+    base = DesignInputs.paper(
+        n_times=11, t_end=10 * T0, snapshot_times=(10 * T0,), estimate_error=False
+    )
+    full = design_call(dataclasses.replace(base, theta=1.0))
+    half = design_call(
+        dataclasses.replace(base, theta=0.5, t_end=20 * T0, n_times=11, snapshot_times=(20 * T0,))
+    )
+    assert half.regime == "given"
+    np.testing.assert_allclose(
+        half.timeseries.kappa_moment, full.timeseries.kappa_moment, rtol=1e-6
+    )
+
+
+def test_write_outputs(paper_result, tmp_path):
+    paths = paper_result.write(tmp_path, table_format="parquet")
+    for key in ("timeseries", "distributions", "plot_distributions", "plot_kappa", "summary"):
+        assert paths[key].exists() and paths[key].stat().st_size > 0
+    assert paths["plot_kappa"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    ts = pd.read_parquet(paths["timeseries"])
+    assert len(ts) == len(paper_result.timeseries)
+    text = paths["summary"].read_text()
+    assert "Error estimate" in text and "whole call" in text and "Θ = 1" in text
+    assert "saturated" in paper_result.headline()
+
+
+def test_gelation_is_reported():
+    inp = DesignInputs.paper(
+        sizes=10, t_end=400 * T0, n_times=21, snapshot_times=(400 * T0,), estimate_error=False
+    )
+    with pytest.warns(GelationWarning):
+        r = design_call(inp)
+    assert r.pbe.gelation_suspected
+    assert "truncation loss passed 1 %" in summary_markdown(r)
+
+
+def test_scene_file(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(
+        """
+[fluid]
+density = 1.2
+dynamic_viscosity = 1.8e-5
+[particles]
+radius = 5e-6
+density = 1000.0
+surface_energy = 0.05
+[turbulence]
+dissipation_rate = 2.0
+re_lambda = 120.0
+[scene]
+number_density = 1e12
+[kernel]
+fractal_dimension = 1.8
+g11_model = "reade-collins"
+[run]
+sizes = 20
+t_end = 0.02
+n_times = 11
+snapshot_times = [0.01, 0.02]
+"""
+    )
+    inp = DesignInputs.from_toml(f)
+    assert inp.scene.turbulence.re_lambda == pytest.approx(120.0)
+    assert inp.scene.turbulence.kinematic_viscosity == pytest.approx(1.8e-5 / 1.2)
+    assert inp.fractal_dimension == 1.8 and inp.kernel_options == {"g11_model": "reade-collins"}
+    r = design_call(inp)
+    assert len(r.timeseries) == 11
+    f.write_text("[particles]\nradius = 1e-5\ncolour = 'red'\n")
+    with pytest.raises(ValueError, match="colour"):
+        DesignInputs.from_toml(f)
+    f.write_text("[run]\nsizes = 20\nfoo = 1\n")
+    with pytest.raises(ValueError, match="foo"):
+        DesignInputs.from_toml(f)
+
+
+@pytest.mark.parametrize(
+    ("changes", "match"),
+    [
+        ({"sizes": 1}, "sizes"),
+        ({"t_end": 0.0}, "t_end"),
+        ({"snapshot_times": (2e-4, 1e-4)}, "increasing"),
+        ({"snapshot_times": (1.0,)}, "snapshot_times"),
+        ({"theta": 1.5}, "theta"),
+        ({"kernel_options": {"g11_model": "x"}}, "g11_model"),
+    ],
+)
+def test_bad_inputs(changes, match):
+    with pytest.raises(ValueError, match=match):
+        dataclasses.replace(DesignInputs(), **changes)
+
+
+def test_cli_run(tmp_path, capsys):
+    assert main(["run", "--out", str(tmp_path), "--t-end", "4", "--sizes", "20", "--no-plots"]) == 0
+    assert (tmp_path / "summary.md").exists() and not (tmp_path / "kappa.png").exists()
+    assert "Theta" in capsys.readouterr().out
+    assert main(["run", "--out", str(tmp_path), "--scene", str(tmp_path / "none.toml")]) == 2
+    assert "not found" in capsys.readouterr().err
