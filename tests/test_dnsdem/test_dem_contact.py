@@ -1,0 +1,254 @@
+"""Contact sub-models: head-on JKR collisions against smolagg.collision, energy conservation,
+slider limits, hysteresis, lubrication, reduced stiffness, coefficient validation."""
+
+import math
+
+import numpy as np
+import pytest
+
+from dnsdem.dem import contact as C
+from dnsdem.dem import state
+from smolagg import collision, jkr
+from smolagg.params import Scene
+
+RP = 0.01
+E_STAR = 1.0e6  # 100 MPa in paper units
+
+
+def _model(alpha=0.2, gamma=1.0, kind="jkr", lam=1.0, friction=0.3, lub=False, **kw):
+    return C.ContactModel(
+        kind=kind,
+        radius=RP,
+        density=80.0,
+        normal=C.NormalElastic(E_STAR, 0.3, gamma),
+        damping=C.NormalDamping(alpha),
+        sliding=C.Sliding(friction=friction),
+        lubrication=C.Lubrication(enabled=lub),
+        stiffness_scale=lam,
+        **kw,
+    )
+
+
+def _with_b(b, alpha, v=0.2, lam=1.0):
+    # γ such that B(v) = b (B ∝ γ^{5/6} at fixed E, and λ leaves B unchanged)
+    b1 = _model(alpha, 1.0).collision_parameter(v)
+    return _model(alpha, (b / b1) ** 1.2, lam=lam)
+
+
+def _head_on(m, v, steps_per_tc=2000, offset=0.0):
+    x = np.array([[0.0, 0.0, 0.0], [2 * RP + 1e-9, offset, 0.0]])
+    x[1] *= (2 * RP + 1e-9) / np.linalg.norm(x[1])
+    vel = np.array([[v / 2, 0.0, 0.0], [-v / 2, 0.0, 0.0]])
+    dt = m.contact_time(v) / steps_per_tc
+    r = C.simulate_pair(m, x, vel, dt=dt, n_steps=40 * steps_per_tc)
+    return r, (r.velocity[1, 0] - r.velocity[0, 0]) / v
+
+
+CASES = [(b, a) for a in (0.0, 0.1, 0.3) for b in (0.05, 0.15, 0.35, 0.6, 1.0)]
+
+
+@pytest.mark.parametrize(("b", "alpha"), CASES)
+def test_head_on_matches_smolagg_collision(b, alpha):
+    m = _with_b(b, alpha)
+    assert abs(m.collision_parameter(0.2) / b - 1.0) < 1e-12
+    r, e = _head_on(m, 0.2)
+    ref = collision.head_on(b, alpha)
+    assert r.in_contact == bool(ref.stuck)
+    assert r.n_formed == 1 and abs(r.impact_velocity - 0.2) < 1e-12
+    if ref.stuck:
+        assert r.n_broken == 0
+    else:
+        assert r.n_broken == 1
+        assert abs(e - float(ref.restitution)) < 0.01 * float(ref.restitution)
+
+
+@pytest.mark.parametrize("b", [0.1, 0.4, 0.7])
+def test_undamped_restitution_closed_form(b):
+    _r, e = _head_on(_with_b(b, 0.0), 0.2)
+    assert abs(e - math.sqrt(1.0 - (b / 0.7670) ** 2)) < 0.01
+
+
+@pytest.mark.parametrize(("b", "alpha"), [(0.15, 0.1), (0.35, 0.3), (1.0, 0.1)])
+def test_reduced_stiffness_keeps_head_on_outcome(b, alpha):
+    full = _with_b(b, alpha)
+    soft = _with_b(b, alpha, lam=1e-2)
+    assert abs(soft.collision_parameter(0.2) / full.collision_parameter(0.2) - 1) < 1e-12
+    assert soft.contact_time(0.2) > 5.0 * full.contact_time(0.2)  # cheaper: longer contact
+    r_full, e_full = _head_on(full, 0.2)
+    r_soft, e_soft = _head_on(soft, 0.2)
+    assert r_full.in_contact == r_soft.in_contact
+    if not r_full.in_contact:
+        assert abs(e_soft - e_full) < 0.01 * e_full
+    # the critical limits are restored: sliding force (∝F_C) and twisting torque (∝aF_C)
+    pf, ps = full.pack(), soft.pack()
+    assert abs(ps[C.PRM_FC] * ps[C.PRM_LIMIT_F] / pf[C.PRM_FC] - 1) < 1e-12
+    twist_f = pf[C.PRM_A0] * pf[C.PRM_FC]
+    twist_s = ps[C.PRM_A0] * ps[C.PRM_FC] * ps[C.PRM_LIMIT_T]
+    assert abs(twist_s / twist_f - 1) < 1e-12
+
+
+@pytest.mark.numba
+def test_elastic_frictionless_collision_conserves_energy():
+    m = _model(alpha=0.0, kind="elastic", friction=0.0)
+    r, _e = _head_on(m, 0.3, offset=0.3 * RP)  # oblique impact
+    v0 = np.array([[0.15, 0.0, 0.0], [-0.15, 0.0, 0.0]])
+    ke0 = 0.5 * np.sum(v0**2)
+    ke1 = 0.5 * np.sum(r.velocity**2)
+    assert r.n_broken == 1
+    assert abs(ke1 / ke0 - 1.0) < 1e-5
+    assert np.allclose(r.velocity.sum(axis=0), 0.0, atol=1e-14)  # momentum
+    assert np.all(r.angular_velocity == 0.0)
+
+
+@pytest.mark.parametrize(("alpha", "e_hertz"), [(0.1, 0.869), (0.2, 0.754), (0.5, 0.486)])
+def test_hertz_damping_restitution_table(alpha, e_hertz):
+    # dnsdem-models §4.3: e(α) of the Hertz law with η_N = 2α(m_ij a E_ij/3)^{1/2}
+    _r, e = _head_on(_model(alpha=alpha, kind="elastic"), 0.2)
+    assert abs(e - e_hertz) < 0.005
+
+
+def _pair_at(overlap):
+    x = np.array([[0.0, 0.0, 0.0], [2 * RP - overlap, 0.0, 0.0]])
+    return x
+
+
+def _call(m, x, v, w, contact, hist, dt=1e-6, t=0.0):
+    f = np.zeros((2, 3))
+    tq = np.zeros((2, 3))
+    d = x[1] - x[0]
+    ev = C.pair_interaction(
+        m.kind_code, m.lubrication.enabled, m.pack(), 0, 1, d[0], d[1], d[2],
+        v, w, contact, hist, 0, dt, t, f, tq,
+    )  # fmt: skip
+    return ev, f, tq
+
+
+def _fresh():
+    h = np.zeros((1, state.HIST_SIZE))
+    return np.zeros(1, np.int8), h
+
+
+def test_jkr_hysteresis_state_machine():
+    m = _model(alpha=0.0)
+    dc = m.critical_overlap
+    fc = m.pull_off_force
+    zero = np.zeros((2, 3))
+    contact, hist = _fresh()
+    ev, f, _ = _call(m, _pair_at(-0.5 * dc), zero, zero, contact, hist)
+    assert ev == C.EVENT_NONE and contact[0] == 0 and np.all(f == 0)  # approach: no force
+    ev, f, _ = _call(m, _pair_at(0.0), zero, zero, contact, hist)
+    assert ev == C.EVENT_FORMED and contact[0] == 1
+    assert abs(f[0, 0] / fc - 8.0 / 9.0) < 1e-12  # attraction toward j (+x): −P n, P = −8/9 F_C
+    ev, f, _ = _call(m, _pair_at(-0.5 * dc), zero, zero, contact, hist)
+    assert ev == C.EVENT_NONE and f[0, 0] > 0  # still attractive inside (−δ_C, 0)
+    p_expected = jkr.jkr_normal_force(-0.5 * dc, dc, fc)
+    assert abs(-f[0, 0] - p_expected) < 1e-12 * fc
+    ev, f, _ = _call(m, _pair_at(-1.001 * dc), zero, zero, contact, hist)
+    assert ev == C.EVENT_BROKEN and contact[0] == 0 and np.all(f == 0)
+    # hit-and-stick never breaks
+    ms = _model(alpha=0.0, kind="hit-and-stick")
+    contact, hist = _fresh()
+    _call(ms, _pair_at(0.0), zero, zero, contact, hist)
+    ev, f, _ = _call(ms, _pair_at(-3.0 * dc), zero, zero, contact, hist)
+    assert ev == C.EVENT_NONE and contact[0] == 1 and f[0, 0] > 0
+    # ghost: overlap events, never a force
+    mg = _model(alpha=0.2, kind="ghost", lub=True)
+    contact, hist = _fresh()
+    ev, f, tq = _call(mg, _pair_at(1e-4), np.array([[1.0, 0, 0], [0, 0, 0]]), zero, contact, hist)
+    assert ev == C.EVENT_FORMED and np.all(f == 0) and np.all(tq == 0)
+    assert hist[0, state.H_VCN] == 1.0
+
+
+def _equilibrium(m):
+    return _pair_at(jkr.OVERLAP_RATIO_EQUILIBRIUM * m.critical_overlap)
+
+
+@pytest.mark.parametrize("mode", ["sliding", "rolling", "twisting"])
+def test_slider_limits_saturate_and_oppose(mode):
+    m = _model(alpha=0.2)
+    fc = m.pull_off_force
+    a0 = m.pack()[C.PRM_A0]
+    x = _equilibrium(m)
+    v = np.zeros((2, 3))
+    w = np.zeros((2, 3))
+    om = 2.0
+    if mode == "sliding":
+        v[0, 1] = 0.05  # i slides along +y
+        limit = 0.3 * fc * 2.0  # μ_f F_C |4(â³ − â^{3/2}) + 2| at â = 1
+    elif mode == "rolling":
+        w[0, 2], w[1, 2] = om, -om  # no sliding: r(Ω_i + Ω_j) = 0
+        limit = 4.0 * fc * 0.01 * m.reduced_radius  # 4 F_C â^{3/2} θ_crit R at â = 1
+    else:
+        w[0, 0], w[1, 0] = om, -om  # about n = +x
+        limit = 3.0 * math.pi * a0 * (0.3 * fc * 2.0) / 16.0
+    contact, hist = _fresh()
+    _call(m, x, np.zeros((2, 3)), np.zeros((2, 3)), contact, hist)  # form the contact
+    contact[0] = 1
+    hist[0, state.H_S_HAT] = 1.0
+    hist[0, : state.H_S_HAT] = 0.0
+    mags = []
+    for _ in range(4000):
+        _, f, tq = _call(m, x, v, w, contact, hist, dt=1e-5)
+        if mode == "sliding":
+            mags.append(np.hypot(f[0, 1], f[0, 2]))
+            assert f[0, 1] <= 0.0  # opposes the sliding of i
+        elif mode == "rolling":
+            mags.append(np.linalg.norm(tq[0]))
+            assert tq[0, 2] <= 0.0 and tq[1, 2] >= 0.0  # opposes each rotation
+        else:
+            mags.append(abs(tq[0, 0]))
+            assert tq[0, 0] <= 0.0 and tq[1, 0] >= 0.0
+    mags = np.array(mags)
+    assert np.max(mags) <= limit * (1 + 1e-9)
+    assert abs(mags[-1] / limit - 1.0) < 1e-9  # saturated
+    assert mags[5] < 0.5 * limit  # the spring builds up first
+    # the spring was reset at the limit: releasing the motion leaves exactly the limit load
+    _, f, tq = _call(m, x, np.zeros((2, 3)), np.zeros((2, 3)), contact, hist, dt=1e-5)
+    held = {"sliding": np.hypot(f[0, 1], f[0, 2]), "rolling": np.linalg.norm(tq[0])}
+    held["twisting"] = abs(tq[0, 0])
+    assert held[mode] <= limit * (1 + 1e-9)
+
+
+def test_lubrication_force_and_clamp():
+    m = _model(kind="elastic", lub=True)
+    mu, r_red = 1e-3, RP / 2
+    zero = np.zeros((2, 3))
+    v = np.array([[0.1, 0.0, 0.0], [0.0, 0.0, 0.0]])  # δ̇ = 0.1, approaching
+    for gap, h_used in [(5e-5, 5e-5), (1e-7, 2e-6)]:
+        contact, hist = _fresh()
+        _, f, _ = _call(m, _pair_at(-gap), v, zero, contact, hist)
+        assert abs(f[0, 0] + 6 * math.pi * mu * r_red**2 / h_used * 0.1) < 1e-14
+        assert f[1, 0] == -f[0, 0]
+    contact, hist = _fresh()
+    _, f, _ = _call(m, _pair_at(-2e-4), v, zero, contact, hist)  # beyond h_cut = 1e-4
+    assert np.all(f == 0)
+
+
+def test_submodels_validate():
+    with pytest.raises(ValueError, match="alpha"):
+        C.NormalDamping(-0.1)
+    with pytest.raises(ValueError, match="friction"):
+        C.Sliding(friction=-1)
+    with pytest.raises(ValueError, match="damping"):
+        C.Rolling(damping="viscous")
+    with pytest.raises(ValueError, match="arm"):
+        C.Twisting(arm=0.0)
+    with pytest.raises(ValueError, match="minimum_ratio"):
+        C.Lubrication(cutoff_ratio=1e-4, minimum_ratio=1e-3)
+    with pytest.raises(ValueError, match="poisson_ratio"):
+        C.NormalElastic(1e6, 0.5)
+    with pytest.raises(ValueError, match="surface_energy"):
+        _model(gamma=0.0)
+    with pytest.raises(ValueError, match="stiffness_scale"):
+        _model(lam=2.0)
+    with pytest.raises(ValueError, match="kind"):
+        _model(kind="soft")
+
+
+def test_from_scene_converts_to_paper_units():
+    m = C.ContactModel.from_scene(Scene.paper(St_k=5.8, Ad=64))
+    assert abs(m.radius - 0.01) < 1e-15 and abs(m.density - 80.0) < 1e-12
+    assert abs(m.normal.youngs_modulus - 1e6) < 1e-6
+    assert abs(m.normal.surface_energy - 64 * 80 * 0.28**2 * 0.01) < 1e-9  # γ* = Ad ρ_p u'² r_p
+    assert abs(m.lubrication.viscosity - 1e-3) < 1e-15
+    assert m.damping.alpha == 0.2 and m.sliding.friction == 0.3
