@@ -34,6 +34,7 @@ __all__ = [
     "KERNELS",
     "interpolate",
     "interpolate_reference",
+    "interpolate_serial",
     "kernel_weights",
     "phi_peskin4",
     "phi_roma3",
@@ -88,10 +89,40 @@ def _weights_1d(x: float, h: float, n: int, code: int, idx, w) -> None:
             idx[k] = j % n
 
 
-@numba.njit(parallel=True, **_JIT)
-def _interpolate(field, pos, h, code, support, out):  # pragma: no cover - compiled
+@numba.extending.register_jitable
+def _interpolate_one(field, pos, p, h, code, support, out, ix, iy, iz, wx, wy, wz) -> None:
+    # u(X_p) into out[p, :], with scratch index/weight arrays of length 4.
     nc = field.shape[0]
     n = field.shape[1]
+    _weights_1d(pos[p, 0], h, n, code, ix, wx)
+    _weights_1d(pos[p, 1], h, n, code, iy, wy)
+    _weights_1d(pos[p, 2], h, n, code, iz, wz)
+    for c in range(nc):
+        acc = 0.0
+        for a in range(support):
+            for b in range(support):
+                wab = wx[a] * wy[b]
+                for d in range(support):
+                    acc += wab * wz[d] * field[c, ix[a], iy[b], iz[d]]
+        out[p, c] = acc
+
+
+@numba.extending.register_jitable
+def interpolate_serial(field, pos, h, code, support, out) -> None:
+    """Serial interpolation loop for use inside other compiled kernels (arguments as the
+    compiled core of :func:`interpolate`: kernel ``code`` and ``support`` from ``KERNELS``)."""
+    ix = np.empty(4, np.int64)
+    iy = np.empty(4, np.int64)
+    iz = np.empty(4, np.int64)
+    wx = np.empty(4)
+    wy = np.empty(4)
+    wz = np.empty(4)
+    for p in range(pos.shape[0]):
+        _interpolate_one(field, pos, p, h, code, support, out, ix, iy, iz, wx, wy, wz)
+
+
+@numba.njit(parallel=True, **_JIT)
+def _interpolate(field, pos, h, code, support, out):  # pragma: no cover - compiled
     for p in numba.prange(pos.shape[0]):
         ix = np.empty(4, np.int64)
         iy = np.empty(4, np.int64)
@@ -99,17 +130,7 @@ def _interpolate(field, pos, h, code, support, out):  # pragma: no cover - compi
         wx = np.empty(4)
         wy = np.empty(4)
         wz = np.empty(4)
-        _weights_1d(pos[p, 0], h, n, code, ix, wx)
-        _weights_1d(pos[p, 1], h, n, code, iy, wy)
-        _weights_1d(pos[p, 2], h, n, code, iz, wz)
-        for c in range(nc):
-            acc = 0.0
-            for a in range(support):
-                for b in range(support):
-                    wab = wx[a] * wy[b]
-                    for d in range(support):
-                        acc += wab * wz[d] * field[c, ix[a], iy[b], iz[d]]
-            out[p, c] = acc
+        _interpolate_one(field, pos, p, h, code, support, out, ix, iy, iz, wx, wy, wz)
 
 
 @numba.njit(**_JIT)

@@ -425,7 +425,10 @@ def pair_interaction(kind, lub, p, i, j, dx, dy, dz, v, w, contact, hist, k, dt,
     in hist[k, 9] and the start time in hist[k, 8]) or ``EVENT_BROKEN``.
     """
     r = math.sqrt(dx * dx + dy * dy + dz * dz)
-    nx, ny, nz = dx / r, dy / r, dz / r
+    if r > 0.0:
+        nx, ny, nz = dx / r, dy / r, dz / r
+    else:  # coincident centres (ghosts passing through each other): any direction
+        nx, ny, nz = 1.0, 0.0, 0.0
     rp = p[PRM_RADIUS]
     delta = 2.0 * rp - r
     vx = v[i, 0] - v[j, 0]

@@ -1,0 +1,471 @@
+"""Multiple-time-step particle integrator (seed Sec. II.A.3; ``dnsdem-models.md`` §5).
+
+One call of :meth:`DEMIntegrator.fluid_step` advances the particles over one fluid step dt_F
+with the fluid velocity and vorticity frozen on the grid (§2.3):
+
+1. the neighbour list (pairs closer than r_s) is rebuilt and the contact histories carried over;
+2. each of the dt_F/dt_p particle steps integrates every particle with the fluid force only
+   (u, ω interpolated at the step start with the regularised δ kernel; symplectic Euler:
+   v, Ω from the forces at the start, then X);
+3. particles that meet a neighbour within the step — a listed pair with surface gap below
+   ``flag_gap`` (default h_cut = 0.01 r_p, the lubrication zone) at the start or the end of the
+   trial step, or an active contact — are rolled back to the start of the step, together with
+   their interacting group, and re-integrated over the same interval with dt_C (dt_p/dt_C
+   sub-steps) with contact, lubrication and fluid forces (u, ω held at their step-start values);
+4. the fluid force on the particles is averaged over the particle steps, for spreading (f_P).
+
+The compiled kernel is specialised on the scene's physics switches (contact kind, lubrication,
+lift forces, fluid on/off) by a closure factory, so disabled physics is compiled away. The run
+stops with :class:`IntegrationError` on a NaN, on a collision resolved by fewer than
+``min_contact_steps`` collision steps (Hertz estimate t_c(v_cn)/dt_C), or on an event-buffer
+overflow. For ``"ghost"`` particles there are no contact forces and no roll-back: overlaps are
+detected at the particle-step resolution.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from dnsdem.dem import contact as C
+from dnsdem.dem.fluid_forces import FluidForceModel, particle_fluid_force
+from dnsdem.dem.neighbors import minimum_image, pair_list
+from dnsdem.dem.state import H_EVENT, H_VCN, PairTable, ParticleState
+from dnsdem.interpolation import KERNELS, interpolate_serial
+from smolagg._checks import choice, positive
+
+__all__ = [
+    "DEMIntegrator",
+    "EventBatch",
+    "IntegrationError",
+    "StepCounters",
+    "make_fluid_step_kernel",
+]
+
+_ERR_OK, _ERR_NAN, _ERR_COARSE, _ERR_OVERFLOW = 0, 1, 2, 3
+_ERR_TEXT = {
+    _ERR_NAN: "a particle velocity or position became NaN/inf",
+    _ERR_COARSE: "a collision is resolved too coarsely by dt_C",
+    _ERR_OVERFLOW: "the event buffer overflowed",
+}
+
+
+class IntegrationError(RuntimeError):
+    """The particle integration cannot continue (NaN, contact too coarse, overflow)."""
+
+
+@dataclass(frozen=True)
+class EventBatch:
+    """Contact events of one fluid step, in time order.
+
+    Attributes
+    ----------
+    time : event time [T0] (start of the collision step in which it happened)
+    i, j : the pair (i < j); kind : 1 formation, 2 break
+    normal_velocity : δ̇ at formation [U0] (NaN for breaks)
+    event_id : id of the formation event (a break carries the id of its contact's formation)
+    """
+
+    time: np.ndarray
+    i: np.ndarray
+    j: np.ndarray
+    kind: np.ndarray
+    normal_velocity: np.ndarray
+    event_id: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+
+@dataclass
+class StepCounters:
+    """Work counters accumulated over the run (for the benchmark and the progress bar)."""
+
+    particle_steps: int = 0
+    free_particle_steps: int = 0
+    collision_particle_substeps: int = 0
+    collision_pair_substeps: int = 0
+    formations: int = 0
+    breaks: int = 0
+    wall_kernel: float = 0.0
+    wall_neighbors: float = 0.0
+
+
+@functools.cache
+def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, magnus: bool):
+    """Compile the fluid-step kernel for one combination of physics switches.
+
+    ``kind`` is a :data:`dnsdem.dem.contact.KINDS` code; the switches are closure constants, so
+    numba removes the disabled branches. Returns the compiled function (cached per process).
+    """
+    ghost = kind == C.KIND_GHOST
+
+    @numba.njit(nogil=True, fastmath=False, cache=True)
+    def kernel(  # pragma: no cover - compiled
+        x, v, w, field, h, kcode, ksup, pi, pj, contact, hist, pc, pf, mass, inertia, box,
+        dt_p, n_p, n_sub, t0, flag_gap, min_steps, next_id, ev_t, ev_i, ev_j, ev_k, ev_v, ev_id,
+        force_avg, counters,
+    ):  # fmt: skip
+        n = x.shape[0]
+        m = pi.shape[0]
+        dt_c = dt_p / n_sub
+        uo = np.zeros((n, 6))
+        ff = np.zeros((n, 3))
+        fm = np.zeros((n, 3))
+        xt = np.empty((n, 3))
+        vt = np.empty((n, 3))
+        wt = np.empty((n, 3))
+        flag = np.zeros(n, np.bool_)
+        active = np.zeros(m, np.bool_)
+        members = np.empty(n, np.int64)
+        cf = np.zeros((n, 3))
+        ct = np.zeros((n, 3))
+        dummy_f = np.zeros((n, 3))
+        nev = 0
+        err = 0
+        rp = pc[C.PRM_RADIUS]
+        inv_m = 1.0 / mass
+        inv_i = 1.0 / inertia
+        mij = pc[C.PRM_MIJ]
+        rr = pc[C.PRM_R]
+        eij = pc[C.PRM_EIJ]
+        cap = ev_t.shape[0]
+        for s in range(n_p):
+            t = t0 + s * dt_p
+            # --- free flight of every particle -------------------------------------------------
+            if fluid_on:
+                interpolate_serial(field, x, h, kcode, ksup, uo)
+            for q in range(n):
+                ff[q, 0] = 0.0
+                ff[q, 1] = 0.0
+                ff[q, 2] = 0.0
+                fm[q, 0] = 0.0
+                fm[q, 1] = 0.0
+                fm[q, 2] = 0.0
+                if fluid_on:
+                    particle_fluid_force(pf, saffman, magnus, v, w, uo, q, ff, fm)
+                for c in range(3):
+                    force_avg[q, c] += ff[q, c] / n_p
+                    vt[q, c] = v[q, c] + dt_p * ff[q, c] * inv_m
+                    wt[q, c] = w[q, c] + dt_p * fm[q, c] * inv_i
+                    xt[q, c] = x[q, c] + dt_p * vt[q, c]
+                flag[q] = False
+            # --- who meets whom within the step -------------------------------------------------
+            n_active = 0
+            for k in range(m):
+                i = pi[k]
+                j = pj[k]
+                if ghost:
+                    dx = minimum_image(xt[j, 0] - xt[i, 0], box)
+                    dy = minimum_image(xt[j, 1] - xt[i, 1], box)
+                    dz = minimum_image(xt[j, 2] - xt[i, 2], box)
+                    was = contact[k]
+                    ev = C.pair_interaction(
+                        kind, False, pc, i, j, dx, dy, dz, vt, wt, contact, hist, k, dt_p,
+                        t + dt_p, dummy_f, dummy_f,
+                    )  # fmt: skip
+                    if ev != 0:
+                        if nev >= cap:
+                            err = 3
+                            break
+                        ev_t[nev] = t + dt_p
+                        ev_i[nev] = i
+                        ev_j[nev] = j
+                        ev_k[nev] = ev
+                        if ev == 1:
+                            hist[k, H_EVENT] = next_id
+                            next_id += 1
+                            ev_v[nev] = hist[k, H_VCN]
+                        else:
+                            ev_v[nev] = math.nan
+                        ev_id[nev] = hist[k, H_EVENT]
+                        nev += 1
+                    if was != 0 or contact[k] != 0:
+                        active[k] = False
+                    continue
+                if contact[k] != 0:
+                    active[k] = True
+                else:
+                    dx0 = minimum_image(x[j, 0] - x[i, 0], box)
+                    dy0 = minimum_image(x[j, 1] - x[i, 1], box)
+                    dz0 = minimum_image(x[j, 2] - x[i, 2], box)
+                    dx1 = minimum_image(xt[j, 0] - xt[i, 0], box)
+                    dy1 = minimum_image(xt[j, 1] - xt[i, 1], box)
+                    dz1 = minimum_image(xt[j, 2] - xt[i, 2], box)
+                    g0 = math.sqrt(dx0 * dx0 + dy0 * dy0 + dz0 * dz0) - 2.0 * rp
+                    g1 = math.sqrt(dx1 * dx1 + dy1 * dy1 + dz1 * dz1) - 2.0 * rp
+                    active[k] = min(g0, g1) < flag_gap
+                if active[k]:
+                    flag[i] = True
+                    flag[j] = True
+                    n_active += 1
+            if err != 0:
+                break
+            # --- commit the free flights ---------------------------------------------------------
+            nf = 0
+            for q in range(n):
+                if flag[q]:
+                    members[nf] = q
+                    nf += 1
+                else:
+                    for c in range(3):
+                        x[q, c] = xt[q, c] % box
+                        v[q, c] = vt[q, c]
+                        w[q, c] = wt[q, c]
+            counters[0] += n
+            counters[1] += n - nf
+            # --- roll back the interacting groups and re-integrate with dt_C --------------------
+            if nf > 0 and not ghost:
+                for sub in range(n_sub):
+                    ts = t + sub * dt_c
+                    for a in range(nf):
+                        q = members[a]
+                        for c in range(3):
+                            cf[q, c] = 0.0
+                            ct[q, c] = 0.0
+                        if fluid_on:
+                            particle_fluid_force(pf, saffman, magnus, v, w, uo, q, cf, ct)
+                    for k in range(m):
+                        if not active[k]:
+                            continue
+                        i = pi[k]
+                        j = pj[k]
+                        dx = minimum_image(x[j, 0] - x[i, 0], box)
+                        dy = minimum_image(x[j, 1] - x[i, 1], box)
+                        dz = minimum_image(x[j, 2] - x[i, 2], box)
+                        ev = C.pair_interaction(
+                            kind, lub, pc, i, j, dx, dy, dz, v, w, contact, hist, k, dt_c, ts,
+                            cf, ct,
+                        )  # fmt: skip
+                        if ev != 0:
+                            if nev >= cap:
+                                err = 3
+                                break
+                            ev_t[nev] = ts
+                            ev_i[nev] = i
+                            ev_j[nev] = j
+                            ev_k[nev] = ev
+                            if ev == 1:
+                                hist[k, H_EVENT] = next_id
+                                next_id += 1
+                                vcn = hist[k, H_VCN]
+                                ev_v[nev] = vcn
+                                if vcn > 0.0:
+                                    tc = 2.87 * (mij * mij / (rr * eij * eij * vcn)) ** 0.2
+                                    if tc < min_steps * dt_c:
+                                        err = 2
+                            else:
+                                ev_v[nev] = math.nan
+                            ev_id[nev] = hist[k, H_EVENT]
+                            nev += 1
+                    if err == 3:
+                        break
+                    for a in range(nf):
+                        q = members[a]
+                        for c in range(3):
+                            v[q, c] += dt_c * cf[q, c] * inv_m
+                            w[q, c] += dt_c * ct[q, c] * inv_i
+                            x[q, c] += dt_c * v[q, c]
+                    counters[2] += nf
+                    counters[3] += n_active
+                for a in range(nf):
+                    q = members[a]
+                    for c in range(3):
+                        x[q, c] = x[q, c] % box
+            # --- sanity ---------------------------------------------------------------------
+            for a in range(nf):
+                q = members[a]
+                if not (math.isfinite(v[q, 0]) and math.isfinite(v[q, 1])):
+                    err = 1
+                if not (math.isfinite(v[q, 2]) and math.isfinite(x[q, 0] + x[q, 1] + x[q, 2])):
+                    err = 1
+            if err != 0:
+                break
+        if err == 0:
+            for q in range(n):
+                if not (math.isfinite(v[q, 0] + v[q, 1] + v[q, 2] + w[q, 0] + w[q, 1] + w[q, 2])):
+                    err = 1
+        return nev, err, next_id
+
+    return kernel
+
+
+class DEMIntegrator:
+    """The particle phase of dnsdem, advanced one fluid step at a time (module docstring).
+
+    Parameters
+    ----------
+    contact : ContactModel; fluid : FluidForceModel, or None for no fluid forces
+    box : L [L0]; dt_fluid : dt_F; dt_particle : dt_p; dt_collision : dt_C [T0]
+        (dt_F/dt_p and dt_p/dt_C must be integers)
+    kernel : interpolation kernel (``"roma3"``, ``"peskin4"``)
+    v_max : bound on particle speeds for the search radius [U0]; skin : extra radius [L0]
+    flag_gap : surface gap below which a pair is integrated with dt_C [L0]
+        (default h_cut of the lubrication sub-model)
+    min_contact_steps : minimum t_c(v_cn)/dt_C before :class:`IntegrationError`
+    event_capacity : events per fluid step
+    """
+
+    def __init__(
+        self,
+        contact: C.ContactModel,
+        fluid: FluidForceModel | None,
+        *,
+        box: float = 2.0 * math.pi,
+        dt_fluid: float = 0.005,
+        dt_particle: float = 2.5e-4,
+        dt_collision: float = 6.25e-6,
+        kernel: str = "roma3",
+        v_max: float = 1.5,
+        skin: float = 0.0,
+        flag_gap: float | None = None,
+        min_contact_steps: float = 20.0,
+        event_capacity: int = 200_000,
+    ) -> None:
+        if not isinstance(contact, C.ContactModel):
+            raise ValueError("contact must be a ContactModel")
+        if fluid is not None and not isinstance(fluid, FluidForceModel):
+            raise ValueError("fluid must be a FluidForceModel or None")
+        self.contact = contact
+        self.fluid = fluid
+        self.box = positive("box", box)
+        self.dt_fluid = positive("dt_fluid", dt_fluid)
+        self.dt_particle = positive("dt_particle", dt_particle)
+        self.dt_collision = positive("dt_collision", dt_collision)
+        self.n_particle = _ratio("dt_fluid/dt_particle", self.dt_fluid, self.dt_particle)
+        self.n_sub = _ratio("dt_particle/dt_collision", self.dt_particle, self.dt_collision)
+        self.kernel = choice("kernel", kernel, KERNELS)
+        self.v_max = positive("v_max", v_max)
+        self.skin = float(skin)
+        if self.skin < 0:
+            raise ValueError("skin must be >= 0")
+        h_cut = contact.lubrication.cutoff_ratio * contact.radius
+        self.flag_gap = h_cut if flag_gap is None else positive("flag_gap", flag_gap)
+        self.min_contact_steps = positive("min_contact_steps", min_contact_steps)
+        self.event_capacity = int(event_capacity)
+        self.search_radius = (
+            2.0 * contact.radius + self.flag_gap + 2.0 * self.v_max * self.dt_fluid + self.skin
+        )
+        self._pc = contact.pack()
+        self._pf = fluid.pack() if fluid is not None else np.zeros(6)
+        self._kernel = make_fluid_step_kernel(
+            contact.kind_code,
+            bool(contact.lubrication.enabled),
+            fluid is not None,
+            bool(fluid.saffman) if fluid is not None else False,
+            bool(fluid.magnus) if fluid is not None else False,
+        )
+        self.next_event_id = 0
+        self.counters = StepCounters()
+        self._check_bond_resolution()
+        self._ev = (
+            np.empty(self.event_capacity),
+            np.empty(self.event_capacity, np.int64),
+            np.empty(self.event_capacity, np.int64),
+            np.empty(self.event_capacity, np.int64),
+            np.empty(self.event_capacity),
+            np.empty(self.event_capacity),
+        )
+        self._cnt = np.zeros(4, np.int64)
+
+    def _check_bond_resolution(self) -> None:
+        c = self.contact
+        if c.kind in ("jkr", "hit-and-stick"):
+            # small-oscillation period of a bond at zero load, k = dP/dδ = 1.8F_C/(6^{1/3}δ_C)
+            k = 1.8 * c.pull_off_force / (6.0 ** (1.0 / 3.0) * c.critical_overlap)
+            period = 2.0 * math.pi * math.sqrt(c.reduced_mass / k)
+            if period < self.min_contact_steps * self.dt_collision:
+                raise ValueError(
+                    f"dt_collision = {self.dt_collision:g} resolves the bond oscillation "
+                    f"(period {period:.3g}) with fewer than {self.min_contact_steps:g} steps; "
+                    "lower dt_collision or use stiffness_scale < 1"
+                )
+
+    def pairs(self, particles: ParticleState, previous: PairTable | None = None) -> PairTable:
+        """The neighbour pairs of the current positions, with histories carried over."""
+        t0 = time.perf_counter()
+        i, j = pair_list(particles.position, self.box, self.search_radius)
+        self.counters.wall_neighbors += time.perf_counter() - t0
+        if previous is None:
+            return PairTable.empty(i, j, particles.n)
+        return previous.rebuild(i, j)
+
+    def fluid_step(
+        self,
+        particles: ParticleState,
+        pairs: PairTable,
+        field: np.ndarray | None,
+        t0: float,
+        force_avg: np.ndarray | None = None,
+    ) -> EventBatch:
+        """Advance ``particles`` (in place) from t0 by dt_F with the frozen ``field``.
+
+        Parameters
+        ----------
+        particles : state (modified); pairs : table from :meth:`pairs` (modified)
+        field : (6, N, N, N) fluid velocity and vorticity on the nodes, or None without fluid
+        t0 : time at the start [T0]
+        force_avg : optional (n, 3) array to which the fluid force on each particle averaged
+            over the step is added (for two-way coupling)
+
+        Returns
+        -------
+        EventBatch of the contact events. Raises :class:`IntegrationError` on failure.
+        """
+        n = particles.n
+        if self.fluid is not None:
+            if field is None or field.ndim != 4 or field.shape[0] != 6:
+                raise ValueError("field must have shape (6, N, N, N)")
+            fld = np.ascontiguousarray(field, dtype=np.float64)
+            code, sup = KERNELS[self.kernel]
+            h = self.box / fld.shape[1]
+        else:
+            fld = np.zeros((6, 1, 1, 1))
+            code, sup, h = 0, 3, 1.0
+        fa = np.zeros((n, 3)) if force_avg is None else force_avg
+        ev = self._ev
+        cnt = self._cnt
+        cnt[:] = 0
+        t_start = time.perf_counter()
+        nev, err, nxt = self._kernel(
+            particles.position, particles.velocity, particles.angular_velocity, fld, h, code,
+            sup, pairs.i, pairs.j, pairs.contact, pairs.hist, self._pc, self._pf,
+            self.contact.mass, self.contact.moment_of_inertia, self.box, self.dt_particle,
+            self.n_particle, self.n_sub, float(t0), self.flag_gap, self.min_contact_steps,
+            self.next_event_id, *ev, fa, cnt,
+        )  # fmt: skip
+        self.counters.wall_kernel += time.perf_counter() - t_start
+        self.next_event_id = int(nxt)
+        c = self.counters
+        c.particle_steps += int(cnt[0])
+        c.free_particle_steps += int(cnt[1])
+        c.collision_particle_substeps += int(cnt[2])
+        c.collision_pair_substeps += int(cnt[3])
+        if err != _ERR_OK:
+            raise IntegrationError(
+                f"{_ERR_TEXT[int(err)]} in the fluid step starting at t = {t0:g}"
+            )
+        batch = EventBatch(
+            ev[0][:nev].copy(),
+            ev[1][:nev].copy(),
+            ev[2][:nev].copy(),
+            ev[3][:nev].copy(),
+            ev[4][:nev].copy(),
+            ev[5][:nev].astype(np.int64),
+        )
+        c.formations += int(np.sum(batch.kind == 1))
+        c.breaks += int(np.sum(batch.kind == 2))
+        return batch
+
+
+def _ratio(name: str, a: float, b: float) -> int:
+    r = a / b
+    k = round(r)
+    if k < 1 or abs(r - k) > 1e-9 * r:
+        raise ValueError(f"{name} must be a positive integer, got {r:g}")
+    return int(k)

@@ -1,0 +1,157 @@
+"""Multiple-time-step integrator: head-on collisions through the roll-back path, an elastic
+gas conserving energy, Stokes relaxation in a frozen uniform flow, ghosts, error stops."""
+
+import math
+
+import numpy as np
+import pytest
+
+from dnsdem.dem import contact as C
+from dnsdem.dem import integrator as I
+from dnsdem.dem import state as S
+from dnsdem.dem.fluid_forces import FluidForceModel
+from smolagg import collision
+
+RP = 0.01
+
+
+def _model(alpha=0.2, gamma=1.0, kind="jkr", friction=0.3, lub=False):
+    return C.ContactModel(
+        kind=kind,
+        radius=RP,
+        density=80.0,
+        normal=C.NormalElastic(1e6, 0.3, gamma),
+        damping=C.NormalDamping(alpha),
+        sliding=C.Sliding(friction=friction),
+        lubrication=C.Lubrication(enabled=lub),
+    )
+
+
+def _run(integ, p, n_steps, field=None, t0=0.0):
+    pairs = integ.pairs(p)
+    events = []
+    for s in range(n_steps):
+        pairs = integ.pairs(p, pairs)
+        events.append(integ.fluid_step(p, pairs, field, t0 + s * integ.dt_fluid))
+    return pairs, events
+
+
+@pytest.mark.parametrize(("b", "alpha"), [(0.2, 0.2), (0.35, 0.3), (0.6, 0.0), (0.9, 0.1)])
+def test_head_on_through_rollback_matches_smolagg(b, alpha):
+    v = 0.2
+    b1 = _model(alpha, 1.0).collision_parameter(v)
+    m = _model(alpha, (b / b1) ** 1.2)
+    dt_c = m.contact_time(v) / 1000
+    dt_p = 40 * dt_c
+    integ = I.DEMIntegrator(m, None, box=1.0, dt_fluid=20 * dt_p, dt_particle=dt_p,
+                            dt_collision=dt_c)  # fmt: skip
+    # start beyond the flag gap: free flights first, then the contact forms in a rolled-back step,
+    # across the periodic boundary
+    x = np.array([[0.99, 0.5, 0.5], [0.99 + 2 * RP + 2e-4 + 1.5 * v * dt_p, 0.5, 0.5]])
+    x %= 1.0
+    p = S.ParticleState(x, np.array([[v / 2, 0, 0], [-v / 2, 0, 0]]), np.zeros((2, 3)))
+    pairs, events = _run(integ, p, 6)
+    ev = [e for e in events if len(e)]
+    formed = np.concatenate([e.kind for e in ev]) == 1
+    assert formed.sum() == 1
+    vcn = np.concatenate([e.normal_velocity for e in ev])[formed][0]
+    assert abs(vcn - v) < 1e-12
+    ref = collision.head_on(b, alpha)
+    assert bool(pairs.contact[0]) == bool(ref.stuck)
+    if not ref.stuck:
+        e = (p.velocity[1, 0] - p.velocity[0, 0]) / v
+        assert abs(e - float(ref.restitution)) < 0.01 * float(ref.restitution)
+    assert integ.counters.collision_particle_substeps > 0
+    assert integ.counters.free_particle_steps > 0
+
+
+def _gas(n, box, speed, seed):
+    x = S.random_positions(n, RP, box, seed)
+    rng = np.random.default_rng(seed)
+    v = rng.normal(0.0, speed, (n, 3))
+    return S.ParticleState(x, v, np.zeros((n, 3)))
+
+
+@pytest.mark.numba
+def test_elastic_frictionless_gas_conserves_energy_and_momentum():
+    m = _model(alpha=0.0, kind="elastic", friction=0.0)
+    integ = I.DEMIntegrator(m, None, box=0.4, v_max=2.0)
+    p = _gas(250, 0.4, 0.3, seed=1)
+    ke0 = 0.5 * np.sum(p.velocity**2)
+    mom0 = p.velocity.sum(axis=0)
+    _, events = _run(integ, p, 10)
+    n_coll = sum(int(np.sum(e.kind == 1)) for e in events)
+    assert n_coll >= 5  # collisions happened
+    assert abs(0.5 * np.sum(p.velocity**2) / ke0 - 1.0) < 1e-4
+    assert np.max(np.abs(p.velocity.sum(axis=0) - mom0)) < 1e-12
+    assert np.all((p.position >= 0) & (p.position < 0.4))
+
+
+@pytest.mark.numba
+def test_adhesive_gas_stays_finite_and_logs_pairs_in_order():
+    m = _model(alpha=0.2, gamma=2.0, lub=True)
+    integ = I.DEMIntegrator(m, None, box=0.4, v_max=2.0)
+    p = _gas(250, 0.4, 0.3, seed=2)
+    _pairs, events = _run(integ, p, 10)
+    ev_t = np.concatenate([e.time for e in events])
+    assert np.all(np.diff(np.concatenate([e.time[e.kind == 1] for e in events])) >= 0)
+    assert ev_t.size > 0
+    ids = np.concatenate([e.event_id for e in events])
+    kinds = np.concatenate([e.kind for e in events])
+    assert np.array_equal(ids[kinds == 1], np.arange(np.sum(kinds == 1)))
+    assert set(ids[kinds == 2]) <= set(ids[kinds == 1])
+    assert np.all(np.isfinite(p.velocity))
+
+
+def test_ghosts_log_overlaps_without_forces():
+    m = _model(kind="ghost", alpha=0.2)
+    integ = I.DEMIntegrator(m, None, box=1.0)
+    x = np.array([[0.3, 0.5, 0.5], [0.3 + 2 * RP + 1e-3, 0.5, 0.5]])
+    p = S.ParticleState(x, np.array([[0.1, 0, 0], [-0.1, 0, 0]]), np.zeros((2, 3)))
+    _, events = _run(integ, p, 45)  # 0.041/0.2 = 41 fluid steps to pass through
+    kinds = np.concatenate([e.kind for e in events])
+    assert list(kinds) == [1, 2]  # pass through each other: overlap begins, then ends
+    assert np.array_equal(p.velocity, [[0.1, 0, 0], [-0.1, 0, 0]])  # no force at all
+    assert integ.counters.collision_particle_substeps == 0
+
+
+@pytest.mark.numba
+def test_stokes_relaxation_in_frozen_uniform_flow():
+    fluid = FluidForceModel(volume_fraction=0.0, saffman=False, magnus=False)
+    integ = I.DEMIntegrator(_model(), fluid, box=2 * math.pi)
+    n = 8
+    field = np.zeros((6, n, n, n))
+    field[0] = 0.3
+    p = S.ParticleState.at_rest(np.array([[1.0, 2.0, 3.0]]))
+    tau = fluid.response_time(80.0)
+    steps = 40
+    _run(integ, p, steps, field)
+    t = steps * integ.dt_fluid
+    dt = integ.dt_particle
+    exact_discrete = 0.3 * (1 - (1 - dt / tau) ** (steps * integ.n_particle))
+    assert abs(p.velocity[0, 0] - exact_discrete) < 1e-12
+    assert abs(p.velocity[0, 0] - 0.3 * (1 - math.exp(-t / tau))) < 1e-4
+
+
+def test_error_stops():
+    m = _model(alpha=0.0, kind="elastic", friction=0.0)
+    integ = I.DEMIntegrator(m, None, box=1.0, dt_collision=2.5e-4 / 2, v_max=5.0)
+    x = np.array([[0.3, 0.5, 0.5], [0.3 + 2 * RP + 1e-4, 0.5, 0.5]])
+    p = S.ParticleState(x, np.array([[2.0, 0, 0], [-2.0, 0, 0]]), np.zeros((2, 3)))
+    with pytest.raises(I.IntegrationError, match="too coarsely"):
+        _run(integ, p, 1)
+    p = S.ParticleState(x, np.array([[np.nan, 0, 0], [0, 0, 0]]), np.zeros((2, 3)))
+    with pytest.raises(I.IntegrationError, match="NaN"):
+        _run(I.DEMIntegrator(m, None, box=1.0), p, 1)
+    with pytest.raises(ValueError, match="bond oscillation"):
+        I.DEMIntegrator(_model(gamma=1.0), None, box=1.0, dt_collision=2.5e-4)
+    with pytest.raises(ValueError, match="integer"):
+        I.DEMIntegrator(m, None, dt_particle=3e-4)
+
+
+def test_kernels_specialised_per_switch_set():
+    a = I.make_fluid_step_kernel(C.KIND_JKR, True, True, True, True)
+    b = I.make_fluid_step_kernel(C.KIND_JKR, False, True, True, True)
+    c = I.make_fluid_step_kernel(C.KIND_GHOST, False, True, False, False)
+    assert a is I.make_fluid_step_kernel(C.KIND_JKR, True, True, True, True)
+    assert a is not b and b is not c
