@@ -107,10 +107,38 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
 
     @numba.njit(nogil=True, fastmath=False, cache=True)
     def kernel(  # pragma: no cover - compiled
-        x, v, w, field, h, kcode, ksup, pi, pj, contact, hist, pc, pf, mass, inertia, box,
-        dt_p, n_p, n_sub, t0, flag_gap, min_steps, next_id, ev_t, ev_i, ev_j, ev_k, ev_v, ev_id,
-        force_avg, counters,
-    ):  # fmt: skip
+        x,
+        v,
+        w,
+        field,
+        h,
+        kcode,
+        ksup,
+        pi,
+        pj,
+        contact,
+        hist,
+        pc,
+        pf,
+        mass,
+        inertia,
+        box,
+        dt_p,
+        n_p,
+        n_sub,
+        t0,
+        flag_gap,
+        min_steps,
+        next_id,
+        ev_t,
+        ev_i,
+        ev_j,
+        ev_k,
+        ev_v,
+        ev_id,
+        force_avg,
+        counters,
+    ):
         n = x.shape[0]
         m = pi.shape[0]
         dt_c = dt_p / n_sub
@@ -166,9 +194,24 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
                     dz = minimum_image(xt[j, 2] - xt[i, 2], box)
                     was = contact[k]
                     ev = C.pair_interaction(
-                        kind, False, pc, i, j, dx, dy, dz, vt, wt, contact, hist, k, dt_p,
-                        t + dt_p, dummy_f, dummy_f,
-                    )  # fmt: skip
+                        kind,
+                        False,
+                        pc,
+                        i,
+                        j,
+                        dx,
+                        dy,
+                        dz,
+                        vt,
+                        wt,
+                        contact,
+                        hist,
+                        k,
+                        dt_p,
+                        t + dt_p,
+                        dummy_f,
+                        dummy_f,
+                    )
                     if ev != 0:
                         if nev >= cap:
                             err = 3
@@ -239,9 +282,24 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
                         dy = minimum_image(x[j, 1] - x[i, 1], box)
                         dz = minimum_image(x[j, 2] - x[i, 2], box)
                         ev = C.pair_interaction(
-                            kind, lub, pc, i, j, dx, dy, dz, v, w, contact, hist, k, dt_c, ts,
-                            cf, ct,
-                        )  # fmt: skip
+                            kind,
+                            lub,
+                            pc,
+                            i,
+                            j,
+                            dx,
+                            dy,
+                            dz,
+                            v,
+                            w,
+                            contact,
+                            hist,
+                            k,
+                            dt_c,
+                            ts,
+                            cf,
+                            ct,
+                        )
                         if ev != 0:
                             if nev >= cap:
                                 err = 3
@@ -433,12 +491,33 @@ class DEMIntegrator:
         cnt[:] = 0
         t_start = time.perf_counter()
         nev, err, nxt = self._kernel(
-            particles.position, particles.velocity, particles.angular_velocity, fld, h, code,
-            sup, pairs.i, pairs.j, pairs.contact, pairs.hist, self._pc, self._pf,
-            self.contact.mass, self.contact.moment_of_inertia, self.box, self.dt_particle,
-            self.n_particle, self.n_sub, float(t0), self.flag_gap, self.min_contact_steps,
-            self.next_event_id, *ev, fa, cnt,
-        )  # fmt: skip
+            particles.position,
+            particles.velocity,
+            particles.angular_velocity,
+            fld,
+            h,
+            code,
+            sup,
+            pairs.i,
+            pairs.j,
+            pairs.contact,
+            pairs.hist,
+            self._pc,
+            self._pf,
+            self.contact.mass,
+            self.contact.moment_of_inertia,
+            self.box,
+            self.dt_particle,
+            self.n_particle,
+            self.n_sub,
+            float(t0),
+            self.flag_gap,
+            self.min_contact_steps,
+            self.next_event_id,
+            *ev,
+            fa,
+            cnt,
+        )
         self.counters.wall_kernel += time.perf_counter() - t_start
         self.next_event_id = int(nxt)
         c = self.counters

@@ -1,0 +1,423 @@
+"""A DNS-DEM run: the fluid solver and the particles coupled step by step (seed Sec. II).
+
+Reads top to bottom as the run does: models from the scene; the fluid from the cached spin-up
+(:func:`dnsdem.spinup.stationary_field`); particles at random non-overlapping positions
+(seeded) with v = u(X) and Ω = ω(X)/2; then, per fluid step n,
+
+1. (u^n, ω^n) on the nodes from :meth:`FluidSolver.begin_step` (``dnsdem-models.md`` §2.3);
+2. the particles advance over dt_F in that frozen field (:class:`DEMIntegrator`), logging the
+   contact events;
+3. two-way coupling: f_P = −spread(⟨F^F⟩)/ρ_f of the step-averaged fluid force on the
+   particles, at their end-of-step positions, enters :meth:`FluidSolver.finish_step`;
+   one-way: f_P = 0. In ``fluid.mode = "frozen"`` the spun-up field is held (tests, studies).
+
+Agglomerate snapshots are taken every ``output_every``; a checkpoint (fluid + particles + logs,
+one HDF5 file written atomically) every ``checkpoint_seconds`` of wall time and at the end. A
+run restarted on the same output folder continues from the checkpoint; the continuation is
+bit-identical to an uninterrupted run (same threads, same FFTW wisdom). Outputs: parquet tables
+``collisions``, ``agglomerates``, ``size_distribution``, ``kernel``, ``pair_statistics``
+(non-adhesive kinds) and ``metadata.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from dnsdem import __version__
+from dnsdem.config import SceneConfig
+from dnsdem.dem import agglomerates as ag
+from dnsdem.dem.collisions import (
+    CollisionLog,
+    collision_kernel,
+    contact_pair_statistics,
+    saffman_turner_kernel,
+)
+from dnsdem.dem.contact import (
+    ContactModel,
+    Lubrication,
+    NormalDamping,
+    NormalElastic,
+    Rolling,
+    Sliding,
+)
+from dnsdem.dem.fluid_forces import FluidForceModel
+from dnsdem.dem.integrator import DEMIntegrator
+from dnsdem.dem.state import PairTable, ParticleState, random_positions
+from dnsdem.interpolation import interpolate, spread
+
+__all__ = ["RunResult", "Simulation", "build_models"]
+
+log = logging.getLogger(__name__)
+
+BOX = 2.0 * math.pi
+CHECKPOINT = "checkpoint.h5"
+
+
+def build_models(scene: SceneConfig) -> tuple[ContactModel, FluidForceModel]:
+    """The contact and fluid-force models of a scene (paper units)."""
+    s, ph, mt = scene.scene, scene.physics, scene.material
+    kind = ph.contact
+    gamma = s.surface_energy if kind in ("jkr", "hit-and-stick") else 0.0
+    phi = 4.0 * math.pi * s.n_particles * s.radius**3 / (3.0 * BOX**3)
+    contact = ContactModel(
+        kind=kind,
+        radius=s.radius,
+        density=s.density,
+        normal=NormalElastic(mt.youngs_modulus, mt.poisson_ratio, gamma),
+        damping=NormalDamping(mt.damping),
+        sliding=Sliding(friction=mt.friction),
+        rolling=Rolling(rolling_angle=mt.rolling_angle, damping=mt.rolling_damping),
+        lubrication=Lubrication(enabled=ph.lubrication, viscosity=1.0e-3),
+        stiffness_scale=ph.stiffness_scale,
+    )
+    fluid = FluidForceModel(
+        radius=s.radius,
+        viscosity=1.0e-3,
+        volume_fraction=phi,
+        log_base=mt.log_base,
+        saffman=ph.lift,
+        magnus=ph.lift,
+    )
+    return contact, fluid
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Summary of a run (or of the part done in this call).
+
+    Attributes
+    ----------
+    output_dir : folder of the tables; time : particle time reached [T0]; complete : t_end
+    reached; wall_time : seconds in this call; collisions : collisions so far; largest :
+    largest agglomerate at the end; summary : Γ/Γ0, ⟨v_cn⟩, sticking fraction, Ad_n
+    """
+
+    output_dir: Path
+    time: float
+    complete: bool
+    wall_time: float
+    collisions: int
+    largest: int
+    summary: dict
+
+
+class Simulation:
+    """One scene, run in ``output_dir`` (module docstring).
+
+    Parameters
+    ----------
+    scene : SceneConfig; output_dir : folder (created); cache_dir : spin-up cache folder
+    progress : show a tqdm bar on stderr
+    """
+
+    def __init__(
+        self,
+        scene: SceneConfig,
+        output_dir: str | os.PathLike,
+        *,
+        cache_dir: str | os.PathLike | None = None,
+        progress: bool = True,
+    ) -> None:
+        from dnsdem.navier_stokes import FluidConfig
+        from dnsdem.spinup import SpinupSettings
+
+        self.scene = scene
+        self.out = Path(output_dir)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.cache_dir = cache_dir
+        self.progress = progress
+        self.contact, self.fluid = build_models(scene)
+        num = scene.numerics
+        self.integrator = DEMIntegrator(
+            self.contact,
+            self.fluid,
+            box=BOX,
+            dt_fluid=num.dt_fluid,
+            dt_particle=num.dt_particle,
+            dt_collision=num.dt_collision,
+            kernel=num.kernel,
+            v_max=num.v_max,
+            flag_gap=num.flag_gap_ratio * scene.scene.radius,
+            min_contact_steps=num.min_contact_steps,
+        )
+        self.fluid_config = FluidConfig(N=scene.fluid.N, dt=num.dt_fluid)
+        self.spinup_settings = SpinupSettings(
+            steps=scene.fluid.spinup_steps, average_steps=scene.fluid.average_steps
+        )
+        self.n_steps = round(scene.scene.t_end / num.dt_fluid)
+        self.output_stride = max(1, round(scene.scene.output_every / num.dt_fluid))
+
+    # --- set-up -------------------------------------------------------------------------------
+    def _fluid_solver(self):
+        from dnsdem.spinup import stationary_field
+
+        f = self.scene.fluid
+        field = stationary_field(
+            self.fluid_config,
+            self.spinup_settings,
+            self.cache_dir,
+            compute=f.compute_spinup,
+            threads=f.threads,
+            progress=self.progress,
+        )
+        return field.solver(threads=f.threads)
+
+    def _initial_particles(self, field6: np.ndarray) -> ParticleState:
+        s = self.scene.scene
+        x = random_positions(s.n_particles, s.radius, BOX, s.seed)
+        uo = interpolate(field6, x, box=BOX, kernel=self.scene.numerics.kernel)
+        return ParticleState(x, uo[:, :3].copy(), 0.5 * uo[:, 3:].copy())
+
+    # --- checkpoints --------------------------------------------------------------------------
+    def _save(self, solver, step, particles, pairs, log_, snaps, pstats, frozen_field) -> None:
+        from dnsdem.io import save_checkpoint
+
+        form = np.array(log_._form, dtype=float).reshape(-1, 8)
+        brk = np.array(log_._break, dtype=float).reshape(-1, 2)
+        arrays = {
+            "x": particles.position,
+            "v": particles.velocity,
+            "w": particles.angular_velocity,
+            "pi": pairs.i,
+            "pj": pairs.j,
+            "contact": pairs.contact,
+            "hist": pairs.hist,
+            "form": form,
+            "break": brk,
+            "snapshots": np.array(snaps, dtype=float).reshape(-1, 3),
+            "pair_stats": np.array(pstats, dtype=float).reshape(-1, 4),
+        }
+        if frozen_field is not None:
+            arrays["frozen_field"] = frozen_field
+        attrs = {
+            "dem_step": int(step),
+            "next_event_id": int(self.integrator.next_event_id),
+            "scene": self.scene.as_dict(),
+            "counters": vars(self.integrator.counters),
+        }
+        save_checkpoint(self.out / CHECKPOINT, solver, arrays=arrays, attrs=attrs)
+
+    def _load(self, solver):
+        from dnsdem.io import load_checkpoint, restore_solver
+
+        ck = load_checkpoint(self.out / CHECKPOINT)
+        if ck.attrs.get("scene") != json.loads(json.dumps(self.scene.as_dict())):
+            raise ValueError(f"the checkpoint in {self.out} belongs to a different scene")
+        restore_solver(solver, ck)
+        a = ck.arrays
+        particles = ParticleState(a["x"], a["v"], a["w"])
+        pairs = PairTable(a["pi"], a["pj"], a["contact"].astype(np.int8), a["hist"], particles.n)
+        log_ = CollisionLog(particles.n, self.scene.numerics.stick_time)
+        for row in a["form"]:
+            log_._form.append(
+                (
+                    int(row[0]),
+                    row[1],
+                    int(row[2]),
+                    int(row[3]),
+                    row[4],
+                    int(row[5]),
+                    int(row[6]),
+                    bool(row[7]),
+                )
+            )
+        for row in a["break"]:
+            log_._break.append((int(row[0]), row[1]))
+        self.integrator.next_event_id = int(ck.attrs["next_event_id"])
+        for k, v in ck.attrs["counters"].items():
+            setattr(self.integrator.counters, k, v)
+        snaps = [tuple(r) for r in a["snapshots"]]
+        pstats = [tuple(r) for r in a["pair_stats"]]
+        return (
+            int(ck.attrs["dem_step"]),
+            particles,
+            pairs,
+            log_,
+            snaps,
+            pstats,
+            a.get("frozen_field"),
+        )
+
+    # --- main loop ----------------------------------------------------------------------------
+    def run(self, *, stop_after_steps: int | None = None) -> RunResult:
+        """Run (or resume) to t_end; ``stop_after_steps`` ends this call early (checkpointed)."""
+        t_wall = time.perf_counter()
+        sc = self.scene
+        dt = sc.numerics.dt_fluid
+        solver = self._fluid_solver()
+        frozen = sc.fluid.mode == "frozen"
+        two_way = sc.physics.coupling == "two-way" and not frozen
+        resume = (self.out / CHECKPOINT).exists()
+        if resume:
+            step, particles, pairs, log_, snaps, pstats, frozen_field = self._load(solver)
+            log.info("resuming %s at t = %g", self.out, step * dt)
+        else:
+            step = 0
+            frozen_field = solver.begin_step().copy() if frozen else None
+            field0 = frozen_field if frozen else solver.begin_step()
+            particles = self._initial_particles(field0)
+            pairs = self.integrator.pairs(particles)
+            log_ = CollisionLog(particles.n, sc.numerics.stick_time)
+            snaps, pstats = [], []
+            self._snapshot(0.0, particles, pairs, snaps, pstats)
+        eps0 = 2.0 * solver.config.nu * solver.energies[2]
+        gamma0 = saffman_turner_kernel(eps0, solver.config.nu, sc.scene.radius)
+        end = (
+            self.n_steps
+            if stop_after_steps is None
+            else min(self.n_steps, step + int(stop_after_steps))
+        )
+        bar = self._bar(step)
+        last_ck = time.perf_counter()
+        n_grid = solver.config.N
+        force_avg = np.zeros((particles.n, 3))
+        largest = int(max((r[1] for r in snaps if r[0] == snaps[-1][0]), default=1))
+        while step < end:
+            field = frozen_field if frozen else solver.begin_step()
+            pairs = self.integrator.pairs(particles, pairs)
+            bi, bj = self._bonds(pairs)
+            force_avg[:] = 0.0
+            batch = self.integrator.fluid_step(particles, pairs, field, step * dt, force_avg)
+            log_.add(batch, bi, bj)
+            if not frozen:
+                f_p = None
+                if two_way:
+                    f_p = spread(
+                        force_avg, particles.position, n_grid, box=BOX, kernel=sc.numerics.kernel
+                    )
+                    f_p *= -1.0 / self.fluid.fluid_density
+                solver.finish_step(f_p)
+            step += 1
+            if step % self.output_stride == 0 or step == self.n_steps:
+                largest = self._snapshot(step * dt, particles, pairs, snaps, pstats)
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(
+                    t=f"{step * dt:.3f}", collisions=len(log_), largest=largest, refresh=False
+                )
+            if time.perf_counter() - last_ck > sc.scene.checkpoint_seconds:
+                self._save(solver, step, particles, pairs, log_, snaps, pstats, frozen_field)
+                last_ck = time.perf_counter()
+        if bar is not None:
+            bar.close()
+        self._save(solver, step, particles, pairs, log_, snaps, pstats, frozen_field)
+        wall = time.perf_counter() - t_wall
+        t_now = step * dt
+        summary = log_.summary(
+            0.0,
+            max(t_now, dt),
+            BOX**3,
+            gamma0,
+            t_now=t_now,
+            surface_energy=sc.scene.surface_energy
+            if sc.physics.contact in ("jkr", "hit-and-stick")
+            else None,
+            density=sc.scene.density,
+            radius=sc.scene.radius,
+        )
+        if sc.physics.contact == "ghost":  # overlaps, not contacts: no sticking outcome
+            summary["sticking_fraction"] = math.nan
+        self._write_tables(log_, snaps, pstats, t_now, gamma0, eps0, wall, summary)
+        return RunResult(self.out, t_now, step >= self.n_steps, wall, len(log_), largest, summary)
+
+    def _bar(self, step: int):
+        if not self.progress:
+            return None
+        from tqdm import tqdm
+
+        return tqdm(total=self.n_steps, initial=step, unit="step", desc=self.scene.scene.name)
+
+    def _bonds(self, pairs: PairTable) -> tuple[np.ndarray, np.ndarray]:
+        # the contact graph; ghosts overlap but never bond
+        if self.scene.physics.contact == "ghost":
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return pairs.in_contact()
+
+    def _snapshot(self, t, particles, pairs, snaps, pstats) -> int:
+        bi, bj = self._bonds(pairs)
+        s = ag.snapshot(t, particles.position, bi, bj, BOX, self.scene.scene.radius)
+        for a, rg in zip(s.sizes.tolist(), s.gyration_radius.tolist(), strict=True):
+            snaps.append((t, a, rg))
+        if self.scene.physics.contact in ("ghost", "elastic"):
+            st = contact_pair_statistics(
+                particles.position,
+                particles.velocity,
+                pairs.i,
+                pairs.j,
+                BOX,
+                self.scene.scene.radius,
+            )
+            pstats.append((t, st.radial_distribution, st.mean_radial_speed, st.n_pairs))
+        return s.largest
+
+    def _write_tables(self, log_, snaps, pstats, t_now, gamma0, eps0, wall, summary) -> None:
+        out = self.out
+        n = self.scene.scene.n_particles
+        log_.table(t_now).to_parquet(out / "collisions.parquet", index=False)
+        sn = pd.DataFrame(snaps, columns=["time", "size", "gyration_radius"])
+        sn["size"] = sn["size"].astype("int64")
+        sn.to_parquet(out / "agglomerates.parquet", index=False)
+        dist = sn.groupby(["time", "size"]).size().rename("count").reset_index()
+        dist["n_over_n0"] = dist["count"] / n
+        dist["P"] = dist["size"] * dist["n_over_n0"]
+        dist.to_parquet(out / "size_distribution.parquet", index=False)
+        df = log_.table(t_now)
+        df = df[~df["intra"]]
+        width = self.scene.scene.output_every
+        edges = np.arange(0.0, t_now + 0.5 * width, width)
+        if edges.size < 2:
+            edges = np.array([0.0, max(t_now, self.scene.numerics.dt_fluid)])
+        tc, gam = collision_kernel(df["time"].to_numpy(), n, BOX**3, edges)
+        pd.DataFrame({"time": tc, "gamma": gam, "gamma_over_gamma0": gam / gamma0}).to_parquet(
+            out / "kernel.parquet", index=False
+        )
+        if pstats:
+            pd.DataFrame(
+                pstats, columns=["time", "g_contact", "mean_abs_wr", "n_pairs"]
+            ).to_parquet(out / "pair_statistics.parquet", index=False)
+        fits = {}
+        for t in sorted(set(sn["time"])):
+            sel = sn[sn["time"] == t]
+            snap = ag.AgglomerateSnapshot(
+                t,
+                n,
+                BOX**3,
+                self.scene.scene.radius,
+                sel["size"].to_numpy(),
+                sel["gyration_radius"].to_numpy(),
+            )
+            fit = snap.fractal_fit()
+            if fit is not None:
+                fits[f"{t:g}"] = {
+                    "chi": fit.chi,
+                    "D_f": fit.fractal_dimension,
+                    "n_samples": fit.n_samples,
+                }
+        c = self.integrator.counters
+        meta = {
+            "code_version": __version__,
+            "scene": self.scene.as_dict(),
+            "seed": self.scene.scene.seed,
+            "fluid_config": self.fluid_config.as_dict(),
+            "time": t_now,
+            "wall_time_last_call": wall,
+            "epsilon_at_start": eps0,
+            "gamma0": gamma0,
+            "summary": summary,
+            "fractal_fits": fits,
+            "kappa": "not computed here (smolagg.distribution not available)",
+            "counters": vars(c),
+            "models": {"contact": repr(self.contact), "fluid": repr(self.fluid)},
+        }
+        tmp = out / ".metadata.json.tmp"
+        tmp.write_text(json.dumps(meta, indent=2, default=str))
+        os.replace(tmp, out / "metadata.json")

@@ -1,0 +1,86 @@
+"""A coupled DNS-DEM run at 16³: outputs, a bit-identical resume, frozen mode, the CLI."""
+
+import json
+
+import h5py
+import numpy as np
+import pandas as pd
+import pytest
+
+from dnsdem import config
+from dnsdem.dem import __main__ as cli
+from dnsdem.dem.simulation import CHECKPOINT, Simulation, build_models
+
+
+def _scene(**physics):
+    # 3000 particles of r_p = 0.1 in (2π)³ at 16³: a few collisions within t = 0.2
+    return config.parse_scene({
+        "scene": {"name": "tiny", "n_particles": 3000, "radius": 0.1, "t_end": 0.2,
+                  "output_every": 0.1},
+        "fluid": {"N": 16, "spinup_steps": 20, "threads": 1},
+        "physics": physics,
+    })  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("spinup")
+
+
+def _arrays(path):
+    with h5py.File(path / CHECKPOINT) as h:
+        out = {k: h[k][...] for k in ("uh", "nprev")}
+        out.update({k: v[...] for k, v in h["arrays"].items()})
+    return out
+
+
+def test_two_way_run_outputs_and_bit_identical_resume(tmp_path, cache):
+    sc = _scene()
+    full = Simulation(sc, tmp_path / "a", cache_dir=cache, progress=False).run()
+    assert full.complete and abs(full.time - 0.2) < 1e-12
+    assert full.collisions >= 1  # contacts exercised the roll-back path
+    part = Simulation(sc, tmp_path / "b", cache_dir=cache, progress=False).run(stop_after_steps=17)
+    assert not part.complete
+    rest = Simulation(sc, tmp_path / "b", cache_dir=cache, progress=False).run()
+    assert rest.complete
+    a, b = _arrays(tmp_path / "a"), _arrays(tmp_path / "b")
+    assert set(a) == set(b)
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k
+    col = pd.read_parquet(tmp_path / "a" / "collisions.parquet")
+    assert len(col) == full.collisions and {"v_cn", "size_i", "stuck"} <= set(col.columns)
+    dist = pd.read_parquet(tmp_path / "a" / "size_distribution.parquet")
+    for _, g in dist.groupby("time"):
+        assert abs(g["P"].sum() - 1.0) < 1e-12
+    meta = json.loads((tmp_path / "a" / "metadata.json").read_text())
+    assert meta["scene"]["scene"]["name"] == "tiny" and meta["gamma0"] > 0
+    with pytest.raises(ValueError, match="different scene"):
+        Simulation(_scene(lift=False), tmp_path / "a", cache_dir=cache, progress=False).run()
+
+
+def test_frozen_ghost_run_measures_pair_statistics(tmp_path, cache):
+    sc = config.parse_scene({**_scene().as_dict(), "physics": {"contact": "ghost"},
+                             "fluid": {"N": 16, "spinup_steps": 20, "threads": 1,
+                                       "mode": "frozen"}})  # fmt: skip
+    r = Simulation(sc, tmp_path / "g", cache_dir=cache, progress=False).run()
+    ps = pd.read_parquet(tmp_path / "g" / "pair_statistics.parquet")
+    assert len(ps) == 3 and np.all(ps["g_contact"] >= 0)
+    assert r.largest == 1  # ghosts never bond
+    contact, fluid = build_models(sc)
+    assert contact.kind == "ghost" and fluid.saffman
+
+
+def test_cli(tmp_path, cache, capsys):
+    p = tmp_path / "s.toml"
+    p.write_text(_scene().to_toml().replace("t_end = 0.2", "t_end = 0.01"))
+    code = cli.main(["run", str(p), "--output", str(tmp_path / "o"), "--cache", str(cache),
+                     "--no-progress"])  # fmt: skip
+    assert code == 0
+    assert json.loads(capsys.readouterr().out)["complete"] is True
+    p.write_text("[scene]\nwhat = 1\n")
+    assert cli.main(["run", str(p)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown key" in err[0]
+    assert cli.main(["preset", "paper-St5.8-Ad64", "--out", str(tmp_path / "p.toml")]) == 0
+    assert config.load_scene(tmp_path / "p.toml") == config.preset("paper-St5.8-Ad64")
+    assert cli.main(["presets"]) == 0 and "lean32-St23-Ad256" in capsys.readouterr().out
