@@ -33,6 +33,7 @@ from smolagg._checks import choice, positive
 __all__ = [
     "KERNELS",
     "interpolate",
+    "interpolate_ordered",
     "interpolate_reference",
     "interpolate_serial",
     "kernel_weights",
@@ -119,6 +120,20 @@ def interpolate_serial(field, pos, h, code, support, out) -> None:
     wz = np.empty(4)
     for p in range(pos.shape[0]):
         _interpolate_one(field, pos, p, h, code, support, out, ix, iy, iz, wx, wy, wz)
+
+
+@numba.extending.register_jitable
+def interpolate_ordered(field, pos, order, h, code, support, out) -> None:
+    """As :func:`interpolate_serial`, visiting the particles in ``order`` (e.g. sorted by grid
+    cell, so that consecutive particles read nearby memory)."""
+    ix = np.empty(4, np.int64)
+    iy = np.empty(4, np.int64)
+    iz = np.empty(4, np.int64)
+    wx = np.empty(4)
+    wy = np.empty(4)
+    wz = np.empty(4)
+    for k in range(order.shape[0]):
+        _interpolate_one(field, pos, order[k], h, code, support, out, ix, iy, iz, wx, wy, wz)
 
 
 @numba.njit(parallel=True, **_JIT)

@@ -74,6 +74,7 @@ def particle_fluid_force(p, saffman, magnus, v, w, uo, q, force, torque):
     p : packed coefficients (:meth:`FluidForceModel.pack`); saffman, magnus : switches;
     v, w : (n, 3) particle velocity [U0] and angular velocity [U0/L0];
     uo : (n, 6) fluid velocity and vorticity at the particle; force, torque : (n, 3).
+    Returns the crowding factor f used.
     """
     rp = p[P_RADIUS]
     d = 2.0 * rp
@@ -112,6 +113,7 @@ def particle_fluid_force(p, saffman, magnus, v, w, uo, q, force, torque):
     force[q, 0] += fx
     force[q, 1] += fy
     force[q, 2] += fz
+    return f
 
 
 @dataclass(frozen=True)

@@ -5,13 +5,15 @@ with the fluid velocity and vorticity frozen on the grid (§2.3):
 
 1. the neighbour list (pairs closer than r_s) is rebuilt and the contact histories carried over;
 2. each of the dt_F/dt_p particle steps integrates every particle with the fluid force only
-   (u, ω interpolated at the step start with the regularised δ kernel; symplectic Euler:
-   v, Ω from the forces at the start, then X);
+   (u, ω interpolated at the step start with the regularised δ kernel, visiting particles in
+   grid-cell order; symplectic Euler: v, Ω from the forces at the start, then X);
 3. particles that meet a neighbour within the step — a listed pair with surface gap below
    ``flag_gap`` (default h_cut = 0.01 r_p, the lubrication zone) at the start or the end of the
    trial step, or an active contact — are rolled back to the start of the step, together with
    their interacting group, and re-integrated over the same interval with dt_C (dt_p/dt_C
-   sub-steps) with contact, lubrication and fluid forces (u, ω held at their step-start values);
+   sub-steps) with contact, lubrication and fluid forces — the fluid force linearised about
+   the step start (the drag −3πμd_p f(v − u) and rotational drag follow the sub-step v, Ω; u, ω,
+   f and the lift forces are held at their step-start values; τ_p ≥ 0.2 ≫ dt_p);
 4. the fluid force on the particles is averaged over the particle steps, for spreading (f_P).
 
 The compiled kernel is specialised on the scene's physics switches (contact kind, lubrication,
@@ -36,7 +38,7 @@ from dnsdem.dem import contact as C
 from dnsdem.dem.fluid_forces import FluidForceModel, particle_fluid_force
 from dnsdem.dem.neighbors import minimum_image, pair_list
 from dnsdem.dem.state import H_EVENT, H_VCN, PairTable, ParticleState
-from dnsdem.interpolation import KERNELS, interpolate_serial
+from dnsdem.interpolation import KERNELS, interpolate_ordered
 from smolagg._checks import choice, positive
 
 __all__ = [
@@ -123,6 +125,8 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
         mass,
         inertia,
         box,
+        order,
+        interp_every,
         dt_p,
         n_p,
         n_sub,
@@ -154,6 +158,11 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
         cf = np.zeros((n, 3))
         ct = np.zeros((n, 3))
         dummy_f = np.zeros((n, 3))
+        act = np.empty(m, np.int64)
+        v0 = np.empty((n, 3))
+        w0 = np.empty((n, 3))
+        cdrag = np.zeros(n)
+        crot = math.pi * pf[1] * 8.0 * pf[0] ** 3  # πμd³ of the rotational drag
         nev = 0
         err = 0
         rp = pc[C.PRM_RADIUS]
@@ -166,8 +175,8 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
         for s in range(n_p):
             t = t0 + s * dt_p
             # --- free flight of every particle -------------------------------------------------
-            if fluid_on:
-                interpolate_serial(field, x, h, kcode, ksup, uo)
+            if fluid_on and s % interp_every == 0:
+                interpolate_ordered(field, x, order, h, kcode, ksup, uo)
             for q in range(n):
                 ff[q, 0] = 0.0
                 ff[q, 1] = 0.0
@@ -176,7 +185,8 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
                 fm[q, 1] = 0.0
                 fm[q, 2] = 0.0
                 if fluid_on:
-                    particle_fluid_force(pf, saffman, magnus, v, w, uo, q, ff, fm)
+                    fcrowd = particle_fluid_force(pf, saffman, magnus, v, w, uo, q, ff, fm)
+                    cdrag[q] = 6.0 * math.pi * pf[1] * pf[0] * fcrowd  # 3πμd f
                 for c in range(3):
                     force_avg[q, c] += ff[q, c] / n_p
                     vt[q, c] = v[q, c] + dt_p * ff[q, c] * inv_m
@@ -246,6 +256,7 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
                 if active[k]:
                     flag[i] = True
                     flag[j] = True
+                    act[n_active] = k
                     n_active += 1
             if err != 0:
                 break
@@ -255,6 +266,9 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
                 if flag[q]:
                     members[nf] = q
                     nf += 1
+                    for c in range(3):
+                        v0[q, c] = v[q, c]
+                        w0[q, c] = w[q, c]
                 else:
                     for c in range(3):
                         x[q, c] = xt[q, c] % box
@@ -268,14 +282,13 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
                     ts = t + sub * dt_c
                     for a in range(nf):
                         q = members[a]
+                        # fluid force linearised about the step start: the drag follows the
+                        # sub-step velocity, lift and u, ω are held (τ_p ≫ dt_p)
                         for c in range(3):
-                            cf[q, c] = 0.0
-                            ct[q, c] = 0.0
-                        if fluid_on:
-                            particle_fluid_force(pf, saffman, magnus, v, w, uo, q, cf, ct)
-                    for k in range(m):
-                        if not active[k]:
-                            continue
+                            cf[q, c] = ff[q, c] - cdrag[q] * (v[q, c] - v0[q, c])
+                            ct[q, c] = fm[q, c] - crot * (w[q, c] - w0[q, c])
+                    for ka in range(n_active):
+                        k = act[ka]
                         i = pi[k]
                         j = pj[k]
                         dx = minimum_image(x[j, 0] - x[i, 0], box)
@@ -367,6 +380,9 @@ class DEMIntegrator:
         (default h_cut of the lubrication sub-model)
     min_contact_steps : minimum t_c(v_cn)/dt_C before :class:`IntegrationError`
     event_capacity : events per fluid step
+    interpolate_every : interpolate u, ω every this many particle steps (default 1, every
+        step; larger values trade accuracy for speed: the particle moves ~v dt_p ≈ 1e-3 Δx per
+        step)
     """
 
     def __init__(
@@ -384,6 +400,7 @@ class DEMIntegrator:
         flag_gap: float | None = None,
         min_contact_steps: float = 20.0,
         event_capacity: int = 200_000,
+        interpolate_every: int = 1,
     ) -> None:
         if not isinstance(contact, C.ContactModel):
             raise ValueError("contact must be a ContactModel")
@@ -406,6 +423,11 @@ class DEMIntegrator:
         self.flag_gap = h_cut if flag_gap is None else positive("flag_gap", flag_gap)
         self.min_contact_steps = positive("min_contact_steps", min_contact_steps)
         self.event_capacity = int(event_capacity)
+        if int(interpolate_every) != interpolate_every or interpolate_every < 1:
+            raise ValueError(f"interpolate_every must be an integer >= 1, got {interpolate_every}")
+        if self.n_particle % int(interpolate_every):
+            raise ValueError("interpolate_every must divide dt_fluid/dt_particle")
+        self.interpolate_every = int(interpolate_every)
         self.search_radius = (
             2.0 * contact.radius + self.flag_gap + 2.0 * self.v_max * self.dt_fluid + self.skin
         )
@@ -486,6 +508,10 @@ class DEMIntegrator:
             fld = np.zeros((6, 1, 1, 1))
             code, sup, h = 0, 3, 1.0
         fa = np.zeros((n, 3)) if force_avg is None else force_avg
+        # visit the particles in grid-cell order in the interpolation (memory locality)
+        ng = fld.shape[1]
+        cell = np.floor(particles.position / h).astype(np.int64) % ng
+        order = np.argsort((cell[:, 0] * ng + cell[:, 1]) * ng + cell[:, 2], kind="stable")
         ev = self._ev
         cnt = self._cnt
         cnt[:] = 0
@@ -507,6 +533,8 @@ class DEMIntegrator:
             self.contact.mass,
             self.contact.moment_of_inertia,
             self.box,
+            order,
+            self.interpolate_every,
             self.dt_particle,
             self.n_particle,
             self.n_sub,

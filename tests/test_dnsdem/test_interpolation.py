@@ -83,3 +83,13 @@ def test_spread_accumulates_into_out_and_validates(rng):
         ip.interpolate(out, np.zeros((3, 2)))
     with pytest.raises(ValueError, match="positions must be finite"):
         ip.interpolate(out, np.full((1, 3), np.nan))
+
+
+def test_ordered_serial_loop_matches_interpolate(rng):
+    n = 8
+    pos = rng.uniform(0.0, BOX, (30, 3))
+    u = rng.standard_normal((6, n, n, n))
+    out = np.zeros((30, 6))
+    order = rng.permutation(30)
+    ip.interpolate_ordered(u, pos, order, BOX / n, 0, 3, out)
+    assert np.array_equal(out, ip.interpolate(u, pos))

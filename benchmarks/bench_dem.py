@@ -1,0 +1,132 @@
+"""DEM costs and the projected wall time of the paper scene (issue 6 §5).
+
+Prints, in one run:
+
+* free flight: cost per particle per particle step (interpolation of u, ω with the Roma kernel
+  from a 128³ field + fluid forces + update + the neighbour check), 40 000 particles;
+* contacts: cost per contact per collision step (JKR with sliding, twisting, rolling and
+  lubrication), and per particle per collision step, on 2 000 bonded doublets;
+* the neighbour list (per fluid step) and the spreading of f_P (per fluid step);
+* one fluid step of the 128³ DNS (random solenoidal field; pyfftw, 2 threads);
+* the projected wall time of the paper scene (128³, 40 000 particles, t = 20, St_k = 5.8,
+  Ad = 64), with the number of bonded pairs in dt_C integration taken from a constant-kernel
+  Smoluchowski estimate (stated in the table).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from dnsdem.config import preset
+from dnsdem.dem import state as S
+from dnsdem.dem.integrator import DEMIntegrator
+from dnsdem.dem.simulation import build_models
+from dnsdem.interpolation import spread
+from smolagg import jkr
+
+BOX = 2.0 * math.pi
+
+
+def _free_flight(contact, fluid, field, n):
+    integ = DEMIntegrator(contact, fluid, box=BOX)
+    x = S.random_positions(n, contact.radius, BOX, seed=5, gap=0.05)  # no pair near contact
+    p = S.ParticleState(x, np.zeros((n, 3)), np.zeros((n, 3)))
+    pairs = integ.pairs(p)
+    integ.fluid_step(p, pairs, field, 0.0)  # compile / warm
+    t_nb = time.perf_counter()
+    pairs = integ.pairs(p, pairs)
+    t_nb = time.perf_counter() - t_nb
+    k0 = integ.counters.wall_kernel
+    s0 = integ.counters.particle_steps
+    force = np.zeros((n, 3))
+    integ.fluid_step(p, pairs, field, 0.005, force)
+    per = (integ.counters.wall_kernel - k0) / (integ.counters.particle_steps - s0)
+    t_sp = time.perf_counter()
+    spread(force, p.position, field.shape[1])
+    t_sp = time.perf_counter() - t_sp
+    return per, t_nb, t_sp
+
+
+def _contacts(contact, fluid, field, n_pairs):
+    integ = DEMIntegrator(contact, fluid, box=BOX)
+    centres = S.random_positions(n_pairs, 3 * contact.radius, BOX, seed=6)
+    d_eq = 2 * contact.radius - jkr.OVERLAP_RATIO_EQUILIBRIUM * contact.critical_overlap
+    rng = np.random.default_rng(7)
+    u = rng.normal(size=(n_pairs, 3))
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    x = np.vstack([centres - 0.5 * d_eq * u, centres + 0.5 * d_eq * u]) % BOX
+    v = rng.normal(0.0, 0.01, x.shape)
+    p = S.ParticleState(x, v, np.zeros_like(x))
+    pairs = integ.pairs(p)
+    integ.fluid_step(p, pairs, field, 0.0)  # forms the bonds, compiles
+    c = integ.counters
+    k0, ps0, pp0 = c.wall_kernel, c.collision_pair_substeps, c.collision_particle_substeps
+    pairs = integ.pairs(p, pairs)
+    integ.fluid_step(p, pairs, field, 0.005)
+    wall = c.wall_kernel - k0
+    n_bonds = int(pairs.contact.sum())
+    return (
+        wall / (c.collision_pair_substeps - pp0 * 0 - ps0),
+        wall / (c.collision_particle_substeps - pp0),
+        n_bonds,
+    )
+
+
+def _fluid_step(n_grid, threads):
+    from dnsdem.navier_stokes import FluidConfig
+    from dnsdem.timestepping import FluidSolver
+
+    solver = FluidSolver(FluidConfig(N=n_grid), threads=threads, planner_effort="FFTW_ESTIMATE")
+    solver.initialize_random()
+    solver.step()
+    t0 = time.perf_counter()
+    for _ in range(3):
+        solver.begin_step()
+        solver.finish_step(None)
+    return (time.perf_counter() - t0) / 3, solver
+
+
+def main() -> None:
+    scene = preset("paper-St5.8-Ad64")
+    contact, fluid = build_models(scene)
+    t_fluid, solver = _fluid_step(128, 2)
+    field = solver.begin_step().copy()
+    n = scene.scene.n_particles
+    c_free, t_nb, t_sp = _free_flight(contact, fluid, field, n)
+    c_pair, c_part, n_bonds = _contacts(contact, fluid, field, 2000)
+    dt_f, dt_p, dt_c = 0.005, 2.5e-4, 6.25e-6
+    t_end = 20.0
+    n_f = t_end / dt_f
+    # Bonded pairs: constant-kernel Smoluchowski with Γ = 5Γ0 (the paper's Fig. 2a at Ad = 64
+    # falls from 11 towards ~4), Θ = 1: N_agg = N/(1 + t/τ), τ = 2/(n0 Γ); bonds = N − N_agg.
+    n0 = n / BOX**3
+    tau = 2.0 / (n0 * 5.0 * 3.36e-5)
+    ts = np.linspace(0.0, t_end, 201)
+    bonds = n - n / (1.0 + ts / tau)
+    mean_bonds = float(np.trapezoid(bonds, ts) / t_end)
+    t_free = n * (t_end / dt_p) * c_free
+    t_cont = mean_bonds * (t_end / dt_c) * (c_pair + 2.0 * c_part)
+    t_other = n_f * (t_fluid + t_nb + t_sp)
+    total = t_free + t_cont + t_other
+    print("DEM costs (paper scene: 128^3, 40 000 particles, St_k = 5.8, Ad = 64)")
+    print(f"  free flight / particle / particle step : {c_free * 1e9:8.1f} ns")
+    print(f"  contact / pair / collision step        : {c_pair * 1e9:8.1f} ns"
+          f"   ({n_bonds} bonds; incl. the bonded particles' updates)")  # fmt: skip
+    print(f"  bonded particle / collision step       : {c_part * 1e9:8.1f} ns")
+    print(f"  neighbour list (40 000) / fluid step   : {t_nb * 1e3:8.1f} ms")
+    print(f"  spreading f_P / fluid step             : {t_sp * 1e3:8.1f} ms")
+    print(f"  fluid step 128^3 (2 threads)           : {t_fluid * 1e3:8.1f} ms")
+    print(f"Projection to t = {t_end:g} ({n_f:.0f} fluid steps), mean bonds {mean_bonds:.0f}"
+          f" (Smoluchowski estimate, tau = {tau:.0f})")  # fmt: skip
+    print(f"  fluid + neighbours + spreading : {t_other / 60:8.1f} min")
+    print(f"  free flight                    : {t_free / 60:8.1f} min")
+    print(f"  contacts on dt_C               : {t_cont / 60:8.1f} min")
+    print(f"  total                          : {total / 60:8.1f} min   (goal 30 min; ratio "
+          f"{total / 1800:.2f})")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
