@@ -148,6 +148,7 @@ class Simulation:
             v_max=num.v_max,
             flag_gap=num.flag_gap_ratio * scene.scene.radius,
             min_contact_steps=num.min_contact_steps,
+            interpolate_every=num.interpolate_every,
         )
         self.fluid_config = FluidConfig(N=scene.fluid.N, dt=num.dt_fluid)
         self.spinup_settings = SpinupSettings(
