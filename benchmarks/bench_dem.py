@@ -5,7 +5,7 @@ Prints, in one run:
 * free flight: cost per particle per particle step (interpolation of u, ω with the Roma kernel
   from a 128³ field + fluid forces + update + the neighbour check), 40 000 particles;
 * contacts: cost per contact per collision step (JKR with sliding, twisting, rolling and
-  lubrication), and per particle per collision step, on 2 000 bonded doublets;
+  lubrication, plus the updates of the two particles), on 2 000 bonded doublets;
 * the neighbour list (per fluid step) and the spreading of f_P (per fluid step);
 * one fluid step of the 128³ DNS (random solenoidal field; pyfftw, 2 threads);
 * the projected wall time of the paper scene (128³, 40 000 particles, t = 20, St_k = 5.8,
@@ -30,8 +30,8 @@ from smolagg import jkr
 BOX = 2.0 * math.pi
 
 
-def _free_flight(contact, fluid, field, n):
-    integ = DEMIntegrator(contact, fluid, box=BOX)
+def _free_flight(contact, fluid, field, n, interpolate_every=1):
+    integ = DEMIntegrator(contact, fluid, box=BOX, interpolate_every=interpolate_every)
     x = S.random_positions(n, contact.radius, BOX, seed=5, gap=0.05)  # no pair near contact
     p = S.ParticleState(x, np.zeros((n, 3)), np.zeros((n, 3)))
     pairs = integ.pairs(p)
@@ -44,9 +44,11 @@ def _free_flight(contact, fluid, field, n):
     force = np.zeros((n, 3))
     integ.fluid_step(p, pairs, field, 0.005, force)
     per = (integ.counters.wall_kernel - k0) / (integ.counters.particle_steps - s0)
-    t_sp = time.perf_counter()
-    spread(force, p.position, field.shape[1])
-    t_sp = time.perf_counter() - t_sp
+    t_sp = math.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        spread(force, p.position, field.shape[1])
+        t_sp = min(t_sp, time.perf_counter() - t0)
     return per, t_nb, t_sp
 
 
@@ -63,16 +65,13 @@ def _contacts(contact, fluid, field, n_pairs):
     pairs = integ.pairs(p)
     integ.fluid_step(p, pairs, field, 0.0)  # forms the bonds, compiles
     c = integ.counters
-    k0, ps0, pp0 = c.wall_kernel, c.collision_pair_substeps, c.collision_particle_substeps
+    k0, ps0 = c.wall_kernel, c.collision_pair_substeps
     pairs = integ.pairs(p, pairs)
     integ.fluid_step(p, pairs, field, 0.005)
     wall = c.wall_kernel - k0
     n_bonds = int(pairs.contact.sum())
-    return (
-        wall / (c.collision_pair_substeps - pp0 * 0 - ps0),
-        wall / (c.collision_particle_substeps - pp0),
-        n_bonds,
-    )
+    # per bonded pair and collision step, including the updates of its two particles
+    return wall / (c.collision_pair_substeps - ps0), n_bonds
 
 
 def _fluid_step(n_grid, threads):
@@ -96,8 +95,9 @@ def main() -> None:
     field = solver.begin_step().copy()
     n = scene.scene.n_particles
     c_free, t_nb, t_sp = _free_flight(contact, fluid, field, n)
-    c_pair, c_part, n_bonds = _contacts(contact, fluid, field, 2000)
-    dt_f, dt_p, dt_c = 0.005, 2.5e-4, 6.25e-6
+    c_free20, _, _ = _free_flight(contact, fluid, field, n, interpolate_every=20)
+    c_pair, n_bonds = _contacts(contact, fluid, field, 2000)
+    dt_f, dt_p = 0.005, 2.5e-4
     t_end = 20.0
     n_f = t_end / dt_f
     # Bonded pairs: constant-kernel Smoluchowski with Γ = 5Γ0 (the paper's Fig. 2a at Ad = 64
@@ -107,25 +107,37 @@ def main() -> None:
     ts = np.linspace(0.0, t_end, 201)
     bonds = n - n / (1.0 + ts / tau)
     mean_bonds = float(np.trapezoid(bonds, ts) / t_end)
-    t_free = n * (t_end / dt_p) * c_free
-    t_cont = mean_bonds * (t_end / dt_c) * (c_pair + 2.0 * c_part)
     t_other = n_f * (t_fluid + t_nb + t_sp)
-    total = t_free + t_cont + t_other
     print("DEM costs (paper scene: 128^3, 40 000 particles, St_k = 5.8, Ad = 64)")
-    print(f"  free flight / particle / particle step : {c_free * 1e9:8.1f} ns")
-    print(f"  contact / pair / collision step        : {c_pair * 1e9:8.1f} ns"
-          f"   ({n_bonds} bonds; incl. the bonded particles' updates)")  # fmt: skip
-    print(f"  bonded particle / collision step       : {c_part * 1e9:8.1f} ns")
+    print(f"  free flight / particle / particle step : {c_free * 1e9:8.1f} ns  (u, w every step)")
+    print(
+        f"  ... interpolating once per fluid step  : {c_free20 * 1e9:8.1f} ns  "
+        f"(ratio {c_free / c_free20:.1f}x)"
+    )
+    print(
+        f"  contact / pair / collision step        : {c_pair * 1e9:8.1f} ns  "
+        f"({n_bonds} doublets; incl. their particles' updates)"
+    )
     print(f"  neighbour list (40 000) / fluid step   : {t_nb * 1e3:8.1f} ms")
     print(f"  spreading f_P / fluid step             : {t_sp * 1e3:8.1f} ms")
     print(f"  fluid step 128^3 (2 threads)           : {t_fluid * 1e3:8.1f} ms")
-    print(f"Projection to t = {t_end:g} ({n_f:.0f} fluid steps), mean bonds {mean_bonds:.0f}"
-          f" (Smoluchowski estimate, tau = {tau:.0f})")  # fmt: skip
-    print(f"  fluid + neighbours + spreading : {t_other / 60:8.1f} min")
-    print(f"  free flight                    : {t_free / 60:8.1f} min")
-    print(f"  contacts on dt_C               : {t_cont / 60:8.1f} min")
-    print(f"  total                          : {total / 60:8.1f} min   (goal 30 min; ratio "
-          f"{total / 1800:.2f})")  # fmt: skip
+    print(
+        f"Projected wall time to t = {t_end:g} ({n_f:.0f} fluid steps); mean bonds "
+        f"{mean_bonds:.0f} (Smoluchowski estimate, tau = {tau:.0f})"
+    )
+    print(f"  {'variant':44s} {'fluid+nl':>9s} {'free':>7s} {'contact':>8s} {'total':>7s}  [min]")
+    for label, cf, dt_c in (
+        ("paper (interp. every dt_p, dt_C = 6.25e-6)", c_free, 6.25e-6),
+        ("interp. every dt_F, dt_C = 6.25e-6", c_free20, 6.25e-6),
+        ("interp. every dt_F, dt_C = 2.5e-5", c_free20, 2.5e-5),
+    ):
+        t_free = n * (t_end / dt_p) * cf
+        t_cont = mean_bonds * (t_end / dt_c) * c_pair
+        total = t_free + t_cont + t_other
+        print(
+            f"  {label:44s} {t_other / 60:9.1f} {t_free / 60:7.1f} {t_cont / 60:8.1f} "
+            f"{total / 60:7.1f}  (goal 30; ratio {total / 1800:.2f})"
+        )
 
 
 if __name__ == "__main__":
