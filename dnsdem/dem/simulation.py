@@ -305,6 +305,14 @@ class Simulation:
                 bar.set_postfix(
                     t=f"{step * dt:.3f}", collisions=len(log_), largest=largest, refresh=False
                 )
+            if step % 200 == 0:
+                log.info(
+                    "t = %.3f: %d collisions, largest agglomerate %d, %.0f s",
+                    step * dt,
+                    len(log_),
+                    largest,
+                    time.perf_counter() - t_wall,
+                )
             if time.perf_counter() - last_ck > sc.scene.checkpoint_seconds:
                 self._save(solver, step, particles, pairs, log_, snaps, pstats, frozen_field)
                 last_ck = time.perf_counter()
