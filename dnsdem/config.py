@@ -5,7 +5,7 @@ an error::
 
     [scene]       name, St_k, Ad, n_particles, radius, seed, t_end, output_every,
                   checkpoint_seconds
-    [physics]     coupling ("one-way" | "two-way"), lift, lubrication,
+    [physics]     coupling ("one-way" | "two-way"), lift, lubrication, lubrication_in_contact,
                   contact ("jkr" | "hit-and-stick" | "elastic" | "ghost"), stiffness_scale
     [material]    youngs_modulus, poisson_ratio, damping, friction, rolling_angle,
                   rolling_damping ("critical" | "none"), log_base ("ln" | "log10")
@@ -111,11 +111,13 @@ class SceneSection:
 
 @dataclass(frozen=True)
 class PhysicsSection:
-    """[physics]: the switches; see :mod:`dnsdem.dem.contact` for the contact kinds."""
+    """[physics]: the switches; see :mod:`dnsdem.dem.contact` for the contact kinds and for
+    ``lubrication_in_contact`` (:class:`dnsdem.dem.contact.Lubrication`, default off)."""
 
     coupling: str = "two-way"
     lift: bool = True
     lubrication: bool = True
+    lubrication_in_contact: bool = False
     contact: str = "jkr"
     stiffness_scale: float = 1.0
 
@@ -123,6 +125,7 @@ class PhysicsSection:
         choice("coupling", self.coupling, ("one-way", "two-way"))
         _bool("lift", self.lift)
         _bool("lubrication", self.lubrication)
+        _bool("lubrication_in_contact", self.lubrication_in_contact)
         choice("contact", self.contact, ("jkr", "hit-and-stick", "elastic", "ghost"))
         s = positive("stiffness_scale", self.stiffness_scale)
         if s > 1.0:

@@ -85,8 +85,9 @@ EVENT_NONE, EVENT_FORMED, EVENT_BROKEN = 0, 1, 2
     PRM_H_MIN,
     PRM_RADIUS,
     PRM_KT_FACTOR,
-) = range(20)
-N_PRM = 20
+    PRM_LUB_IN_CONTACT,
+) = range(21)
+N_PRM = 21
 
 # The JKR laws, compiled from smolagg (not rewritten).
 _jkr_sqrt_a_hat = numba.njit(jkr.contact_radius_ratio_sqrt_warm, cache=True)
@@ -195,18 +196,25 @@ class Rolling:
 @dataclass(frozen=True)
 class Lubrication:
     """Squeeze-film force F_l = −(3πμr_p²/(2h)) dh/dt (seed Eq. 10), active for h < h_cut,
-    with h ≥ h_min and h = h_min while in contact (``dnsdem-models.md`` §3.4).
+    with h clamped to h ≥ h_min (``dnsdem-models.md`` §3.4).
 
     Parameters
     ----------
     enabled : switch; viscosity : μ [M0/(L0 T0)] (paper 1e-3);
     cutoff_ratio : h_cut/r_p (seed 0.01); minimum_ratio : h_min/r_p (seed 2e-4)
+    in_contact : also act while the pair is in contact, with h = h_min (the reading of
+        ``dnsdem-models.md`` §3.4, [S/U]). Default False: the force acts on the approach and
+        after a break, not during contact. With True, the damping 6πμR²/h_min (0.24 in paper
+        units, a third of critical for the JKR contact) captures even weakly adhesive
+        collisions: at Ad = 1.3, St_k = 5.8 a head-on impact at v_cn = 0.3 (B = 0.059) sticks,
+        whereas the seed paper reports nearly non-adhesive behaviour at Ad = 1.3.
     """
 
     enabled: bool = True
     viscosity: float = 1.0e-3
     cutoff_ratio: float = 0.01
     minimum_ratio: float = 2.0e-4
+    in_contact: bool = False
 
     def __post_init__(self) -> None:
         positive("viscosity", self.viscosity)
@@ -257,6 +265,7 @@ class ContactModel:
         kind: str = "jkr",
         *,
         lubrication: bool = True,
+        lubrication_in_contact: bool = False,
         stiffness_scale: float = 1.0,
         rolling_damping: str = "critical",
         units: PaperUnits = PAPER_UNITS,
@@ -283,6 +292,7 @@ class ContactModel:
             lubrication=Lubrication(
                 enabled=lubrication,
                 viscosity=units.from_si(scene.fluid.dynamic_viscosity, "dynamic_viscosity"),
+                in_contact=lubrication_in_contact,
             ),
             stiffness_scale=stiffness_scale,
         )
@@ -377,6 +387,7 @@ class ContactModel:
         p[PRM_H_MIN] = lub.minimum_ratio * self.radius
         p[PRM_RADIUS] = self.radius
         p[PRM_KT_FACTOR] = self.sliding.stiffness_factor
+        p[PRM_LUB_IN_CONTACT] = 1.0 if lub.in_contact else 0.0
         return p
 
     @property
@@ -462,7 +473,7 @@ def pair_interaction(kind, lub, p, i, j, dx, dy, dz, v, w, contact, hist, k, dt,
     # --- lubrication (seed Eq. 10), on i: −(6πμR²/h) δ̇ n --------------------------------------
     if lub and kind != KIND_GHOST:
         gap = -delta
-        if in_c or gap < p[PRM_H_CUT]:
+        if (in_c and p[PRM_LUB_IN_CONTACT] > 0.0) or (not in_c and gap < p[PRM_H_CUT]):
             h = p[PRM_H_MIN] if in_c else max(gap, p[PRM_H_MIN])
             rr = p[PRM_R]
             fl = -6.0 * math.pi * p[PRM_LUB_MU] * rr * rr / h * ddot

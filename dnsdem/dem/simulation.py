@@ -76,7 +76,9 @@ def build_models(scene: SceneConfig) -> tuple[ContactModel, FluidForceModel]:
         damping=NormalDamping(mt.damping),
         sliding=Sliding(friction=mt.friction),
         rolling=Rolling(rolling_angle=mt.rolling_angle, damping=mt.rolling_damping),
-        lubrication=Lubrication(enabled=ph.lubrication, viscosity=1.0e-3),
+        lubrication=Lubrication(
+            enabled=ph.lubrication, viscosity=1.0e-3, in_contact=ph.lubrication_in_contact
+        ),
         stiffness_scale=ph.stiffness_scale,
     )
     fluid = FluidForceModel(

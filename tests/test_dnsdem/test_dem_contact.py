@@ -252,3 +252,32 @@ def test_from_scene_converts_to_paper_units():
     assert abs(m.normal.surface_energy - 64 * 80 * 0.28**2 * 0.01) < 1e-9  # γ* = Ad ρ_p u'² r_p
     assert abs(m.lubrication.viscosity - 1e-3) < 1e-15
     assert m.damping.alpha == 0.2 and m.sliding.friction == 0.3
+
+
+def test_lubrication_during_contact_is_an_option():
+    v = np.array([[0.1, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    zero = np.zeros((2, 3))
+    forces = {}
+    for in_contact in (False, True):
+        m = C.ContactModel(
+            kind="elastic", radius=RP, density=80.0, normal=C.NormalElastic(E_STAR, 0.3),
+            damping=C.NormalDamping(0.0), lubrication=C.Lubrication(in_contact=in_contact),
+        )  # fmt: skip
+        contact, hist = _fresh()
+        _, f, _ = _call(m, _pair_at(1e-5), v, zero, contact, hist)
+        forces[in_contact] = f[0, 0]
+    hertz = 4.0 * E_STAR / (2 * 0.91) * (RP / 2 * 1e-5) ** 1.5 / (3 * RP / 2)
+    assert abs(forces[False] + hertz) < 1e-12 * hertz  # Hertz only
+    lub = 6 * math.pi * 1e-3 * (RP / 2) ** 2 / (2e-4 * RP) * 0.1
+    assert abs(forces[True] + hertz + lub) < 1e-12 * (hertz + lub)
+
+
+@pytest.mark.parametrize(("in_contact", "sticks"), [(False, False), (True, True)])
+def test_weakly_adhesive_head_on_with_lubrication(in_contact, sticks):
+    # paper scene St_k = 5.8, Ad = 1.3 at v_cn = 0.3 (B = 0.059): rebounds unless the squeeze
+    # film also damps the contact itself
+    m = C.ContactModel.from_scene(Scene.paper(St_k=5.8, Ad=1.3),
+                                  lubrication_in_contact=in_contact)  # fmt: skip
+    x = np.array([[0.0, 0.0, 0.0], [2 * RP + 1e-3 * RP, 0.0, 0.0]])
+    r = C.simulate_pair(m, x, np.array([[0.15, 0, 0], [-0.15, 0, 0]]), dt=6.25e-6, n_steps=20000)
+    assert r.in_contact == sticks
