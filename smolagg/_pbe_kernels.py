@@ -87,3 +87,35 @@ def drop_rhs(kernel: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
     for a in range(n):
         flux -= (a + 1.0) * out[a]
     out[n] = flux
+
+
+@numba.jit(**_JIT)
+def lower_solve_block(
+    lo: int,
+    hi: int,
+    c: np.ndarray,
+    f: np.ndarray,
+    lam: np.ndarray,
+    rhs: np.ndarray,
+    diag_inv: np.ndarray,
+    gamma: float,
+    h: np.ndarray,
+    z: np.ndarray,
+    q: np.ndarray,
+) -> None:
+    """Forward substitution of (I + γ diag(loss) − γ G) z = rhs on rows lo..hi−1, where
+    (G z)[a] = Σ_r λ_r Σ_{j<a} c[r, a−1−j] f[r, j] z[j] (the gain part of the Jacobian of the
+    low-rank Smoluchowski equation, c = f ⊙ u). ``h`` holds the contributions of j < lo;
+    ``q[r, j] = f[r, j] z[j]`` is filled as z is found. ``diag_inv`` = 1/(1 + γ loss)."""
+    rank = c.shape[0]
+    for a in range(lo, hi):
+        total = 0.0
+        for r in range(rank):
+            acc = h[r, a]
+            for j in range(lo, a):
+                acc += c[r, a - 1 - j] * q[r, j]
+            total += lam[r] * acc
+        za = (rhs[a] + gamma * total) * diag_inv[a]
+        z[a] = za
+        for r in range(rank):
+            q[r, a] = f[r, a] * za
