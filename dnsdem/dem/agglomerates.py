@@ -6,7 +6,8 @@
 * gyration radius (A ≥ 3): R_g = (Σ|X_i − X̄|²/A)^{1/2} of the centres after periodic unwrapping
   (breadth-first search over the contact bonds, adding minimum-image bond vectors); R_g(2) =
   √1.6 r_p and R_g(1) = r_p (seed).
-* (χ, D_f) of seed Eq. (13) from :func:`smolagg.fractal.fit_fractal_structure` on 3 ≤ A ≤ 12.
+* (χ, D_f) of seed Eq. (13) from :func:`smolagg.fractal.fit_fractal_structure` on 3 ≤ A ≤ 12;
+  κ of seed Eq. (14) from :func:`smolagg.distribution.fit_kappa`.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from smolagg.distribution import KappaFit, fit_kappa
 from smolagg.fractal import FractalFit, fit_fractal_structure
 
 __all__ = [
@@ -128,6 +130,15 @@ class AgglomerateSnapshot:
         a, cnt = np.unique(self.sizes, return_counts=True)
         n_over_n0 = cnt / self.n_particles
         return a, n_over_n0, a * n_over_n0
+
+    def kappa_fit(self, **kwargs) -> KappaFit | None:
+        """κ of seed Eq. (14), n(A)/n0 = β(κ)e^{−A/κ}, by :func:`smolagg.distribution.fit_kappa`
+        (keywords passed on); None if the fit is not defined (e.g. only singlets)."""
+        a, n_over_n0, _ = self.size_distribution()
+        try:
+            return fit_kappa(n_over_n0, a, **kwargs)
+        except ValueError:
+            return None
 
     def fractal_fit(self, min_size: int = 3, max_size: int = 12) -> FractalFit | None:
         """(χ, D_f) of seed Eq. (13) on min_size ≤ A ≤ max_size, or None with too few samples."""

@@ -395,7 +395,7 @@ class Simulation:
             pd.DataFrame(
                 pstats, columns=["time", "g_contact", "mean_abs_wr", "n_pairs"]
             ).to_parquet(out / "pair_statistics.parquet", index=False)
-        fits = {}
+        fits, kappas = {}, {}
         for t in sorted(set(sn["time"])):
             sel = sn[sn["time"] == t]
             snap = ag.AgglomerateSnapshot(
@@ -406,6 +406,13 @@ class Simulation:
                 sel["size"].to_numpy(),
                 sel["gyration_radius"].to_numpy(),
             )
+            kf = snap.kappa_fit()
+            if kf is not None:
+                kappas[f"{t:g}"] = {
+                    "kappa": kf.kappa,
+                    "kappa_std": kf.kappa_std,
+                    "n_points": kf.n_points,
+                }
             fit = snap.fractal_fit()
             if fit is not None:
                 fits[f"{t:g}"] = {
@@ -425,7 +432,7 @@ class Simulation:
             "gamma0": gamma0,
             "summary": summary,
             "fractal_fits": fits,
-            "kappa": "not computed here (smolagg.distribution not available)",
+            "kappa_fits": kappas,
             "counters": vars(c),
             "models": {"contact": repr(self.contact), "fluid": repr(self.fluid)},
         }

@@ -80,6 +80,20 @@ def test_fractal_fit_recovers_constructed_power_law():
     )
 
 
+def test_kappa_fit_of_constructed_exponential_distribution():
+    kappa = 2.0
+    a = np.arange(1, 15)
+    beta = 2 * math.cosh(1 / kappa) - 2
+    counts = np.round(1e6 * beta * np.exp(-a / kappa)).astype(int)  # n(A)/n0 · N, N ≈ 1e6
+    sizes = np.repeat(a, counts)
+    snap = ag.AgglomerateSnapshot(0.0, int((a * counts).sum()), 1.0, RP, sizes, np.ones(sizes.size))
+    fit = snap.kappa_fit()
+    assert abs(fit.kappa / kappa - 1) < 1e-3
+    single = ag.AgglomerateSnapshot(0.0, 4, 1.0, RP, np.ones(4, int), np.ones(4))
+    k1 = single.kappa_fit()
+    assert k1 is None or k1.kappa < 0.2
+
+
 def _batch(rows):
     t, i, j, k, v, ids = (np.array(c) for c in zip(*rows, strict=True))
     return EventBatch(t.astype(float), i, j, k, v.astype(float), ids)
