@@ -32,7 +32,11 @@ from smolagg._checks import choice, positive
 
 __all__ = [
     "KERNELS",
+    "dphi_peskin4",
+    "dphi_roma3",
+    "gradient_ordered",
     "interpolate",
+    "interpolate_gradient",
     "interpolate_ordered",
     "interpolate_reference",
     "interpolate_serial",
@@ -70,6 +74,105 @@ def phi_peskin4(r: float) -> float:
     if a <= 2.0:
         return (5.0 - 2.0 * a - math.sqrt(max(-7.0 + 12.0 * a - 4.0 * a * a, 0.0))) / 8.0
     return 0.0
+
+
+@numba.extending.register_jitable
+def dphi_roma3(r: float) -> float:
+    """dφ/dr of the Roma–Peskin–Berger 3-point kernel [-]."""
+    a = abs(r)
+    sg = 1.0 if r >= 0.0 else -1.0
+    if a < 0.5:
+        return -sg * a / math.sqrt(1.0 - 3.0 * a * a)
+    if a < 1.5:
+        b = 1.0 - a  # |b| <= 1/2, so 1 − 3b² >= 1/4
+        return sg * (-3.0 - 3.0 * b / math.sqrt(1.0 - 3.0 * b * b)) / 6.0
+    return 0.0
+
+
+@numba.extending.register_jitable
+def dphi_peskin4(r: float) -> float:
+    """dφ/dr of the Peskin (2002) 4-point kernel [-]."""
+    a = abs(r)
+    sg = 1.0 if r >= 0.0 else -1.0
+    if a < 1.0:
+        return sg * (-2.0 + (2.0 - 4.0 * a) / math.sqrt(1.0 + 4.0 * a - 4.0 * a * a)) / 8.0
+    if a < 2.0:
+        q = -7.0 + 12.0 * a - 4.0 * a * a  # >= 1 on [1, 2]
+        return sg * (-2.0 - (6.0 - 4.0 * a) / math.sqrt(q)) / 8.0
+    return 0.0
+
+
+@numba.extending.register_jitable
+def _dweights_1d(x: float, h: float, n: int, code: int, idx, w, dw) -> None:
+    # As _weights_1d, also the derivatives dφ/dX = φ'(X/h − j)/h [1/length].
+    s = x / h
+    if code == 0:
+        base = int(math.floor(s + 0.5)) - 1  # noqa: RUF046 (numba typing)
+        for k in range(3):
+            j = base + k
+            w[k] = phi_roma3(s - j)
+            dw[k] = dphi_roma3(s - j) / h
+            idx[k] = j % n
+    else:
+        base = int(math.floor(s)) - 1  # noqa: RUF046 (numba typing)
+        for k in range(4):
+            j = base + k
+            w[k] = phi_peskin4(s - j)
+            dw[k] = dphi_peskin4(s - j) / h
+            idx[k] = j % n
+
+
+@numba.extending.register_jitable
+def gradient_ordered(field, pos, order, h, code, support, grad) -> None:
+    """∂u_c/∂X_a of the first three components at the particles, into grad[p, 3c + a]
+    (the derivative of the interpolant, i.e. of the kernel weights), visiting ``order``."""
+    n = field.shape[1]
+    ix = np.empty(4, np.int64)
+    iy = np.empty(4, np.int64)
+    iz = np.empty(4, np.int64)
+    wx = np.empty(4)
+    wy = np.empty(4)
+    wz = np.empty(4)
+    dx = np.empty(4)
+    dy = np.empty(4)
+    dz = np.empty(4)
+    for k in range(order.shape[0]):
+        p = order[k]
+        _dweights_1d(pos[p, 0], h, n, code, ix, wx, dx)
+        _dweights_1d(pos[p, 1], h, n, code, iy, wy, dy)
+        _dweights_1d(pos[p, 2], h, n, code, iz, wz, dz)
+        for c in range(3):
+            gx = 0.0
+            gy = 0.0
+            gz = 0.0
+            for a in range(support):
+                for b in range(support):
+                    for d in range(support):
+                        f = field[c, ix[a], iy[b], iz[d]]
+                        gx += dx[a] * wy[b] * wz[d] * f
+                        gy += wx[a] * dy[b] * wz[d] * f
+                        gz += wx[a] * wy[b] * dz[d] * f
+            grad[p, 3 * c] = gx
+            grad[p, 3 * c + 1] = gy
+            grad[p, 3 * c + 2] = gz
+
+
+@numba.njit(**_JIT)
+def _gradient(field, pos, order, h, code, support, grad):  # pragma: no cover - compiled
+    gradient_ordered(field, pos, order, h, code, support, grad)
+
+
+def interpolate_gradient(
+    field: np.ndarray, positions: np.ndarray, *, box: float = 2.0 * math.pi, kernel: str = "roma3"
+) -> np.ndarray:
+    """Gradient ∂u_c/∂X_a (n, 3, 3) of the interpolant of the first three field components."""
+    code, support, h, p = _check(field.shape, positions, box, kernel)
+    if field.shape[0] < 3:
+        raise ValueError("field must have at least 3 components")
+    f = np.ascontiguousarray(field, dtype=np.float64)
+    grad = np.empty((p.shape[0], 9))
+    _gradient(f, p, np.arange(p.shape[0]), h, code, support, grad)
+    return grad.reshape(-1, 3, 3)
 
 
 @numba.extending.register_jitable

@@ -38,7 +38,7 @@ from dnsdem.dem import contact as C
 from dnsdem.dem.fluid_forces import FluidForceModel, particle_fluid_force
 from dnsdem.dem.neighbors import minimum_image, pair_list
 from dnsdem.dem.state import H_EVENT, H_VCN, PairTable, ParticleState
-from dnsdem.interpolation import KERNELS, interpolate_ordered
+from dnsdem.interpolation import KERNELS, gradient_ordered, interpolate_ordered
 from smolagg._checks import choice, positive
 
 __all__ = [
@@ -162,6 +162,10 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
         v0 = np.empty((n, 3))
         w0 = np.empty((n, 3))
         cdrag = np.zeros(n)
+        taylor = interp_every > 1
+        grad = np.zeros((n, 9)) if taylor else np.zeros((1, 9))
+        x_ref = np.zeros((n, 3)) if taylor else np.zeros((1, 3))
+        u_ref = np.zeros((n, 3)) if taylor else np.zeros((1, 3))
         crot = math.pi * pf[1] * 8.0 * pf[0] ** 3  # πμd³ of the rotational drag
         nev = 0
         err = 0
@@ -177,6 +181,25 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
             # --- free flight of every particle -------------------------------------------------
             if fluid_on and s % interp_every == 0:
                 interpolate_ordered(field, x, order, h, kcode, ksup, uo)
+                if taylor:
+                    gradient_ordered(field, x, order, h, kcode, ksup, grad)
+                    for q in range(n):
+                        for c in range(3):
+                            x_ref[q, c] = x[q, c]
+                            u_ref[q, c] = uo[q, c]
+            elif fluid_on:
+                # u(X) = u(X_ref) + ∇u·(X − X_ref) between interpolations; ω held
+                for q in range(n):
+                    ex = minimum_image(x[q, 0] - x_ref[q, 0], box)
+                    ey = minimum_image(x[q, 1] - x_ref[q, 1], box)
+                    ez = minimum_image(x[q, 2] - x_ref[q, 2], box)
+                    for c in range(3):
+                        uo[q, c] = (
+                            u_ref[q, c]
+                            + grad[q, 3 * c] * ex
+                            + grad[q, 3 * c + 1] * ey
+                            + grad[q, 3 * c + 2] * ez
+                        )
             for q in range(n):
                 ff[q, 0] = 0.0
                 ff[q, 1] = 0.0
@@ -380,9 +403,10 @@ class DEMIntegrator:
         (default h_cut of the lubrication sub-model)
     min_contact_steps : minimum t_c(v_cn)/dt_C before :class:`IntegrationError`
     event_capacity : events per fluid step
-    interpolate_every : interpolate u, ω every this many particle steps (default 1, every
-        step; larger values trade accuracy for speed: the particle moves ~v dt_p ≈ 1e-3 Δx per
-        step)
+    interpolate_every : interpolate u, ω and ∇u every this many particle steps (default 1,
+        every step); in between, u(X) = u(X_ref) + ∇u(X_ref)·(X − X_ref) (the gradient of the
+        same kernel interpolant) and ω is held. A particle moves ≤ v dt_F ≈ 0.03 Δx per fluid
+        step, so the Taylor error is O(0.03²) of the variation of u over a cell.
     """
 
     def __init__(

@@ -155,3 +155,28 @@ def test_kernels_specialised_per_switch_set():
     c = I.make_fluid_step_kernel(C.KIND_GHOST, False, True, False, False)
     assert a is I.make_fluid_step_kernel(C.KIND_JKR, True, True, True, True)
     assert a is not b and b is not c
+
+
+@pytest.mark.numba
+def test_interpolating_once_per_fluid_step_with_gradient_is_close(rng):
+    # a smooth random field on 16³ (modes |k| ≤ 2); particles with slip; 4 fluid steps
+    n = 16
+    g = np.arange(n) * 2 * math.pi / n
+    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
+    field = np.zeros((6, n, n, n))
+    for c in range(6):
+        for _ in range(3):
+            k = rng.integers(-2, 3, 3)
+            field[c] += 0.2 * np.cos(k[0] * X + k[1] * Y + k[2] * Z + rng.uniform(0, 6.3))
+    fluid = FluidForceModel()
+    x = S.random_positions(50, RP, 2 * math.pi, seed=4)
+    v = rng.normal(0.0, 0.3, (50, 3))
+    out = {}
+    for every in (1, 20):
+        integ = I.DEMIntegrator(_model(), fluid, interpolate_every=every)
+        p = S.ParticleState(x.copy(), v.copy(), np.zeros((50, 3)))
+        _run(integ, p, 4, field)
+        out[every] = p.velocity
+    # the velocity change over 0.02 T0 is ~1e-2; the Taylor error is far below it
+    assert np.max(np.abs(out[20] - out[1])) < 1e-6
+    assert np.max(np.abs(out[20] - v)) > 1e-3

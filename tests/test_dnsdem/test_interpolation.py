@@ -93,3 +93,25 @@ def test_ordered_serial_loop_matches_interpolate(rng):
     order = rng.permutation(30)
     ip.interpolate_ordered(u, pos, order, BOX / n, 0, 3, out)
     assert np.array_equal(out, ip.interpolate(u, pos))
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_kernel_derivative_and_interpolant_gradient(kernel, rng):
+    dphi = ip.dphi_roma3 if kernel == "roma3" else ip.dphi_peskin4
+    eps = 1e-6
+    for r in (-1.7, -1.2, -0.8, -0.3, 0.1, 0.45, 0.6, 1.1, 1.4, 1.9):
+        fd = (ip.kernel_weights(r + eps, kernel) - ip.kernel_weights(r - eps, kernel)) / (2 * eps)
+        assert abs(dphi(r) - float(fd)) < 1e-8
+    # Σ_j φ'(r − j) = 0 (the derivative of the partition of unity)
+    r = np.linspace(-0.5, 0.5, 11)
+    assert max(abs(sum(dphi(x - j) for j in range(-3, 4))) for x in r) < 1e-13
+    n = 10
+    u = rng.standard_normal((3, n, n, n))
+    pos = rng.uniform(0.0, BOX, (12, 3))
+    g = ip.interpolate_gradient(u, pos, kernel=kernel)
+    h = 1e-6
+    for a in range(3):
+        dp = np.zeros(3)
+        dp[a] = h
+        fd = ip.interpolate(u, pos + dp, kernel=kernel) - ip.interpolate(u, pos - dp, kernel=kernel)
+        assert np.max(np.abs(g[:, :, a] - fd / (2 * h))) < 1e-6
