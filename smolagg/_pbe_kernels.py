@@ -68,25 +68,63 @@ def coagulation_jacobian(
 
 
 @numba.jit(**_JIT)
+def _dot(row: np.ndarray, x: np.ndarray, stop: int) -> float:
+    """Σ_{k<stop} row[k] x[k] with four partial sums (instruction-level parallelism without
+    fastmath; a fixed, deterministic summation order)."""
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    k = 0
+    while k + 4 <= stop:
+        s0 += row[k] * x[k]
+        s1 += row[k + 1] * x[k + 1]
+        s2 += row[k + 2] * x[k + 2]
+        s3 += row[k + 3] * x[k + 3]
+        k += 4
+    while k < stop:
+        s0 += row[k] * x[k]
+        k += 1
+    return (s0 + s1) + (s2 + s3)
+
+
+@numba.jit(**_JIT)
 def drop_rhs(kernel: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
     """Eq. (11) with the ``drop`` truncation, fused: out[:N] = gain − u (K u) and
-    out[N] = Σ_A A (u_A (K u)_A − gain_A), the primaries' flux past N (one pass over K)."""
+    out[N] = Σ_A A (u_A (K u)_A − gain_A), the primaries' flux past N (one pass over K,
+    no BLAS: immune to BLAS thread oversubscription)."""
     n = kernel.shape[0]
     for a in range(n):
         out[a] = 0.0
-    loss = kernel @ np.ascontiguousarray(y[:n])
     for i in range(n):
         ui = y[i]
-        out[i] -= ui * loss[i]
+        row = kernel[i]
+        out[i] -= ui * _dot(row, y, n)
         if 2 * i + 1 < n:
-            out[2 * i + 1] += 0.5 * kernel[i, i] * ui * ui
+            out[2 * i + 1] += 0.5 * row[i] * ui * ui
         for j in range(i + 1, n - 1 - i):
-            out[i + j + 1] += kernel[i, j] * ui * y[j]
+            out[i + j + 1] += row[j] * ui * y[j]
     # Σ A dn_A/dt = −(flux past N)
     flux = 0.0
     for a in range(n):
         flux -= (a + 1.0) * out[a]
     out[n] = flux
+
+
+@numba.jit(**_JIT)
+def matvec(a: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """out = A x for a C-contiguous square A (no BLAS)."""
+    n = a.shape[0]
+    for i in range(n):
+        out[i] = _dot(a[i], x, n)
+
+
+@numba.jit(**_JIT)
+def forward_substitution(low: np.ndarray, r: np.ndarray, out: np.ndarray) -> None:
+    """Solve L z = r for a lower-triangular C-contiguous L (no BLAS)."""
+    n = low.shape[0]
+    for i in range(n):
+        out[i] = (r[i] - _dot(low[i], out, i)) / low[i, i]
 
 
 @numba.jit(**_JIT)

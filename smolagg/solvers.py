@@ -39,6 +39,7 @@ import numpy as np
 import scipy.integrate as si
 from scipy.optimize import brentq
 
+from smolagg import _pbe_kernels as kern
 from smolagg._checks import choice, positive
 from smolagg.pbe import (
     LOSS_WARNING_LEVEL,
@@ -152,8 +153,15 @@ class CVODESolver(PBESolver):
         triangular = self.preconditioner == "triangular"
 
         def factor(gamma: float) -> None:
-            mat = eye - gamma * store["J"]
-            store["P"] = np.tril(mat) if triangular else sl.lu_factor(mat, check_finite=False)
+            if triangular:
+                p = store.get("buf")
+                if p is None:
+                    p = store["buf"] = np.empty((m, m))
+                np.multiply(store["J"], -gamma, out=p)
+                p[np.diag_indices(m)] += 1.0
+                store["P"] = p  # only the lower triangle is read
+            else:
+                store["P"] = sl.lu_factor(eye - gamma * store["J"], check_finite=False)
             store["gamma"] = gamma
 
         def psetup(t, y, yp, jok, jnew, gamma) -> None:  # sksundae signature
@@ -169,12 +177,12 @@ class CVODESolver(PBESolver):
 
         def psolve(t, y, yp, rvec, zvec, gamma, delta, lr) -> None:
             if triangular:
-                zvec[:] = sl.solve_triangular(store["P"], rvec, lower=True, check_finite=False)
+                kern.forward_substitution(store["P"], np.ascontiguousarray(rvec), zvec)
             else:
                 zvec[:] = sl.lu_solve(store["P"], rvec, check_finite=False)
 
         def jtimes(t: float, y: np.ndarray, yp: np.ndarray, v: np.ndarray, jv: np.ndarray) -> None:
-            np.dot(store["J"], v, out=jv)
+            kern.matvec(store["J"], np.ascontiguousarray(v), jv)
 
         return {
             "linsolver": "gmres",

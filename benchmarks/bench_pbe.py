@@ -1,0 +1,229 @@
+"""Smoluchowski solvers: error against run time (issue 3, §8).
+
+Tables printed, all measured in this run:
+
+1. work-precision: max |n − n_ref|/n0 against wall time per solver over a tolerance sweep,
+   for the constant kernel (N = 50 and 1000, against the exact solution) and for the paper
+   scene (ZWW kernel with gyration radii, St_k = 5.8, Ad = 64, N = 50, t ≤ 20 T0 = 2 ms,
+   against a tight LSODA reference);
+2. speed of ``cvode`` (analytic Jacobian) against scipy BDF with its finite-difference
+   Jacobian (``bdf-fd``, the same right-hand side) at N = 50, 500, 2000 on the paper kernel;
+3. the fast low-rank FFT solver at N = 2¹⁴, 2¹⁷, 2²⁰ (constant kernel, τ = K n0 t = 1000,
+   against the exact solution);
+4. the stiff case: the paper's kernel at N = 1000 through gelation (t ≤ 200 T0).
+
+Goals (issue 3): ≥ 10× over bdf-fd at N = 500; paper scene < 5 ms; stiff N = 1000 < 1 s;
+N = 2²⁰ < 174 s. Set ``OPENBLAS_NUM_THREADS=1`` for the timings (oversubscription on a shared
+2-core machine slows LAPACK calls by up to 10×); ``SMOLAGG_BENCH_QUICK=1`` skips N = 2²⁰.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import warnings
+
+import numpy as np
+
+from smolagg.fastpbe import low_rank_kernel, solve_fast
+from smolagg.pbe import GelationWarning, constant_kernel_solution
+from smolagg.solvers import METHODS, solve_pbe
+
+TOLERANCES = (1e-4, 1e-6, 1e-8, 1e-10)
+
+
+def _best(fn, repeat: int) -> tuple[float, object]:
+    best, out = np.inf, None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def _paper_kernel():
+    from smolagg.kernels import ZWWKernel
+    from smolagg.params import Scene
+
+    scene = Scene.paper(St_k=5.8, Ad=64)
+    return ZWWKernel.for_scene(scene), scene.number_density
+
+
+def _work_precision(
+    title: str,
+    kernel: np.ndarray,
+    n0: float,
+    t: np.ndarray,
+    exact,
+    methods,
+    tols=TOLERANCES,
+    repeat: int = 1,
+) -> None:
+    print(f"\n{title}")
+    print(f"  {'method':<13}" + "".join(f"  rtol={r:<8.0e}" for r in tols))
+    print(f"  {'':<13}" + "".join(f"  {'err':>7} {'ms':>6}" for _ in tols))
+    for m in methods:
+        row = f"  {m:<13}"
+        for rt in tols:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", GelationWarning)
+                wall, res = _best(
+                    lambda rt=rt, m=m: solve_pbe(kernel, n0, t, method=m, rtol=rt, atol=rt * 1e-4),
+                    repeat,
+                )
+            err = float(np.max(np.abs(res.n - exact))) / n0
+            row += f"  {err:7.1e} {wall * 1e3:6.1f}"
+        print(row)
+
+
+def work_precision_tables() -> None:
+    for n in (50, 1000):
+        t = np.array([0.0, 1.0, 3.0]) if n == 50 else np.array([0.0, 1.0, 3.0, 10.0])
+        k = np.ones((n, n))
+        exact = constant_kernel_solution(np.arange(1, n + 1), t[:, None])
+        methods = sorted(METHODS) if n == 50 else ["cvode", "cvode-krylov", "bdf", "lsoda", "radau"]
+        tols = TOLERANCES if n == 50 else TOLERANCES[:3]
+        _work_precision(
+            f"1. constant kernel K = 1, n0 = 1, N = {n}, τ = {t[1:].tolist()}: max|n − exact|/n0 "
+            "and wall ms (best of 3)"
+            if n == 50
+            else f"1. constant kernel K = 1, n0 = 1, N = {n}, τ = {t[1:].tolist()} (one run each)",
+            k,
+            1.0,
+            t,
+            exact,
+            methods,
+            tols,
+            repeat=3 if n == 50 else 1,
+        )
+    kern, n0 = _paper_kernel()
+    k50 = kern.matrix(50)
+    t = np.linspace(0.0, 2e-3, 21)  # 0 … 20 T0
+    ref = solve_pbe(k50, n0, t, method="lsoda", rtol=1e-12, atol=1e-18)
+    _work_precision(
+        "1. paper scene (ZWW, St_k = 5.8, Ad = 64, N = 50, t = 0..20 T0 every T0, drop): "
+        "error vs LSODA rtol 1e-12; wall ms best of 5",
+        k50,
+        n0,
+        t,
+        ref.n,
+        sorted(METHODS),
+        repeat=5,
+    )
+    wall, res = _best(lambda: solve_pbe(k50, n0, t), 7)
+    print(
+        f"  default solve_pbe (cvode, rtol 1e-8): {wall * 1e3:.2f} ms (goal < 5 ms), "
+        f"{res.nfev} rhs, {res.njev} Jacobians, "
+        f"loss past N at 20 T0 = {res.truncation_loss[-1]:.2%}"
+    )
+
+
+def speed_ratio_table() -> None:
+    kern, n0 = _paper_kernel()
+    t = np.linspace(0.0, 2e-3, 11)
+    print(
+        "\n2. cvode + analytic Jacobian vs scipy BDF + finite-difference Jacobian (same rhs), "
+        "paper kernel, t = 0..20 T0, rtol 1e-6, atol 1e-12"
+    )
+    print(
+        f"  {'N':>6} {'cvode ms':>10} {'bdf-fd ms':>10} {'ratio':>7} {'rhs cv/fd':>12} "
+        f"{'max|diff|/n0':>13}  (goal ≥ 10x at N = 500)"
+    )
+    for n in (50, 500, 2000):
+        k = kern.matrix(n)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", GelationWarning)
+            tc, rc = _best(
+                lambda k=k: solve_pbe(k, n0, t, rtol=1e-6, atol=1e-12), 3 if n < 2000 else 1
+            )
+            tf, rf = _best(
+                lambda k=k: solve_pbe(k, n0, t, method="bdf-fd", rtol=1e-6, atol=1e-12), 1
+            )
+        diff = float(np.max(np.abs(rc.n - rf.n))) / n0
+        print(
+            f"  {n:>6} {tc * 1e3:10.1f} {tf * 1e3:10.1f} {tf / tc:6.1f}x "
+            f"{rc.nfev:>5}/{rf.nfev:<6} {diff:13.1e}"
+        )
+
+
+def fast_table() -> None:
+    quick = os.environ.get("SMOLAGG_BENCH_QUICK", "") not in ("", "0")
+    tau = 1000.0
+    t = np.array([0.0, 10.0, 100.0, tau])
+    print(
+        f"\n3. fast low-rank FFT solver, constant kernel (rank 1), τ = 0..{tau:g}, vs exact "
+        "(1 FFT thread; literature anchor: 2^20 in 174 s on 32 threads, explicit)"
+    )
+    print(
+        f"  {'N':>9} {'integrator':<11} {'wall s':>8} {'setup s':>8} {'rhs':>6} {'FFTs':>7} "
+        f"{'max rel err (n>1e-8)':>21} {'max|err|/n0':>12}"
+    )
+    sizes = (2**14, 2**17) if quick else (2**14, 2**17, 2**20)
+    for n in sizes:
+        for integ in ("dop853", "cvode") if n < 2**20 else ("dop853",):
+            res = solve_fast(
+                lambda i, j: np.ones(np.broadcast(i, j).shape),
+                n,
+                1.0,
+                t,
+                integrator=integ,
+                rtol=1e-8,
+                atol=1e-16,
+            )
+            exact = constant_kernel_solution(np.arange(1, n + 1), t[:, None])
+            m = exact > 1e-8
+            rel = float(np.max(np.abs(res.n[m] / exact[m] - 1.0)))
+            ab = float(np.max(np.abs(res.n - exact)))
+            print(
+                f"  {n:>9} {integ:<11} {res.wall_time:8.2f} {res.setup_time:8.2f} {res.nfev:>6} "
+                f"{res.nfft:>7} {rel:21.1e} {ab:12.1e}"
+            )
+    if quick:
+        print("  (N = 2^20 skipped: SMOLAGG_BENCH_QUICK)")
+
+
+def stiff_table() -> None:
+    kern, n0 = _paper_kernel()
+    n = 1000
+    k = kern.matrix(n)
+    t = np.linspace(0.0, 2e-2, 51)  # 0 … 200 T0: the 1 % loss comes at ≈ 80 T0
+    # the ZWW kernel has a kink along i = j (|St_i − St_j| terms): low rank is approximate
+    lr = low_rank_kernel(kern, n, tol=1e-4)
+    print(
+        f"\n4. stiff: paper kernel (gyration radii, homogeneity ≈ 1.8), N = {n}, t = 0..200 T0, "
+        "rtol 1e-6, atol 1e-12 (goal < 1 s; env notes: naive LSODA > 18 min, CVODE with a "
+        "Python Jacobian 30 s)"
+    )
+    print(
+        f"  {'solver':<22} {'wall s':>8} {'rhs':>7} {'jac':>5} {'1 % loss at T0':>15} "
+        f"{'loss at 200 T0':>14} {'M2 growth':>10}"
+    )
+    rows = [
+        ("cvode (default)", lambda: solve_pbe(k, n0, t, rtol=1e-6, atol=1e-12)),
+        ("cvode-krylov", lambda: solve_pbe(k, n0, t, method="cvode-krylov", rtol=1e-6, atol=1e-12)),
+        ("bdf (analytic J)", lambda: solve_pbe(k, n0, t, method="bdf", rtol=1e-6, atol=1e-12)),
+        (f"fast, rank {lr.rank} (cvode)", lambda: solve_fast(lr, n, n0, t, rtol=1e-6, atol=1e-12)),
+    ]
+    for name, fn in rows:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", GelationWarning)
+            wall, res = _best(fn, 1)
+        lt = res.loss_time / 1e-4 if res.loss_time is not None else float("nan")
+        njev = getattr(res, "njev", -1)
+        m2 = res.moments[-1, 2] / res.moments[0, 2]
+        print(
+            f"  {name:<22} {wall:8.2f} {res.nfev:>7} {njev:>5} {lt:15.3f} "
+            f"{res.truncation_loss[-1]:14.2%} {m2:10.3g}"
+        )
+    print(f"  (fast: low-rank ZWW kernel max rel error {lr.max_rel_error:.1%} on the diagonal)")
+
+
+def main() -> None:
+    work_precision_tables()
+    speed_ratio_table()
+    stiff_table()
+    fast_table()
+
+
+if __name__ == "__main__":
+    main()
