@@ -31,6 +31,7 @@ the limits equal those of the unscaled material.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -607,7 +608,24 @@ def pair_interaction(kind, lub, p, i, j, dx, dy, dz, v, w, contact, hist, k, dt,
 
 # --------------------------------------------------------------------------------------------
 # Two bodies without fluid (the analytic twins of the tests)
-@numba.njit(cache=True)
+@functools.cache
+def _two_body_kernel():
+    # compiled on first use, with the dependency key of the integrator's kernels (see
+    # dnsdem.dem.integrator.dependency_key): pair_interaction and smolagg.jkr are inlined
+    from dnsdem.dem.integrator import KERNEL_DEPENDENCIES, dependency_key
+
+    dep_key = dependency_key(*KERNEL_DEPENDENCIES)
+
+    @numba.njit(cache=True)
+    def kernel(kind, lub, p, x, v, w, mass, inertia, dt, n_steps, stop_after_break):
+        if dep_key < 0:
+            return 0, 0, math.nan, math.nan, math.nan, 0, np.int8(0)
+        return _two_body(kind, lub, p, x, v, w, mass, inertia, dt, n_steps, stop_after_break)
+
+    return kernel
+
+
+@numba.extending.register_jitable
 def _two_body(kind, lub, p, x, v, w, mass, inertia, dt, n_steps, stop_after_break):
     # Symplectic Euler on two particles: (v, Ω) from the forces at step start, then x.
     contact = np.zeros(1, np.int8)
@@ -707,7 +725,7 @@ def simulate_pair(
     w = np.zeros((2, 3)) if angular_velocity is None else np.array(angular_velocity, float)
     if x.shape != (2, 3) or v.shape != (2, 3) or w.shape != (2, 3):
         raise ValueError("position, velocity and angular_velocity must have shape (2, 3)")
-    r = _two_body(
+    r = _two_body_kernel()(
         model.kind_code,
         model.lubrication.enabled,
         model.pack(),

@@ -27,9 +27,12 @@ detected at the particle-step resolution.
 from __future__ import annotations
 
 import functools
+import hashlib
 import math
+import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -98,6 +101,27 @@ class StepCounters:
     wall_neighbors: float = 0.0
 
 
+def dependency_key(*modules: str) -> int:
+    """Hash of the source files of the modules a cached kernel inlines (numba's cache tracks
+    only the kernel's own file; the key, captured in the kernel's closure, is part of numba's
+    cache index, so an edit of any dependency forces a recompilation)."""
+    h = hashlib.sha256()
+    for name in modules:
+        h.update(Path(sys.modules[name].__file__).read_bytes())
+    return int.from_bytes(h.digest()[:7], "little")
+
+
+KERNEL_DEPENDENCIES = (
+    "dnsdem.dem.integrator",
+    "dnsdem.dem.contact",
+    "dnsdem.dem.fluid_forces",
+    "dnsdem.dem.neighbors",
+    "dnsdem.dem.state",
+    "dnsdem.interpolation",
+    "smolagg.jkr",
+)
+
+
 @functools.cache
 def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, magnus: bool):
     """Compile the fluid-step kernel for one combination of physics switches.
@@ -106,6 +130,7 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
     numba removes the disabled branches. Returns the compiled function (cached per process).
     """
     ghost = kind == C.KIND_GHOST
+    dep_key = dependency_key(*KERNEL_DEPENDENCIES)
 
     @numba.njit(nogil=True, fastmath=False, cache=True)
     def kernel(  # pragma: no cover - compiled
@@ -143,6 +168,8 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
         force_avg,
         counters,
     ):
+        if dep_key < 0:  # never: ties the cached kernel to its dependencies' sources
+            return 0, 9, next_id
         n = x.shape[0]
         m = pi.shape[0]
         dt_c = dt_p / n_sub
