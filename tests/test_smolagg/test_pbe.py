@@ -167,3 +167,16 @@ def test_bad_times_and_starts_are_named() -> None:
         initial_distribution(4, n_init=[1.0, 1.0])
     with pytest.raises(ValueError, match="truncation"):
         PBESystem(np.ones((3, 3)), np.array([1.0, 0, 0]), "clip")
+
+
+@pytest.mark.numba
+@pytest.mark.parametrize("n", [1, 3, 4, 9])
+def test_blas_free_linear_algebra_kernels(n: int) -> None:
+    a = RNG.random((n, n)) + n * np.eye(n)
+    x = RNG.random(n)
+    out = np.empty(n)
+    kern.matvec(a, x, out)
+    np.testing.assert_allclose(out, a @ x, rtol=1e-13)
+    low = np.tril(a)
+    kern.forward_substitution(a, x, out)  # reads the lower triangle only
+    np.testing.assert_allclose(low @ out, x, rtol=1e-12, atol=1e-14)
