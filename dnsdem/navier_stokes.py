@@ -142,8 +142,12 @@ class NavierStokes:
         The 6-component spectral buffer is destroyed. Returns (buffer, Π_p = ⟨u·f_P⟩,
         max_x(|u|+|v|+|w|)).
         """
+        self.plan.backward_destroy(self.spec6, self.real6)
+        return self.cross_and_forward(f_P)
+
+    def cross_and_forward(self, f_P: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
+        """As :meth:`nonlinear_raw`, from physical (u, ω) already in the 6-buffer."""
         p = self.plan
-        p.backward_destroy(self.spec6, self.real6)
         if f_P is None:
             kernels.cross_product(self.real6, self.real3, self.phys_partial)
         else:

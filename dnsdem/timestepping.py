@@ -99,6 +99,7 @@ class FluidSolver:
         self.energies = (0.0, 0.0, 0.0)
         self.last: StepRecord | None = None
         self._spec6_ready = False
+        self._begun = False
         self._rk = None
 
     # --- state -----------------------------------------------------------------------------
@@ -124,6 +125,7 @@ class FluidSolver:
         self.first = True
         self.energies = self.ns.energies(self.uh, self.kf2)
         self._spec6_ready = False
+        self._begun = False
 
     def restore(
         self,
@@ -140,6 +142,7 @@ class FluidSolver:
         self.first = bool(first)
         self.energies = tuple(float(e) for e in energies)
         self._spec6_ready = False
+        self._begun = False
 
     def velocity(self, out: np.ndarray | None = None) -> np.ndarray:
         """Physical velocity u^n on the nodes x_j = 2πj/N, shape (3, N, N, N)."""
@@ -155,7 +158,37 @@ class FluidSolver:
 
     def step(self, f_P: np.ndarray | None = None) -> StepRecord:
         """Advance one Δt. ``f_P``: particle force per unit mass on the nodes, (3, N, N, N),
-        held over the step (its mean is removed; it is projected and dealiased)."""
+        held over the step (its mean is removed; it is projected and dealiased).
+
+        Equivalent to :meth:`begin_step` followed by :meth:`finish_step`."""
+        self.begin_step()
+        return self.finish_step(f_P)
+
+    def begin_step(self) -> np.ndarray:
+        """First half of a step: physical (u^n, ω^n) on the nodes, shape (6, N, N, N).
+
+        The returned array is the solver's work buffer: read it (interpolate to particles,
+        compute f_P^n) but do not write it, then call :meth:`finish_step`. It stays valid
+        until the next :meth:`begin_step`. This is the coupling point of the DEM
+        (dnsdem-models §2.3): f_P^n computed from u^n enters N̂^n."""
+        if self._begun:
+            return self.ns.real6
+        if self.config.scheme == "ab2":
+            if not self._spec6_ready:
+                self.ns.load_velocity_vorticity(self.uh)
+            self.plan.backward_destroy(self.ns.spec6, self.ns.real6)
+            self._spec6_ready = False
+        else:
+            self.ns.load_velocity_vorticity(self.uh)
+            self.plan.backward_destroy(self.ns.spec6, self.ns.real6)
+        self._begun = True
+        return self.ns.real6
+
+    def finish_step(self, f_P: np.ndarray | None = None) -> StepRecord:
+        """Second half of a step with the particle force ``f_P`` (or None); returns the record."""
+        if not self._begun:
+            self.begin_step()
+        self._begun = False
         if self.config.scheme == "ab2":
             rec = self._step_ab2(f_P)
         else:
@@ -171,9 +204,7 @@ class FluidSolver:
 
     def _step_ab2(self, f_P):
         ns, g, c = self.ns, self.grid, self.config
-        if not self._spec6_ready:
-            ns.load_velocity_vorticity(self.uh)
-        nl, power, umax = ns.nonlinear_raw(f_P)
+        nl, power, umax = ns.cross_and_forward(f_P)
         q, qf, ens = self.energies
         A = self._forcing_coefficient(power)
         kernels.ab2_update(

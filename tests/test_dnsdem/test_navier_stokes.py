@@ -173,3 +173,23 @@ def test_config_validation():
         FluidConfig(nu=0.0)
     cfg = FluidConfig(N=32, forcing=LundgrenForcing(tau_r=math.inf))
     assert FluidConfig.from_dict(cfg.as_dict()) == cfg
+
+
+def test_begin_step_exposes_velocity_and_vorticity(wisdom_dir):
+    """The DEM coupling point: begin_step() gives (u^n, ω^n) on the nodes; finish_step(f_P)
+    then equals one step(f_P) from the same state, bit for bit."""
+    s = _solver(wisdom_dir, nu=0.01, forcing=LundgrenForcing(q0=0.12))
+    s.initialize_random()
+    s.advance(3)
+    twin = _solver(wisdom_dir, nu=0.01, forcing=LundgrenForcing(q0=0.12))
+    twin.restore(s.uh, s.nprev, s.step_count, s.first, s.energies)
+    u_expect = s.velocity()
+    w_expect = s.plan.backward(reference.curl(s.uh))
+    fields = s.begin_step()
+    assert np.max(np.abs(fields[:3] - u_expect)) < 1e-14
+    assert np.max(np.abs(fields[3:] - w_expect)) < 1e-13
+    f = 0.01 * fields[:3].copy()
+    rec = s.finish_step(f)
+    rec_twin = twin.step(f)
+    assert np.array_equal(s.uh, twin.uh) and rec == rec_twin
+    assert rec.particle_power == pytest.approx(0.01 * 2 * rec.q, rel=1e-12)
