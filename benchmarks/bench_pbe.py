@@ -168,7 +168,7 @@ def fast_table() -> None:
                 t,
                 integrator=integ,
                 rtol=1e-8,
-                atol=1e-16,
+                atol=1e-14,  # above the FFT round-off floor (1e-16 forced 10x more steps)
             )
             exact = constant_kernel_solution(np.arange(1, n + 1), t[:, None])
             m = exact > 1e-8

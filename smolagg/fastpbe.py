@@ -23,8 +23,13 @@ gyration-radius Saffman–Turner form (R_i + R_j)³ (4). The achieved accuracy i
 on sampled pairs (or on every pair for N ≤ 2048) and reported.
 
 Integrators: ``cvode`` (default), CVODE BDF with GMRES, matrix-free Jacobian-vector products
-through the same FFTs, and a Jacobi preconditioner (the stiffness of gelling kernels sits in
-the diagonal loss rates); ``rk45``/``dop853``, scipy's error-controlled explicit methods.
+through the same FFTs, preconditioned by the exact lower-triangular part of I − γJ (gain and
+loss; :class:`LowerSolver`, O(N R log² N)) so that GMRES converges in about R + 2 iterations;
+this is what keeps gelling kernels affordable (at N = 1000, 1.3k evaluations against 62k with a
+Jacobi preconditioner and 68k with RK45). ``cvode-adams``, and ``rk45``/``dop853`` (scipy's
+error-controlled explicit methods), are cheaper for non-stiff kernels such as the constant one
+(``dop853`` is the fastest there). Keep ``atol`` ≥ 1e-14: below, FFT round-off in the far tail
+dominates the error test and forces ~10x more steps.
 """
 
 from __future__ import annotations
@@ -525,7 +530,9 @@ def _cvode(
 
     m = system.n_states
     n = m - 1
-    lower = LowerSolver(system.f, system.lam)
+    # measured on the gelling kernel at N = 1000: block 256 took half the time of 64; a
+    # Jacobi preconditioner in "non-stiff" phases (γ·max loss < 1) took 8x more evaluations
+    lower = LowerSolver(system.f, system.lam, block=256)
 
     def rhsfn(t: float, y: np.ndarray, yp: np.ndarray) -> None:
         system.rhs(y, yp)
