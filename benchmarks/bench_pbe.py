@@ -160,7 +160,8 @@ def fast_table() -> None:
     )
     sizes = (2**14, 2**17) if quick else (2**14, 2**17, 2**20)
     for n in sizes:
-        for integ in ("dop853", "cvode") if n < 2**20 else ("dop853",):
+        # cvode (stiff-safe, lower-triangular preconditioner) is slow on this non-stiff kernel
+        for integ in ("dop853", "cvode") if n <= 2**14 else ("dop853",):
             res = solve_fast(
                 lambda i, j: np.ones(np.broadcast(i, j).shape),
                 n,

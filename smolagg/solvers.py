@@ -5,8 +5,11 @@ integrator can be selected by name and covered by the same tests:
 
 ``cvode`` (default)
     SUNDIALS CVODE, variable-order BDF, through scikit-sundae, with the analytic dense
-    Jacobian of :class:`smolagg.pbe.PBESystem` (SUNDIALS dense LU below 100 states, LAPACK
-    above), non-negativity constraints on every state and no practical step limit.
+    Jacobian of :class:`smolagg.pbe.PBESystem`, non-negativity constraints on every state and
+    no practical step limit. Below 100 states the Newton systems use SUNDIALS' dense LU; from
+    100 on CVODE's GMRES with J v from the stored analytic J and the lower triangle of I − γJ
+    as preconditioner (forward substitution, O(N²); see :class:`CVODESolver`). CVODE's
+    internal step count is not exposed by scikit-sundae 1.2 in this mode: ``nsteps`` = −1.
 ``cvode-krylov``
     CVODE BDF with GMRES, analytic matrix-free Jacobian-vector products and a Jacobi
     preconditioner: no N×N Jacobian is formed or factorised (for large N).
