@@ -158,12 +158,13 @@ class MaterialSection:
 class FluidSection:
     """[fluid]: grid N; mode "dynamic" (the DNS evolves) or "frozen" (the spun-up field is
     held); spin-up step counts; FFT/numba threads; compute_spinup (run the spin-up if it is not
-    cached); u_rms used for Ad."""
+    cached); u_rms used for Ad. The default step counts (5000 + 3000 averaging steps) are
+    those of ``python -m dnsdem spinup``, so the scenes share its cached field."""
 
     N: int = 128
     mode: str = "dynamic"
     spinup_steps: int = 5000
-    average_steps: int = 0
+    average_steps: int = 3000
     threads: int = 2
     compute_spinup: bool = True
     u_rms: float = U_RMS

@@ -17,7 +17,7 @@ def _scene(**physics):
     return config.parse_scene({
         "scene": {"name": "tiny", "n_particles": 3000, "radius": 0.1, "t_end": 0.2,
                   "output_every": 0.1},
-        "fluid": {"N": 16, "spinup_steps": 20, "threads": 1},
+        "fluid": {"N": 16, "spinup_steps": 20, "average_steps": 0, "threads": 1},
         "physics": physics,
     })  # fmt: skip
 
@@ -60,8 +60,8 @@ def test_two_way_run_outputs_and_bit_identical_resume(tmp_path, cache):
 
 def test_frozen_ghost_run_measures_pair_statistics(tmp_path, cache):
     sc = config.parse_scene({**_scene().as_dict(), "physics": {"contact": "ghost"},
-                             "fluid": {"N": 16, "spinup_steps": 20, "threads": 1,
-                                       "mode": "frozen"}})  # fmt: skip
+                             "fluid": {"N": 16, "spinup_steps": 20, "average_steps": 0,
+                                       "threads": 1, "mode": "frozen"}})  # fmt: skip
     r = Simulation(sc, tmp_path / "g", cache_dir=cache, progress=False).run()
     ps = pd.read_parquet(tmp_path / "g" / "pair_statistics.parquet")
     assert len(ps) == 3 and np.all(ps["g_contact"] >= 0)
