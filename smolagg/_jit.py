@@ -1,0 +1,58 @@
+"""numba on-disk caching that cannot go stale across modules.
+
+numba's ``cache=True`` checks only the source file of the function it compiled. A kernel that
+inlines formulas from another module (``dnsdem`` kernels compile ``smolagg.jkr``; the
+``smolagg._kernels_numba`` loops compile ``smolagg.kernels``) would otherwise keep running the
+old formula after that module is edited. This locator gives every cached function of the
+``smolagg`` and ``dnsdem`` packages one source stamp, a hash of all their modules, so an edit of
+any of them recompiles every kernel. (With ``NUMBA_CACHE_DIR`` set, numba's own locator, with its
+per-file stamp, applies.)
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+from pathlib import Path
+
+from numba.core import caching
+
+PACKAGE_DIRS = tuple(
+    (Path(__file__).resolve().parent.parent / name) for name in ("smolagg", "dnsdem")
+)
+
+
+@functools.cache
+def package_source_stamp(dirs: tuple[Path, ...] = PACKAGE_DIRS) -> str:
+    """SHA-256 of every ``.py`` file under ``dirs`` (relative path and content)."""
+    h = hashlib.sha256()
+    for d in dirs:
+        for path in sorted(d.rglob("*.py")):
+            h.update(str(path.relative_to(d.parent)).encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def _in_packages(py_file: str) -> bool:
+    p = Path(py_file).resolve()
+    return any(d == p.parent or d in p.parents for d in PACKAGE_DIRS)
+
+
+class PackageSourceLocator(caching.InTreeCacheLocator):
+    """In-tree (``__pycache__``) cache whose source stamp covers both packages."""
+
+    def get_source_stamp(self):
+        return package_source_stamp()
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if not _in_packages(py_file):
+            return None
+        return super().from_function(py_func, py_file)
+
+
+def install() -> None:
+    """Put :class:`PackageSourceLocator` first in numba's locator list (idempotent)."""
+    classes = caching.CacheImpl._locator_classes
+    if PackageSourceLocator not in classes:
+        classes.insert(0, PackageSourceLocator)
