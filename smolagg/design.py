@@ -486,7 +486,7 @@ def summary_markdown(result: DesignResult, paths: dict[str, Path] | None = None)
     if pbe.gelation_suspected:
         lines.append(
             f"**Warning:** truncation loss passed 1 % at t = {pbe.loss_time * 1e3:.3g} ms "
-            f"(M2 grew {pbe.second_moment_growth:.3g}×): the kernel gels and N = {inp.sizes} "
+            f"(M2 grew up to {pbe.second_moment_growth:.3g}×): the kernel gels and N = {inp.sizes} "
             "hides a growing mass flux; results after that time are truncation-dependent."
         )
     for w in result.warnings:

@@ -384,7 +384,8 @@ class PBEResult:
     truncation_flux : rate at which primaries cross past N [1/(m³ s)], (nt,)
     overflow_number : number density of the overflow bin [1/m³] (retain; zeros for drop), (nt,)
     loss_time : time at which truncation_loss passes 1 % [s], or None
-    second_moment_growth : M2(t_end)/M2(0) [-]
+    second_moment_growth : max_t M2(t)/M2(0) [-] over the resolved sizes (the peak: after
+        gelation the resolved M2 falls as mass leaves past N)
     gelation_suspected : truncation_loss passed 1 % (see :class:`smolagg.pbe.GelationWarning`)
     min_concentration : min n/n_s over all outputs [-] (tiny negatives are integration error)
     method, rtol, atol : integrator and tolerances (atol in units of n_s)
@@ -534,9 +535,10 @@ def _make_result(
             system.rhs(y[i], out)
             flux[i] = out[last] * rate_unit
     overflow = y[:, n_sz] * ns if system.truncation == "retain" else np.zeros(t.size)
+    # Peak, not final, growth: past gelation the resolved M2 falls as mass leaves past N.
     finite = np.isfinite(mom[:, 2])
-    m2_end = mom[finite, 2][-1] if np.any(finite) else math.nan
-    m2_growth = float(m2_end / mom[0, 2]) if mom[0, 2] > 0 else math.nan
+    m2_peak = float(np.max(mom[finite, 2])) if np.any(finite) else math.nan
+    m2_growth = m2_peak / mom[0, 2] if mom[0, 2] > 0 else math.nan
     loss_time = None if raw.s_loss is None else float(raw.s_loss * system.time_scale)
     gel = loss_time is not None
     msgs: list[str] = []
@@ -545,8 +547,8 @@ def _make_result(
         msg = (
             f"primaries {where} passed {LOSS_WARNING_LEVEL:.0%} at t = {loss_time:.4g} "
             f"(= {raw.s_loss:.4g} collision times 1/(Γ_s n_s)) with N = {n_sz}; "
-            f"at t_end = {t[-1]:.4g} they are {np.nanmax(beyond):.2%} and M2 grew "
-            f"{m2_growth:.4g}x since t = {t[0]:.4g}: past that time the result is not the "
+            f"at t_end = {t[-1]:.4g} they are {np.nanmax(beyond):.2%}, and M2 grew up to "
+            f"{m2_growth:.4g}x its value at t = {t[0]:.4g}: past that time the result is not the "
             "untruncated Eq. (11)'s (gelation or N too small)"
         )
         msgs.append(msg)
