@@ -7,7 +7,7 @@ Fluid API (issue 5)
 ``dnsdem.fft.make_plan(N, threads, backend)``
     FFT plan and field layout (:class:`dnsdem.fft.SpectralPlan`; pyfftw, scipy, numpy).
 ``dnsdem.navier_stokes.FluidConfig``, ``dnsdem.forcing.LundgrenForcing``
-    Case parameters (paper defaults: 128³, ν = 0.001, Δt = 0.005, band |k| < 5).
+    Case parameters (defaults: 128³, ν = 0.001, Δt = 0.005, band |k| < 3.5, q0 = 0.113).
 ``dnsdem.timestepping.FluidSolver(config, threads=…)``
     ``step(f_P=None)``, or ``begin_step()`` → physical (u, ω) then ``finish_step(f_P)``.
 ``dnsdem.spinup.stationary_field(config, compute=False)``

@@ -31,7 +31,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--nu", type=float, default=0.001)
     s.add_argument("--dt", type=float, default=0.005)
     s.add_argument("--q0", type=float, default=None, help="target kinetic energy")
-    s.add_argument("--kf", type=float, default=5.0, help="forced band 0 < |k| < kf")
+    s.add_argument("--kf", type=float, default=3.5, help="forced band 0 < |k| < kf")
     s.add_argument("--tau-r", type=float, default=0.05, help="energy relaxation time")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--k-peak", type=float, default=2.5, help="peak of the initial spectrum")
@@ -87,7 +87,7 @@ def _spinup(a) -> dict:
     from dnsdem.navier_stokes import FluidConfig
     from dnsdem.spinup import SpinupSettings, reference_record, spinup
 
-    forcing = LundgrenForcing(q0=a.q0 if a.q0 is not None else 0.1176, k_f=a.kf, tau_r=a.tau_r)
+    forcing = LundgrenForcing(q0=a.q0 if a.q0 is not None else 0.113, k_f=a.kf, tau_r=a.tau_r)
     cfg = FluidConfig(
         N=a.N, nu=a.nu, dt=a.dt, dealias=a.dealias, forcing=forcing, seed=a.seed, k_peak=a.k_peak
     )

@@ -8,6 +8,11 @@ step so that the kinetic energy relaxes to the target q0:
 
 from the budget dq/dt = 2A q_f − ε + Π_p. Here q_f = Σ_{0<|k|<k_f} |û|²/2 is the forced-band
 energy, ε = 2ν Σ k²|û|²/2 the dissipation and Π_p = ⟨u·f_P⟩ the power of the particle force.
+
+Forcing target (measured at 128³, ``dnsdem/data/README.md``): the paper's band |k| < 5 with
+q0 = 0.1176 (u′ = 0.28) gives ε ≈ 0.013–0.014, 20–30 % above Table I; the default band
+|k| < 3.5 with q0 = 0.113 reproduces u′, ε, Re_λ, η and τ_k of Table I within 4 %
+(``dnsdem/data/table1_N128.json``).
 """
 
 from __future__ import annotations
@@ -48,15 +53,18 @@ class LundgrenForcing:
     Parameters
     ----------
     q0 : float
-        Target kinetic energy q0 = (3/2)u′² [nondim]. The default 0.1176 is u′ = 0.28.
+        Target kinetic energy q0 = (3/2)u′² [nondim]. Default 0.113 (u′ = 0.2745), the
+        measured target that reproduces Table I at 128³ with k_f = 3.5 (1.5·0.28² = 0.1176
+        gives ε 7 % high).
     k_f : float
-        Forced band 0 < |k| < k_f. Seed: 5.
+        Forced band 0 < |k| < k_f. Default 3.5 (measured); the seed's |k| < 5 gives ε 20–30 %
+        above Table I.
     tau_r : float
         Relaxation time τ_r of the energy error [nondim]; default 10 Δt_F = 0.05.
     """
 
-    q0: float = field(default=0.1176, metadata={"unit": "L0^2/T0^2"})
-    k_f: float = 5.0
+    q0: float = field(default=0.113, metadata={"unit": "L0^2/T0^2"})
+    k_f: float = 3.5
     tau_r: float = field(default=0.05, metadata={"unit": "T0"})
 
     def __post_init__(self) -> None:

@@ -50,7 +50,7 @@ class FluidConfig:
     k_peak : float
         Peak wavenumber k_p of the initial spectrum E0 ∝ k⁴ exp(−2(k/k_p)²).
     q_init : float or None
-        Initial kinetic energy (default: the forcing target, or 0.1176).
+        Initial kinetic energy (default: the forcing target, or 0.113).
     """
 
     N: int = 128
@@ -83,7 +83,7 @@ class FluidConfig:
         """Kinetic energy of the random initial field."""
         if self.q_init is not None:
             return self.q_init
-        return self.forcing.q0 if self.forcing is not None else 0.1176
+        return self.forcing.q0 if self.forcing is not None else 0.113
 
     def as_dict(self) -> dict:
         """Plain dict (JSON-able) of the parameters; the forcing as a nested dict or None."""

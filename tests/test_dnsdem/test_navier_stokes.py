@@ -149,7 +149,7 @@ def test_fused_step_matches_numpy_step(wisdom_dir):
     s.advance(2)
     uh, nprev = s.uh.copy(), s.nprev.copy()
     rec = s.step()
-    new, nh, _ = reference.ab2_step(uh, nprev, 0.01, s.config.dt, rec.A, 25.0, first=False)
+    new, nh, _ = reference.ab2_step(uh, nprev, 0.01, s.config.dt, rec.A, s.kf2, first=False)
     assert np.max(np.abs(s.uh - new)) < 1e-14 * np.abs(new).max()
     assert np.max(np.abs(s.nprev - nh)) < 1e-13 * np.abs(nh).max()
 
