@@ -2,6 +2,7 @@
 
     python -m dnsdem spinup --N 128 [--resume] [--cache DIR] [--threads 2]
     python -m dnsdem taylor-green --N 32 --nu 0.000625 --dt 0.01 --T 0.1 --scheme rk4|ab2
+    python -m dnsdem run scene.toml | preset NAME | presets    (particle runs: dnsdem.dem)
 
 ``spinup`` runs (or resumes) the cached spin-up and prints its time-averaged statistics as
 JSON; ``taylor-green`` prints the final kinetic energy ½⟨|u|²⟩ as JSON. Bad input: one line on
@@ -23,8 +24,16 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+#: Sub-commands handled by the particle CLI, ``python -m dnsdem.dem``.
+DEM_COMMANDS = ("run", "preset", "presets")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m dnsdem", description="dnsdem fluid solver")
+    p = _Parser(
+        prog="python -m dnsdem",
+        description="dnsdem fluid solver; `run`, `preset`, `presets` go to the particle CLI "
+        "(python -m dnsdem.dem)",
+    )
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     s = sub.add_parser("spinup", help="spin up forced turbulence to the stationary state")
     s.add_argument("--N", type=int, default=128)
@@ -115,6 +124,11 @@ def _spinup(a) -> dict:
 
 
 def main(argv=None) -> int:
+    args = sys.argv[1:] if argv is None else list(argv)
+    if args and args[0] in DEM_COMMANDS:
+        from dnsdem.dem.__main__ import main as dem_main
+
+        return dem_main(args)
     """Entry point; returns the exit code."""
     a = _parser().parse_args(argv)
     logging.basicConfig(

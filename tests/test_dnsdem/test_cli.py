@@ -41,3 +41,13 @@ def test_bad_syntax_exit_2_without_traceback():
     )
     assert r.returncode == 2
     assert "Traceback" not in r.stderr and r.stderr.count("\n") == 1
+
+
+def test_particle_commands_go_to_the_dem_cli(capsys):
+    from dnsdem.__main__ import main
+
+    assert main(["presets"]) == 0
+    assert "paper-St5.8-Ad64" in capsys.readouterr().out
+    assert main(["run", "/nonexistent/scene.toml"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "scene" in err[0]
