@@ -577,22 +577,9 @@ def _cvode(
         eventsfn=eventsfn,
         num_events=1,
     )
-    tspan = s_eval if s_eval[0] == 0.0 else np.concatenate(([0.0], s_eval))
-    extra = 0
-    if tspan.size == 2:
-        tspan = np.array([0.0, 0.5 * tspan[1], tspan[1]])
-        extra = 1
-    res = solver.solve(tspan, system.initial_state())
-    y = np.full((tspan.size, m), np.nan)
-    got = np.asarray(res.y, dtype=float).reshape(-1, m)[: tspan.size]
-    y[: got.shape[0]] = got
-    if extra:
-        y = y[[0, 2]]
-    if s_eval[0] != 0.0:
-        y = y[1:]
-    success = bool(res.success) and got.shape[0] == tspan.size
-    s_loss = float(np.ravel(res.t_events)[0]) if res.t_events is not None else None
-    msg = "reached the last output time" if success else f"CVODE: {res.message}"
+    from smolagg.solvers import solve_at_output_times
+
+    res, y, success, msg, s_loss = solve_at_output_times(solver, system.initial_state(), s_eval)
     return y, int(res.nfev), success, msg, s_loss
 
 

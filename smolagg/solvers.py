@@ -119,6 +119,36 @@ class PBESolver(abc.ABC):
         return out
 
 
+def solve_at_output_times(solver, y0: np.ndarray, s_eval: np.ndarray):
+    """Run a scikit-sundae CVODE ``solver`` from s = 0 with output exactly at ``s_eval``.
+
+    CVODE starts at tspan[0] and returns exact outputs only for more than two times, so s = 0
+    is prepended (and a midpoint added) when needed and removed again. Returns (raw result,
+    y (len(s_eval), m) with NaN rows past a failure, success, message, time of the first event
+    or None).
+    """
+    m = y0.size
+    tspan = s_eval if s_eval[0] == 0.0 else np.concatenate(([0.0], s_eval))
+    extra = 0
+    if tspan.size == 2:
+        tspan = np.array([0.0, 0.5 * tspan[1], tspan[1]])
+        extra = 1
+    res = solver.solve(tspan, y0)
+    y = np.full((tspan.size, m), np.nan)
+    got = np.asarray(res.y, dtype=float).reshape(-1, m)[: tspan.size]
+    y[: got.shape[0]] = got
+    if extra:
+        y = y[[0, 2]]
+    if s_eval[0] != 0.0:
+        y = y[1:]
+    success = bool(res.success) and got.shape[0] == tspan.size
+    message = "reached the last output time" if success else f"CVODE: {res.message}"
+    s_event = None
+    if res.t_events is not None and np.size(res.t_events):
+        s_event = float(np.ravel(res.t_events)[0])
+    return res, y, success, message, s_event
+
+
 class CVODESolver(PBESolver):
     """SUNDIALS CVODE BDF with the analytic dense Jacobian (scikit-sundae)."""
 
@@ -221,25 +251,9 @@ class CVODESolver(PBESolver):
             num_events=1,
             **self._options(),
         )
-        # CVODE starts at tspan[0] and needs > 2 times to output exactly at them
-        tspan = s_eval if s_eval[0] == 0.0 else np.concatenate(([0.0], s_eval))
-        extra = 0
-        if tspan.size == 2:
-            tspan = np.array([0.0, 0.5 * tspan[1], tspan[1]])
-            extra = 1
-        res = solver.solve(tspan, system.initial_state())
-        y = np.full((tspan.size, m), np.nan)
-        got = np.asarray(res.y, dtype=float).reshape(-1, m)[: tspan.size]
-        y[: got.shape[0]] = got
-        if extra:
-            y = y[[0, 2]]
-        if s_eval[0] != 0.0:
-            y = y[1:]
-        success = bool(res.success) and got.shape[0] == tspan.size
-        message = "reached the last output time" if success else f"CVODE: {res.message}"
-        s_loss = None
-        if res.t_events is not None and np.size(res.t_events):
-            s_loss = float(np.ravel(res.t_events)[0])
+        res, y, success, message, s_loss = solve_at_output_times(
+            solver, system.initial_state(), s_eval
+        )
         njev = int(res.njev) if self.njev == 0 else self.njev
         return RawSolution(s_eval, y, int(res.nfev), njev, -1, success, message, s_loss)
 
