@@ -32,10 +32,11 @@ from smolagg._checks import choice, positive
 
 __all__ = [
     "KERNELS",
+    "cell_order",
     "dphi_peskin4",
     "dphi_roma3",
-    "gradient_ordered",
     "interpolate",
+    "interpolate_chunk",
     "interpolate_gradient",
     "interpolate_ordered",
     "interpolate_reference",
@@ -123,9 +124,12 @@ def _dweights_1d(x: float, h: float, n: int, code: int, idx, w, dw) -> None:
 
 
 @numba.extending.register_jitable
-def gradient_ordered(field, pos, order, h, code, support, grad) -> None:
-    """∂u_c/∂X_a of the first three components at the particles, into grad[p, 3c + a]
-    (the derivative of the interpolant, i.e. of the kernel weights), visiting ``order``."""
+def interpolate_chunk(field, pos, order, start, stop, h, code, support, out, grad, with_grad):
+    """Values of every field component at the particles ``order[start:stop]`` into out[p, :]
+    and, if ``with_grad``, ∂u_c/∂X_a of the first three components (the derivative of the
+    kernel weights) into grad[p, 3c + a], in one pass over the stencil (shared weights and
+    memory reads). The unit of work of the parallel loops: one call per thread's chunk."""
+    nc = field.shape[0]
     n = field.shape[1]
     ix = np.empty(4, np.int64)
     iy = np.empty(4, np.int64)
@@ -136,30 +140,38 @@ def gradient_ordered(field, pos, order, h, code, support, grad) -> None:
     dx = np.empty(4)
     dy = np.empty(4)
     dz = np.empty(4)
-    for k in range(order.shape[0]):
+    for k in range(start, stop):
         p = order[k]
         _dweights_1d(pos[p, 0], h, n, code, ix, wx, dx)
         _dweights_1d(pos[p, 1], h, n, code, iy, wy, dy)
         _dweights_1d(pos[p, 2], h, n, code, iz, wz, dz)
-        for c in range(3):
+        for c in range(nc):
+            acc = 0.0
             gx = 0.0
             gy = 0.0
             gz = 0.0
+            grad_c = with_grad and c < 3
             for a in range(support):
                 for b in range(support):
+                    wab = wx[a] * wy[b]
                     for d in range(support):
                         f = field[c, ix[a], iy[b], iz[d]]
-                        gx += dx[a] * wy[b] * wz[d] * f
-                        gy += wx[a] * dy[b] * wz[d] * f
-                        gz += wx[a] * wy[b] * dz[d] * f
-            grad[p, 3 * c] = gx
-            grad[p, 3 * c + 1] = gy
-            grad[p, 3 * c + 2] = gz
+                        acc += wab * wz[d] * f
+                        if grad_c:
+                            gx += dx[a] * wy[b] * wz[d] * f
+                            gy += wx[a] * dy[b] * wz[d] * f
+                            gz += wab * dz[d] * f
+            out[p, c] = acc
+            if grad_c:
+                grad[p, 3 * c] = gx
+                grad[p, 3 * c + 1] = gy
+                grad[p, 3 * c + 2] = gz
 
 
 @numba.njit(**_JIT)
 def _gradient(field, pos, order, h, code, support, grad):  # pragma: no cover - compiled
-    gradient_ordered(field, pos, order, h, code, support, grad)
+    out = np.empty((pos.shape[0], field.shape[0]))
+    interpolate_chunk(field, pos, order, 0, order.shape[0], h, code, support, out, grad, True)
 
 
 def interpolate_gradient(
@@ -252,7 +264,7 @@ def _interpolate(field, pos, h, code, support, out):  # pragma: no cover - compi
 
 
 @numba.njit(**_JIT)
-def _spread(forces, pos, h, code, support, out):  # pragma: no cover - compiled
+def _spread(forces, pos, order, h, code, support, out):  # pragma: no cover - compiled
     nc = out.shape[0]
     n = out.shape[1]
     inv_h3 = 1.0 / (h * h * h)
@@ -262,7 +274,8 @@ def _spread(forces, pos, h, code, support, out):  # pragma: no cover - compiled
     wx = np.empty(4)
     wy = np.empty(4)
     wz = np.empty(4)
-    for p in range(pos.shape[0]):
+    for k in range(order.shape[0]):
+        p = order[k]
         _weights_1d(pos[p, 0], h, n, code, ix, wx)
         _weights_1d(pos[p, 1], h, n, code, iy, wy)
         _weights_1d(pos[p, 2], h, n, code, iz, wz)
@@ -355,8 +368,15 @@ def spread(
         out = np.zeros(shape)
     elif out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous:
         raise ValueError(f"out must be a C-contiguous float64 array of shape {shape}")
-    _spread(fr, p, h, code, support, out)
+    _spread(fr, p, cell_order(p, h, shape[1]), h, code, support, out)
     return out
+
+
+def cell_order(positions: np.ndarray, h: float, n_nodes: int) -> np.ndarray:
+    """Particle indices sorted by grid cell (x-major, like the field layout), so that loops
+    over particles in this order touch nearby memory of an (ncomp, N, N, N) field."""
+    cell = np.floor(positions / h).astype(np.int64) % n_nodes
+    return np.argsort((cell[:, 0] * n_nodes + cell[:, 1]) * n_nodes + cell[:, 2], kind="stable")
 
 
 def kernel_weights(offsets: np.ndarray, kernel: str = "roma3") -> np.ndarray:

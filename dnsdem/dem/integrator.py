@@ -41,7 +41,7 @@ from dnsdem.dem import contact as C
 from dnsdem.dem.fluid_forces import FluidForceModel, particle_fluid_force
 from dnsdem.dem.neighbors import minimum_image, pair_list
 from dnsdem.dem.state import H_EVENT, H_VCN, PairTable, ParticleState
-from dnsdem.interpolation import KERNELS, gradient_ordered, interpolate_ordered
+from dnsdem.interpolation import KERNELS, cell_order, interpolate_chunk
 from smolagg._checks import choice, positive
 
 __all__ = [
@@ -132,7 +132,7 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
     ghost = kind == C.KIND_GHOST
     dep_key = dependency_key(*KERNEL_DEPENDENCIES)
 
-    @numba.njit(nogil=True, fastmath=False, cache=True)
+    @numba.njit(nogil=True, fastmath=False, cache=True, parallel=True)
     def kernel(  # pragma: no cover - compiled
         x,
         v,
@@ -167,6 +167,7 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
         ev_id,
         force_avg,
         counters,
+        n_threads,
     ):
         if dep_key < 0:  # never: ties the cached kernel to its dependencies' sources
             return 0, 9, next_id
@@ -203,46 +204,61 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
         rr = pc[C.PRM_R]
         eij = pc[C.PRM_EIJ]
         cap = ev_t.shape[0]
+        # particle loops run in chunks over the threads; every particle's update is
+        # independent of the others, so the result does not depend on the thread count
+        nchunk = max(1, min(n_threads, n // 512))
         for s in range(n_p):
             t = t0 + s * dt_p
             # --- free flight of every particle -------------------------------------------------
-            if fluid_on and s % interp_every == 0:
-                interpolate_ordered(field, x, order, h, kcode, ksup, uo)
-                if taylor:
-                    gradient_ordered(field, x, order, h, kcode, ksup, grad)
-                    for q in range(n):
+            fresh = fluid_on and s % interp_every == 0
+            if fresh:
+                for ch in numba.prange(nchunk):
+                    interpolate_chunk(
+                        field,
+                        x,
+                        order,
+                        ch * n // nchunk,
+                        (ch + 1) * n // nchunk,
+                        h,
+                        kcode,
+                        ksup,
+                        uo,
+                        grad,
+                        taylor,
+                    )
+            for ch in numba.prange(nchunk):
+                for q in range(ch * n // nchunk, (ch + 1) * n // nchunk):
+                    if taylor and fresh:
                         for c in range(3):
                             x_ref[q, c] = x[q, c]
                             u_ref[q, c] = uo[q, c]
-            elif fluid_on:
-                # u(X) = u(X_ref) + ∇u·(X − X_ref) between interpolations; ω held
-                for q in range(n):
-                    ex = minimum_image(x[q, 0] - x_ref[q, 0], box)
-                    ey = minimum_image(x[q, 1] - x_ref[q, 1], box)
-                    ez = minimum_image(x[q, 2] - x_ref[q, 2], box)
+                    elif taylor and fluid_on:
+                        # u(X) = u(X_ref) + ∇u·(X − X_ref) between interpolations; ω held
+                        ex = minimum_image(x[q, 0] - x_ref[q, 0], box)
+                        ey = minimum_image(x[q, 1] - x_ref[q, 1], box)
+                        ez = minimum_image(x[q, 2] - x_ref[q, 2], box)
+                        for c in range(3):
+                            uo[q, c] = (
+                                u_ref[q, c]
+                                + grad[q, 3 * c] * ex
+                                + grad[q, 3 * c + 1] * ey
+                                + grad[q, 3 * c + 2] * ez
+                            )
+                    ff[q, 0] = 0.0
+                    ff[q, 1] = 0.0
+                    ff[q, 2] = 0.0
+                    fm[q, 0] = 0.0
+                    fm[q, 1] = 0.0
+                    fm[q, 2] = 0.0
+                    if fluid_on:
+                        fcrowd = particle_fluid_force(pf, saffman, magnus, v, w, uo, q, ff, fm)
+                        cdrag[q] = 6.0 * math.pi * pf[1] * pf[0] * fcrowd  # 3πμd f
                     for c in range(3):
-                        uo[q, c] = (
-                            u_ref[q, c]
-                            + grad[q, 3 * c] * ex
-                            + grad[q, 3 * c + 1] * ey
-                            + grad[q, 3 * c + 2] * ez
-                        )
-            for q in range(n):
-                ff[q, 0] = 0.0
-                ff[q, 1] = 0.0
-                ff[q, 2] = 0.0
-                fm[q, 0] = 0.0
-                fm[q, 1] = 0.0
-                fm[q, 2] = 0.0
-                if fluid_on:
-                    fcrowd = particle_fluid_force(pf, saffman, magnus, v, w, uo, q, ff, fm)
-                    cdrag[q] = 6.0 * math.pi * pf[1] * pf[0] * fcrowd  # 3πμd f
-                for c in range(3):
-                    force_avg[q, c] += ff[q, c] / n_p
-                    vt[q, c] = v[q, c] + dt_p * ff[q, c] * inv_m
-                    wt[q, c] = w[q, c] + dt_p * fm[q, c] * inv_i
-                    xt[q, c] = x[q, c] + dt_p * vt[q, c]
-                flag[q] = False
+                        force_avg[q, c] += ff[q, c] / n_p
+                        vt[q, c] = v[q, c] + dt_p * ff[q, c] * inv_m
+                        wt[q, c] = w[q, c] + dt_p * fm[q, c] * inv_i
+                        xt[q, c] = x[q, c] + dt_p * vt[q, c]
+                    flag[q] = False
             # --- who meets whom within the step -------------------------------------------------
             n_active = 0
             for k in range(m):
@@ -434,6 +450,8 @@ class DEMIntegrator:
         every step); in between, u(X) = u(X_ref) + ∇u(X_ref)·(X − X_ref) (the gradient of the
         same kernel interpolant) and ω is held. A particle moves ≤ v dt_F ≈ 0.03 Δx per fluid
         step, so the Taylor error is O(0.03²) of the variation of u over a cell.
+    threads : threads of the per-particle loops (interpolation, fluid forces, free flight),
+        capped by numba's pool (default: the whole pool); results do not depend on it.
     """
 
     def __init__(
@@ -452,6 +470,7 @@ class DEMIntegrator:
         min_contact_steps: float = 20.0,
         event_capacity: int = 200_000,
         interpolate_every: int = 1,
+        threads: int | None = None,
     ) -> None:
         if not isinstance(contact, C.ContactModel):
             raise ValueError("contact must be a ContactModel")
@@ -479,6 +498,10 @@ class DEMIntegrator:
         if self.n_particle % int(interpolate_every):
             raise ValueError("interpolate_every must divide dt_fluid/dt_particle")
         self.interpolate_every = int(interpolate_every)
+        pool = numba.config.NUMBA_NUM_THREADS
+        if threads is not None and (int(threads) != threads or threads < 1):
+            raise ValueError(f"threads must be an integer >= 1, got {threads}")
+        self.threads = pool if threads is None else min(int(threads), pool)
         self.search_radius = (
             2.0 * contact.radius + self.flag_gap + 2.0 * self.v_max * self.dt_fluid + self.skin
         )
@@ -560,9 +583,7 @@ class DEMIntegrator:
             code, sup, h = 0, 3, 1.0
         fa = np.zeros((n, 3)) if force_avg is None else force_avg
         # visit the particles in grid-cell order in the interpolation (memory locality)
-        ng = fld.shape[1]
-        cell = np.floor(particles.position / h).astype(np.int64) % ng
-        order = np.argsort((cell[:, 0] * ng + cell[:, 1]) * ng + cell[:, 2], kind="stable")
+        order = cell_order(particles.position, h, fld.shape[1])
         ev = self._ev
         cnt = self._cnt
         cnt[:] = 0
@@ -596,6 +617,7 @@ class DEMIntegrator:
             *ev,
             fa,
             cnt,
+            self.threads,
         )
         self.counters.wall_kernel += time.perf_counter() - t_start
         self.next_event_id = int(nxt)

@@ -6,7 +6,9 @@ contact histories are carried from one list to the next (:mod:`dnsdem.dem.state`
 returned sorted by the key i·n + j, so that two lists can be merged with ``searchsorted``.
 
 The compiled search bins the particles into an M³ grid of cells of side L/M ≥ r_s (M capped
-near 1.5·n^{1/3}, so memory stays O(n)), then scans the 27 neighbouring cells of each particle.
+near 1.5·n^{1/3}, so memory stays O(n)) by a counting sort, then scans, for each particle in
+cell order, the later particles of its own cell and those of the 13 cells of the half shell
+(each neighbouring pair of cells once), and sorts the pair keys.
 For M < 3 it falls back to the all-pairs loop (tiny boxes in the tests).
 """
 
@@ -30,64 +32,78 @@ def minimum_image(d: float, box: float) -> float:
     return d - box * math.floor(d / box + 0.5)
 
 
-@numba.extending.register_jitable
-def _scan_cells(p, x, box, c2, m, cell, order, start, out, base, write):
-    # Neighbours q > p of particle p in the 27 cells around it; written to out[base:] if
-    # ``write``; returns their number.
-    c = cell[p]
-    cx = c // (m * m)
-    cy = (c // m) % m
-    cz = c % m
-    k = 0
-    for dx in range(-1, 2):
-        for dy in range(-1, 2):
-            for dz in range(-1, 2):
-                nc = (((cx + dx) % m) * m + (cy + dy) % m) * m + (cz + dz) % m
-                for s in range(start[nc], start[nc + 1]):
-                    q = order[s]
-                    if q <= p:
-                        continue
-                    ddx = minimum_image(x[q, 0] - x[p, 0], box)
-                    ddy = minimum_image(x[q, 1] - x[p, 1], box)
-                    ddz = minimum_image(x[q, 2] - x[p, 2], box)
-                    if ddx * ddx + ddy * ddy + ddz * ddz < c2:
-                        if write:
-                            out[base + k] = q
-                        k += 1
-    return k
+# The 13 "forward" neighbour cells of the half shell: with the cell itself they cover each
+# unordered pair of neighbouring cells exactly once (distinct cells for M >= 3).
+_HALF_SHELL = np.array(
+    [
+        (dx, dy, dz)
+        for dx in (-1, 0, 1)
+        for dy in (-1, 0, 1)
+        for dz in (-1, 0, 1)
+        if (dx, dy, dz) > (0, 0, 0)
+    ],
+    dtype=np.int64,
+)
 
 
 @numba.njit(**_JIT)
-def _cell_pairs(x, box, cutoff, m):  # pragma: no cover - compiled
+def _cell_pairs(x, box, cutoff, m, shell):  # pragma: no cover - compiled
     n = x.shape[0]
-    cell = np.empty(n, np.int64)
     cs = box / m
-    for p in range(n):
-        cx = int(math.floor((x[p, 0] % box) / cs)) % m  # noqa: RUF046
-        cy = int(math.floor((x[p, 1] % box) / cs)) % m  # noqa: RUF046
-        cz = int(math.floor((x[p, 2] % box) / cs)) % m  # noqa: RUF046
-        cell[p] = (cx * m + cy) * m + cz
-    order = np.argsort(cell, kind="mergesort")
     ncell = m * m * m
+    cidx = np.empty((n, 3), np.int64)
+    cell = np.empty(n, np.int64)
+    for p in range(n):
+        for a in range(3):
+            cidx[p, a] = int(math.floor((x[p, a] % box) / cs)) % m  # noqa: RUF046
+        cell[p] = (cidx[p, 0] * m + cidx[p, 1]) * m + cidx[p, 2]
+    # counting sort of the particles by cell, and their positions in that order (locality)
     start = np.zeros(ncell + 1, np.int64)
     for p in range(n):
         start[cell[p] + 1] += 1
     for c in range(ncell):
         start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, np.int64)
+    for p in range(n):
+        order[fill[cell[p]]] = p
+        fill[cell[p]] += 1
+    xs = np.empty((n, 3))
+    for s in range(n):
+        for a in range(3):
+            xs[s, a] = x[order[s], a]
     c2 = cutoff * cutoff
-    offs = np.zeros(n + 1, np.int64)
-    dummy = np.empty(0, np.int64)
-    for p in range(n):
-        offs[p + 1] = offs[p] + _scan_cells(p, x, box, c2, m, cell, order, start, dummy, 0, False)
-    pi = np.empty(offs[n], np.int64)
-    pj = np.empty(offs[n], np.int64)
-    for p in range(n):
-        _scan_cells(p, x, box, c2, m, cell, order, start, pj, offs[p], True)
-        a, b = offs[p], offs[p + 1]
-        pi[a:b] = p
-        if b - a > 1:
-            pj[a:b] = np.sort(pj[a:b])
-    return pi, pj
+    cap = 1024 + 2 * n
+    while True:
+        keys = np.empty(cap, np.int64)
+        k = 0
+        for s in range(n):
+            p = order[s]
+            c = cell[p]
+            for h in range(-1, shell.shape[0]):
+                if h < 0:  # own cell: the later particles only
+                    lo = s + 1
+                    hi = start[c + 1]
+                else:
+                    nc = (
+                        ((cidx[p, 0] + shell[h, 0]) % m) * m + (cidx[p, 1] + shell[h, 1]) % m
+                    ) * m + (cidx[p, 2] + shell[h, 2]) % m
+                    lo = start[nc]
+                    hi = start[nc + 1]
+                for u in range(lo, hi):
+                    ddx = minimum_image(xs[u, 0] - xs[s, 0], box)
+                    ddy = minimum_image(xs[u, 1] - xs[s, 1], box)
+                    ddz = minimum_image(xs[u, 2] - xs[s, 2], box)
+                    if ddx * ddx + ddy * ddy + ddz * ddz < c2:
+                        if k < cap:
+                            q = order[u]
+                            keys[k] = min(p, q) * n + max(p, q)
+                        k += 1
+        if k <= cap:
+            break
+        cap = k  # overflow: count known, run again with room for all
+    keys = np.sort(keys[:k])
+    return keys // n, keys % n
 
 
 @numba.njit(**_JIT)
@@ -145,7 +161,7 @@ def pair_list(
     m = min(int(box / cutoff), int(cap))
     if m < 3:
         return _all_pairs(x, box, cutoff)
-    return _cell_pairs(x, box, cutoff, m)
+    return _cell_pairs(x, box, cutoff, m, _HALF_SHELL)
 
 
 def pair_keys(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:

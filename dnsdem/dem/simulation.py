@@ -151,6 +151,7 @@ class Simulation:
             flag_gap=num.flag_gap_ratio * scene.scene.radius,
             min_contact_steps=num.min_contact_steps,
             interpolate_every=num.interpolate_every,
+            threads=scene.fluid.threads,
         )
         self.fluid_config = FluidConfig(N=scene.fluid.N, dt=num.dt_fluid)
         self.spinup_settings = SpinupSettings(
@@ -283,6 +284,7 @@ class Simulation:
         last_ck = time.perf_counter()
         n_grid = solver.config.N
         force_avg = np.zeros((particles.n, 3))
+        f_buffer = None
         largest = int(max((r[1] for r in snaps if r[0] == snaps[-1][0]), default=1))
         while step < end:
             field = frozen_field if frozen else solver.begin_step()
@@ -294,10 +296,17 @@ class Simulation:
             if not frozen:
                 f_p = None
                 if two_way:
+                    if f_buffer is None:
+                        f_buffer = np.empty((3, n_grid, n_grid, n_grid))
+                    f_buffer.fill(0.0)  # one field reused: no 50 MB allocation per step
                     f_p = spread(
-                        force_avg, particles.position, n_grid, box=BOX, kernel=sc.numerics.kernel
+                        force_avg * (-1.0 / self.fluid.fluid_density),
+                        particles.position,
+                        n_grid,
+                        box=BOX,
+                        kernel=sc.numerics.kernel,
+                        out=f_buffer,
                     )
-                    f_p *= -1.0 / self.fluid.fluid_density
                 solver.finish_step(f_p)
             step += 1
             if step % self.output_stride == 0 or step == self.n_steps:

@@ -87,6 +87,19 @@ def test_reduced_stiffness_keeps_head_on_outcome(b, alpha):
     assert abs(twist_s / twist_f - 1) < 1e-12
 
 
+@pytest.mark.parametrize(("b", "alpha"), CASES)
+def test_head_on_at_100_steps_per_contact(b, alpha):
+    # the committed 128³ Ad = 64 run (λ = 1/32, dt_C = 6.25e-5) resolves a contact at
+    # v_cn = 0.2 with 114 collision steps (≥ 76 up to v_max = 1.5): the outcome is that of
+    # smolagg.collision and e is within 0.015 (within 1 % away from the critical B)
+    m = _with_b(b, alpha, lam=1.0 / 32.0)
+    ref = collision.head_on(b, alpha)
+    r, e = _head_on(m, 0.2, steps_per_tc=100)
+    assert r.in_contact == bool(ref.stuck)
+    if not ref.stuck:
+        assert abs(e - float(ref.restitution)) < 0.015
+
+
 @pytest.mark.numba
 def test_elastic_frictionless_collision_conserves_energy():
     m = _model(alpha=0.0, kind="elastic", friction=0.0)

@@ -180,3 +180,33 @@ def test_interpolating_once_per_fluid_step_with_gradient_is_close(rng):
     # the velocity change over 0.02 T0 is ~1e-2; the Taylor error is far below it
     assert np.max(np.abs(out[20] - out[1])) < 1e-6
     assert np.max(np.abs(out[20] - v)) > 1e-3
+
+
+@pytest.mark.numba
+def test_result_does_not_depend_on_the_thread_count(rng):
+    # the per-particle loops run in one chunk per thread; 1200 adhesive particles in a
+    # smooth frozen flow, with collisions, give bit-identical states and events
+    n = 16
+    g = np.arange(n) * 2 * math.pi / n  # field values on the nodes (any box)
+    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
+    field = np.zeros((6, n, n, n))
+    for c in range(6):
+        field[c] = 0.3 * np.sin((c + 1) * X + Y) * np.cos(Z - c)
+    box = 0.6  # volume fraction 2 %: tens of collisions in 3 fluid steps
+    x = S.random_positions(1200, RP, box, seed=3)
+    v = rng.normal(0.0, 0.5, (1200, 3))
+    out = []
+    for threads in (1, 2):
+        integ = I.DEMIntegrator(
+            _model(gamma=3.0), FluidForceModel(), box=box, interpolate_every=20, threads=threads
+        )
+        p = S.ParticleState(x.copy(), v.copy(), np.zeros((1200, 3)))
+        _pairs, events = _run(integ, p, 3, field)
+        out.append((p.position, p.velocity, p.angular_velocity, events))
+    assert sum(len(e) for e in out[0][3]) > 0
+    for a, b in zip(out[0][:3], out[1][:3], strict=True):
+        assert np.array_equal(a, b)
+    for ea, eb in zip(out[0][3], out[1][3], strict=True):
+        assert np.array_equal(ea.time, eb.time) and np.array_equal(ea.i, eb.i)
+    with pytest.raises(ValueError, match="threads"):
+        I.DEMIntegrator(_model(), None, threads=0)

@@ -16,7 +16,9 @@ def _as_set(i, j):
 
 @pytest.mark.numba
 @pytest.mark.parametrize(
-    ("n", "cutoff", "box"), [(400, 0.35, BOX), (300, 0.9, BOX), (60, 0.2, 1.0)]
+    ("n", "cutoff", "box"),
+    # the last case is dense: more pairs than the first key buffer holds (it is regrown)
+    [(400, 0.35, BOX), (300, 0.9, BOX), (60, 0.2, 1.0), (150, 2.0, BOX)],
 )
 def test_pair_list_matches_brute_force(n, cutoff, box, rng):
     x = rng.uniform(0.0, box, (n, 3))
