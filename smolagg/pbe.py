@@ -211,7 +211,10 @@ class PBESystem:
         n = self.size_count
         k = self.scaled_kernel
         if self.truncation == "drop":
-            kern.drop_rhs(k, y, out)
+            if n >= kern.PARALLEL_FROM:
+                kern.drop_rhs_parallel(k, y, out)
+            else:
+                kern.drop_rhs(k, y, out)
             return
         u = y[:n]
         loss = k @ u

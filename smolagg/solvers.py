@@ -208,14 +208,18 @@ class CVODESolver(PBESolver):
                 jnew[0] = 1
                 factor(gamma)
 
+        big = m >= kern.PARALLEL_FROM
+        substitute = kern.forward_substitution_parallel if big else kern.forward_substitution
+        multiply = kern.matvec_parallel if big else kern.matvec
+
         def psolve(t, y, yp, rvec, zvec, gamma, delta, lr) -> None:
             if triangular:
-                kern.forward_substitution(store["P"], np.ascontiguousarray(rvec), zvec)
+                substitute(store["P"], np.ascontiguousarray(rvec), zvec)
             else:
                 zvec[:] = sl.lu_solve(store["P"], rvec, check_finite=False)
 
         def jtimes(t: float, y: np.ndarray, yp: np.ndarray, v: np.ndarray, jv: np.ndarray) -> None:
-            kern.matvec(store["J"], np.ascontiguousarray(v), jv)
+            multiply(store["J"], np.ascontiguousarray(v), jv)
 
         return {
             "linsolver": "gmres",
