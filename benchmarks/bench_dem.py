@@ -10,7 +10,10 @@ Prints, in one run:
 * one fluid step of the 128³ DNS (random solenoidal field; pyfftw, 2 threads);
 * the projected wall time of the paper scene (128³, 40 000 particles, t = 20, St_k = 5.8,
   Ad = 64), with the number of bonded pairs in dt_C integration taken from a constant-kernel
-  Smoluchowski estimate (stated in the table).
+  Smoluchowski estimate (stated in the table), for the paper's numerics and for the cheaper
+  variants (interpolation once per fluid step; reduced stiffness with a longer dt_C).
+
+The particle loops use numba's pool (2 threads here), the fluid step 2 FFTW threads.
 """
 
 from __future__ import annotations
@@ -130,6 +133,7 @@ def main() -> None:
         ("paper (interp. every dt_p, dt_C = 6.25e-6)", c_free, 6.25e-6),
         ("interp. every dt_F, dt_C = 6.25e-6", c_free20, 6.25e-6),
         ("interp. every dt_F, dt_C = 2.5e-5", c_free20, 2.5e-5),
+        ("interp. every dt_F, λ = 1/32, dt_C = 6.25e-5 (*)", c_free20, 6.25e-5),
     ):
         t_free = n * (t_end / dt_p) * cf
         t_cont = mean_bonds * (t_end / dt_c) * c_pair
@@ -138,6 +142,14 @@ def main() -> None:
             f"  {label:44s} {t_other / 60:9.1f} {t_free / 60:7.1f} {t_cont / 60:8.1f} "
             f"{total / 60:7.1f}  (goal 30; ratio {total / 1800:.2f})"
         )
+    print(
+        "  (*) the numerics of the committed 128³ Ad = 64 run: stiffness_scale λ = 1/32 keeps B "
+        "and the critical limits\n"
+        "      and lengthens contacts 4x, so dt_C = 6.25e-5 resolves a contact at v_cn = 0.2 "
+        "with 114 steps\n"
+        "      (the paper's dt_C resolves the λ = 1 material with 285); the cost per pair and "
+        "step does not depend on λ"
+    )
 
 
 if __name__ == "__main__":

@@ -72,8 +72,9 @@ def _measure_numpy(N: int, repeats: int) -> float:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Print the table of step and FFT-floor times."""
-    sizes = [int(a) for a in (sys.argv[1:] if argv is None else argv)] or [64, 128]
+    """Print the table of step and FFT-floor times for the grid sizes in ``argv``
+    (default 64 and 128; ``benchmarks/run.py`` calls it without arguments)."""
+    sizes = [int(a) for a in (argv or [])] or [64, 128]
     print("dnsdem fluid step (IF-AB2, forced, rotational form) vs the 9-FFT floor, same plans")
     print(f"{'N':>5} {'threads':>7} {'floor ms':>9} {'step ms':>8} {'step/floor':>10} "
           f"{'numpy ms':>9} {'numpy/step':>10}")  # fmt: skip
@@ -89,4 +90,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])
