@@ -43,6 +43,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.fft as sfft
 
 from smolagg._checks import choice, positive
 from smolagg.pbe import LOSS_WARNING_LEVEL, AccuracyWarning, GelationWarning, check_output_times
@@ -227,11 +228,22 @@ class LowerSolver:
         self.diag_inv = np.ones(f.shape[1])
         self.gamma = 0.0
         self.loss = np.zeros(f.shape[1])
+        self._c_spectra: dict[tuple[int, int], np.ndarray] = {}
 
     def setup(self, u: np.ndarray, loss: np.ndarray) -> None:
         """Linearise at the scaled state u with its loss rates (Γ̃ u)."""
         self.c = np.ascontiguousarray(self.f * u)
         self.loss = np.asarray(loss, dtype=float)
+        self._c_spectra = {}  # spectra of c's leading segments, one per recursion node size
+
+    def _c_spectrum(self, length: int, size: int) -> np.ndarray:
+        # the off-diagonal block of a node multiplies by c[:, :length]; it depends on the node
+        # size only, so each (length, FFT size) is transformed once per setup, not per solve
+        key = (length, size)
+        spec = self._c_spectra.get(key)
+        if spec is None:
+            spec = self._c_spectra[key] = sfft.rfft(self.c[:, :length], n=size, axis=1)
+        return spec
 
     def solve(self, rhs: np.ndarray, gamma: float) -> np.ndarray:
         """z with (I + γ diag(loss) − γ G_L) z = rhs."""
@@ -256,9 +268,9 @@ class LowerSolver:
             # contributions of q[lo:mid] to rows mid..hi−1: h[a] += Σ_j c[a−1−j] q[j]
             la, lb = mid - lo, hi - lo - 1
             size = 1 << (la + lb - 1).bit_length()
-            qa = np.fft.rfft(q[:, lo:mid], n=size, axis=1)
-            cb = np.fft.rfft(self.c[:, :lb], n=size, axis=1)
-            conv = np.fft.irfft(qa * cb, n=size, axis=1)
+            qa = sfft.rfft(q[:, lo:mid], n=size, axis=1)
+            qa *= self._c_spectrum(lb, size)
+            conv = sfft.irfft(qa, n=size, axis=1)
             h[:, mid:hi] += conv[:, la - 1 : la - 1 + (hi - mid)]
             rec(mid, hi)
 
