@@ -7,6 +7,7 @@ an error::
                   checkpoint_seconds
     [physics]     coupling ("one-way" | "two-way"), lift, lubrication, lubrication_in_contact,
                   contact ("jkr" | "hit-and-stick" | "elastic" | "ghost"), stiffness_scale
+                  (hit-and-stick: rigid agglomerates, no lubrication; see PhysicsSection)
     [material]    youngs_modulus, poisson_ratio, damping, friction, rolling_angle,
                   rolling_damping ("critical" | "none"), log_base ("ln" | "log10")
     [fluid]       N, mode ("dynamic" | "frozen"), spinup_steps, average_steps, threads,
@@ -112,7 +113,13 @@ class SceneSection:
 @dataclass(frozen=True)
 class PhysicsSection:
     """[physics]: the switches; see :mod:`dnsdem.dem.contact` for the contact kinds and for
-    ``lubrication_in_contact`` (:class:`dnsdem.dem.contact.Lubrication`, default off)."""
+    ``lubrication_in_contact`` (:class:`dnsdem.dem.contact.Lubrication`, default off).
+
+    ``contact = "hit-and-stick"`` moves bonded particles as rigid agglomerates and does not
+    resolve the approach of a pair (:mod:`dnsdem.dem.rigid`), so lubrication does not act:
+    ``lubrication`` and ``lubrication_in_contact`` must be false. In a TOML table or a preset
+    override that omits ``lubrication``, :func:`parse_scene` sets it to false for this kind.
+    """
 
     coupling: str = "two-way"
     lift: bool = True
@@ -127,6 +134,11 @@ class PhysicsSection:
         _bool("lubrication", self.lubrication)
         _bool("lubrication_in_contact", self.lubrication_in_contact)
         choice("contact", self.contact, ("jkr", "hit-and-stick", "elastic", "ghost"))
+        if self.contact == "hit-and-stick" and (self.lubrication or self.lubrication_in_contact):
+            raise ValueError(
+                "lubrication and lubrication_in_contact must be false for contact = "
+                "'hit-and-stick' (rigid agglomerates: the approach of a pair is not resolved)"
+            )
         s = positive("stiffness_scale", self.stiffness_scale)
         if s > 1.0:
             raise ValueError(f"stiffness_scale must be in (0, 1], got {s}")
@@ -268,6 +280,8 @@ def parse_scene(data: dict[str, Any]) -> SceneConfig:
             if isinstance(default, float) and isinstance(v, int) and not isinstance(v, bool):
                 v = float(v)
             conv[k] = v
+        if name == "physics" and conv.get("contact") == "hit-and-stick":
+            conv.setdefault("lubrication", False)  # not resolved by this kind (PhysicsSection)
         parts[name] = cls(**conv)
     return SceneConfig(**parts)
 

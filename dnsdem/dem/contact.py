@@ -16,8 +16,13 @@ Contact kinds (``KINDS``):
   first holds (force jumps to −(8/9)F_C) and breaks when δ < −δ_C (seed Eq. 7 text);
   damping η_N = 2α(m_ij a E_ij/3)^{1/2}; sliding, twisting and rolling spring–dashpot–sliders
   with the critical limits of seed Eq. (8) and the Luding/LAMMPS spring reset at the limit.
-* ``"hit-and-stick"``: the same bond that never breaks and never slips (no slider limits): the
-  strong-adhesion limit, resolved with dt_C like ``"jkr"``.
+* ``"hit-and-stick"``: the strong-adhesion limit without contact mechanics. The DEM integrator
+  does not call :func:`pair_interaction` for this kind: spheres that touch (δ ≥ 0) bond for
+  good and every agglomerate moves as one rigid body (:mod:`dnsdem.dem.rigid`, the rigid
+  kernel of :mod:`dnsdem.dem.integrator`; no dt_C, no contact forces, no breaks). Lubrication
+  does not act (the approach is not resolved; the integrator rejects it enabled). In
+  :func:`pair_interaction` and :func:`simulate_pair` the kind is the JKR bond that never
+  breaks and never slips (no slider limits), kept as a two-body reference.
 * ``"elastic"``: Hertz, non-adhesive (F_C = 0): P = 4E_ij a³/(3R) with a = (Rδ)^{1/2}, contact
   while δ > 0; the same damping; sliding/twisting limits with F_C = 0 (μ_f P); no rolling.
 * ``"ghost"``: no force; a "contact" is an overlap (δ ≥ 0), logged for the collision statistics.

@@ -22,6 +22,16 @@ stops with :class:`IntegrationError` on a NaN, on a collision resolved by fewer 
 ``min_contact_steps`` collision steps (Hertz estimate t_c(v_cn)/dt_C), or on an event-buffer
 overflow. For ``"ghost"`` particles there are no contact forces and no roll-back: overlaps are
 detected at the particle-step resolution.
+
+``"hit-and-stick"`` has its own kernel (:func:`make_rigid_step_kernel`) that resolves no
+contact mechanics: bonded particles (contact flag set; the components of the bond graph) move
+as rigid agglomerates under the sum of their members' fluid forces and torques
+(:mod:`dnsdem.dem.rigid`); after each particle step the listed unbonded pairs that overlap bond
+in pair-list order, and two different bodies are moved to touching and merged conserving
+momentum and angular momentum. No dt_C sub-steps, roll-back, contact forces, breaks or
+lubrication. The bodies are rebuilt from the contact flags at every call, and member lists are
+kept in ascending index order, so a run does not depend on where it was checkpointed. The run
+stops with :class:`IntegrationError` if an agglomerate's extent reaches half the box.
 """
 
 from __future__ import annotations
@@ -38,9 +48,10 @@ import numba
 import numpy as np
 
 from dnsdem.dem import contact as C
+from dnsdem.dem import rigid as R
 from dnsdem.dem.fluid_forces import FluidForceModel, particle_fluid_force
 from dnsdem.dem.neighbors import minimum_image, pair_list
-from dnsdem.dem.state import H_EVENT, H_VCN, PairTable, ParticleState
+from dnsdem.dem.state import H_EVENT, H_T_START, H_VCN, PairTable, ParticleState
 from dnsdem.interpolation import KERNELS, cell_order, interpolate_chunk
 from smolagg._checks import choice, positive
 
@@ -52,11 +63,13 @@ __all__ = [
     "make_fluid_step_kernel",
 ]
 
-_ERR_OK, _ERR_NAN, _ERR_COARSE, _ERR_OVERFLOW = 0, 1, 2, 3
+_ERR_OK, _ERR_NAN, _ERR_COARSE, _ERR_OVERFLOW, _ERR_EXTENT = 0, 1, 2, 3, 4
 _ERR_TEXT = {
     _ERR_NAN: "a particle velocity or position became NaN/inf",
     _ERR_COARSE: "a collision is resolved too coarsely by dt_C",
     _ERR_OVERFLOW: "the event buffer overflowed",
+    _ERR_EXTENT: "a rigid agglomerate spans half the periodic box or more (its members cannot "
+    "be unwrapped by minimum image); use a larger box",
 }
 
 
@@ -95,6 +108,7 @@ class StepCounters:
     free_particle_steps: int = 0
     collision_particle_substeps: int = 0
     collision_pair_substeps: int = 0
+    agglomerate_steps: int = 0
     formations: int = 0
     breaks: int = 0
     wall_kernel: float = 0.0
@@ -116,10 +130,56 @@ KERNEL_DEPENDENCIES = (
     "dnsdem.dem.contact",
     "dnsdem.dem.fluid_forces",
     "dnsdem.dem.neighbors",
+    "dnsdem.dem.rigid",
     "dnsdem.dem.state",
     "dnsdem.interpolation",
     "smolagg.jkr",
 )
+
+
+@numba.extending.register_jitable
+def _particle_fluid_force(
+    q, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, uo, grad, x_ref, u_ref, box, ff, fm
+):
+    # fluid force ff[q] and torque fm[q] on particle q at the step start (u, ω fresh from the
+    # interpolation, or by the first-order Taylor expansion about X_ref); returns the crowding
+    # factor (1 without fluid)
+    if taylor and fresh:
+        for c in range(3):
+            x_ref[q, c] = x[q, c]
+            u_ref[q, c] = uo[q, c]
+    elif taylor and fluid_on:
+        # u(X) = u(X_ref) + ∇u·(X − X_ref) between interpolations; ω held
+        ex = minimum_image(x[q, 0] - x_ref[q, 0], box)
+        ey = minimum_image(x[q, 1] - x_ref[q, 1], box)
+        ez = minimum_image(x[q, 2] - x_ref[q, 2], box)
+        for c in range(3):
+            uo[q, c] = (
+                u_ref[q, c]
+                + grad[q, 3 * c] * ex
+                + grad[q, 3 * c + 1] * ey
+                + grad[q, 3 * c + 2] * ez
+            )
+    ff[q, 0] = 0.0
+    ff[q, 1] = 0.0
+    ff[q, 2] = 0.0
+    fm[q, 0] = 0.0
+    fm[q, 1] = 0.0
+    fm[q, 2] = 0.0
+    fcrowd = 1.0
+    if fluid_on:
+        fcrowd = particle_fluid_force(pf, saffman, magnus, v, w, uo, q, ff, fm)
+    return fcrowd
+
+
+@numba.extending.register_jitable
+def _free_flight(q, dt_p, inv_m, inv_i, n_p, ff, fm, x, v, w, xt, vt, wt, force_avg):
+    # symplectic Euler trial step of particle q; the fluid force enters the step average
+    for c in range(3):
+        force_avg[q, c] += ff[q, c] / n_p
+        vt[q, c] = v[q, c] + dt_p * ff[q, c] * inv_m
+        wt[q, c] = w[q, c] + dt_p * fm[q, c] * inv_i
+        xt[q, c] = x[q, c] + dt_p * vt[q, c]
 
 
 @functools.cache
@@ -129,6 +189,8 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
     ``kind`` is a :data:`dnsdem.dem.contact.KINDS` code; the switches are closure constants, so
     numba removes the disabled branches. Returns the compiled function (cached per process).
     """
+    if kind == C.KIND_STICK:
+        return make_rigid_step_kernel(fluid_on, saffman, magnus)
     ghost = kind == C.KIND_GHOST
     dep_key = dependency_key(*KERNEL_DEPENDENCIES)
 
@@ -228,36 +290,13 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
                     )
             for ch in numba.prange(nchunk):
                 for q in range(ch * n // nchunk, (ch + 1) * n // nchunk):
-                    if taylor and fresh:
-                        for c in range(3):
-                            x_ref[q, c] = x[q, c]
-                            u_ref[q, c] = uo[q, c]
-                    elif taylor and fluid_on:
-                        # u(X) = u(X_ref) + ∇u·(X − X_ref) between interpolations; ω held
-                        ex = minimum_image(x[q, 0] - x_ref[q, 0], box)
-                        ey = minimum_image(x[q, 1] - x_ref[q, 1], box)
-                        ez = minimum_image(x[q, 2] - x_ref[q, 2], box)
-                        for c in range(3):
-                            uo[q, c] = (
-                                u_ref[q, c]
-                                + grad[q, 3 * c] * ex
-                                + grad[q, 3 * c + 1] * ey
-                                + grad[q, 3 * c + 2] * ez
-                            )
-                    ff[q, 0] = 0.0
-                    ff[q, 1] = 0.0
-                    ff[q, 2] = 0.0
-                    fm[q, 0] = 0.0
-                    fm[q, 1] = 0.0
-                    fm[q, 2] = 0.0
+                    fcrowd = _particle_fluid_force(
+                        q, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, uo, grad,
+                        x_ref, u_ref, box, ff, fm,
+                    )  # fmt: skip
                     if fluid_on:
-                        fcrowd = particle_fluid_force(pf, saffman, magnus, v, w, uo, q, ff, fm)
                         cdrag[q] = 6.0 * math.pi * pf[1] * pf[0] * fcrowd  # 3πμd f
-                    for c in range(3):
-                        force_avg[q, c] += ff[q, c] / n_p
-                        vt[q, c] = v[q, c] + dt_p * ff[q, c] * inv_m
-                        wt[q, c] = w[q, c] + dt_p * fm[q, c] * inv_i
-                        xt[q, c] = x[q, c] + dt_p * vt[q, c]
+                    _free_flight(q, dt_p, inv_m, inv_i, n_p, ff, fm, x, v, w, xt, vt, wt, force_avg)
                     flag[q] = False
             # --- who meets whom within the step -------------------------------------------------
             n_active = 0
@@ -432,6 +471,317 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
     return kernel
 
 
+@numba.extending.register_jitable
+def _find(parent, a):
+    # union-find root with path halving
+    while parent[a] != a:
+        parent[a] = parent[parent[a]]
+        a = parent[a]
+    return a
+
+
+@numba.extending.register_jitable
+def _bodies_from_bonds(pi, pj, contact, n, root, nxt, size):
+    # rigid bodies = connected components of the bonded pairs: root[q] = smallest member,
+    # nxt = member lists in ascending index order (−1 ends a list), size at the roots
+    parent = np.arange(n)
+    for k in range(pi.shape[0]):
+        if contact[k] != 0:
+            a = _find(parent, pi[k])
+            b = _find(parent, pj[k])
+            if a != b:
+                parent[max(a, b)] = min(a, b)
+    head = np.full(n, -1, np.int64)
+    for q in range(n - 1, -1, -1):
+        r = _find(parent, q)
+        nxt[q] = head[r]
+        head[r] = q
+    for q in range(n):
+        size[q] = 0
+    for q in range(n):
+        root[q] = head[_find(parent, q)]
+        size[root[q]] += 1
+
+
+@numba.extending.register_jitable
+def _merge_bodies(ra, rb, root, nxt, size):
+    # merge the ascending member lists of the bodies with roots ra != rb; returns the new root
+    a, b = ra, rb
+    if a < b:
+        cur, a = a, nxt[a]
+    else:
+        cur, b = b, nxt[b]
+    new = cur
+    while a >= 0 and b >= 0:
+        if a < b:
+            nxt[cur], cur, a = a, a, nxt[a]
+        else:
+            nxt[cur], cur, b = b, b, nxt[b]
+    nxt[cur] = a if a >= 0 else b
+    size[new] = size[ra] + size[rb]
+    q = new
+    while q >= 0:
+        root[q] = new
+        q = nxt[q]
+    return new
+
+
+@numba.extending.register_jitable
+def _gather(r, nxt, buf, start):
+    # members of the body with root r into buf[start:]; returns the end
+    q = r
+    e = start
+    while q >= 0:
+        buf[e] = q
+        e += 1
+        q = nxt[q]
+    return e
+
+
+@functools.cache
+def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool):
+    """Compile the fluid-step kernel of the ``"hit-and-stick"`` kind (rigid agglomerates).
+
+    Same arguments and results as the kernels of :func:`make_fluid_step_kernel` (the contact
+    history beyond the event columns, ``n_sub``, ``flag_gap`` and ``min_steps`` are unused).
+    Per particle step: the fluid force on every particle as in the other kinds; free flight of
+    the singletons; a rigid-body step of every agglomerate (:func:`dnsdem.dem.rigid.body_step`;
+    bodies in parallel chunks, each summed over its members in ascending index order); then
+    the listed unbonded pairs whose spheres overlap (δ ≥ 0), in pair-list order, bond: a
+    formation event at the end of the step with v_cn = (v_i − v_j)·n, and, for two different
+    bodies, the move to touching (:func:`dnsdem.dem.rigid.touching_shift`) and the merge
+    into one rigid body conserving momentum and angular momentum. An overlap inside one body
+    (the second contact of two bodies merged in the same step) only bonds.
+    """
+    dep_key = dependency_key(*KERNEL_DEPENDENCIES)
+
+    @numba.njit(nogil=True, fastmath=False, cache=True, parallel=True)
+    def kernel(  # pragma: no cover - compiled
+        x,
+        v,
+        w,
+        field,
+        h,
+        kcode,
+        ksup,
+        pi,
+        pj,
+        contact,
+        hist,
+        pc,
+        pf,
+        mass,
+        inertia,
+        box,
+        order,
+        interp_every,
+        dt_p,
+        n_p,
+        n_sub,
+        t0,
+        flag_gap,
+        min_steps,
+        next_id,
+        ev_t,
+        ev_i,
+        ev_j,
+        ev_k,
+        ev_v,
+        ev_id,
+        force_avg,
+        counters,
+        n_threads,
+    ):
+        if dep_key < 0:  # never: ties the cached kernel to its dependencies' sources
+            return 0, 9, next_id
+        n = x.shape[0]
+        m = pi.shape[0]
+        uo = np.zeros((n, 6))
+        ff = np.zeros((n, 3))
+        fm = np.zeros((n, 3))
+        xt = np.empty((n, 3))
+        vt = np.empty((n, 3))
+        wt = np.empty((n, 3))
+        rel = np.zeros((n, 3))
+        taylor = interp_every > 1
+        grad = np.zeros((n, 9)) if taylor else np.zeros((1, 9))
+        x_ref = np.zeros((n, 3)) if taylor else np.zeros((1, 3))
+        u_ref = np.zeros((n, 3)) if taylor else np.zeros((1, 3))
+        root = np.empty(n, np.int64)
+        nxt = np.empty(n, np.int64)
+        size = np.empty(n, np.int64)
+        _bodies_from_bonds(pi, pj, contact, n, root, nxt, size)
+        members = np.empty(n, np.int64)
+        bstart = np.empty(n // 2 + 1, np.int64)
+        bcount = np.empty(n // 2 + 1, np.int64)
+        bprop = np.empty((n // 2 + 1, R.N_BODY))
+        bbad = np.zeros(n // 2 + 1, np.bool_)
+        buf = np.empty(n, np.int64)
+        merged = np.empty(R.N_BODY)
+        nev = 0
+        err = 0
+        dist = 2.0 * pc[C.PRM_RADIUS]
+        inv_m = 1.0 / mass
+        inv_i = 1.0 / inertia
+        half = 0.5 * box
+        cap = ev_t.shape[0]
+        nchunk = max(1, min(n_threads, n // 512))
+        for s in range(n_p):
+            t = t0 + s * dt_p
+            # --- fluid forces; free flight of every particle ------------------------------------
+            fresh = fluid_on and s % interp_every == 0
+            if fresh:
+                for ch in numba.prange(nchunk):
+                    interpolate_chunk(
+                        field,
+                        x,
+                        order,
+                        ch * n // nchunk,
+                        (ch + 1) * n // nchunk,
+                        h,
+                        kcode,
+                        ksup,
+                        uo,
+                        grad,
+                        taylor,
+                    )
+            for ch in numba.prange(nchunk):
+                for q in range(ch * n // nchunk, (ch + 1) * n // nchunk):
+                    _particle_fluid_force(
+                        q, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, uo, grad,
+                        x_ref, u_ref, box, ff, fm,
+                    )  # fmt: skip
+                    _free_flight(q, dt_p, inv_m, inv_i, n_p, ff, fm, x, v, w, xt, vt, wt, force_avg)
+            # --- agglomerates move as rigid bodies (overwriting their members' free flight) ----
+            nb = 0
+            e = 0
+            for q in range(n):
+                if root[q] == q and size[q] > 1:
+                    bstart[nb] = e
+                    e = _gather(q, nxt, members, e)
+                    bcount[nb] = e - bstart[nb]
+                    nb += 1
+            in_bodies = e
+            nbc = max(1, min(n_threads, nb // 64))
+            for ch in numba.prange(nbc):
+                for bb in range(ch * nb // nbc, (ch + 1) * nb // nbc):
+                    idx = members[bstart[bb] : bstart[bb] + bcount[bb]]
+                    row = bprop[bb]
+                    R.body_moments(idx, x, v, w, mass, inertia, box, rel, row)
+                    bbad[bb] = not (row[R.B_EXTENT] < half)
+                    if not bbad[bb]:
+                        R.body_step(idx, ff, fm, mass, inertia, dt_p, rel, row, xt, vt, wt)
+            for bb in range(nb):
+                if bbad[bb] and math.isfinite(bprop[bb, R.B_EXTENT]):
+                    err = 4
+            if err != 0:
+                break
+            # --- overlaps bond, in pair-list order; two bodies merge ----------------------------
+            for k in range(m):
+                if contact[k] != 0:
+                    continue
+                i = pi[k]
+                j = pj[k]
+                dx = minimum_image(xt[j, 0] - xt[i, 0], box)
+                dy = minimum_image(xt[j, 1] - xt[i, 1], box)
+                dz = minimum_image(xt[j, 2] - xt[i, 2], box)
+                r2 = dx * dx + dy * dy + dz * dz
+                if not (r2 <= dist * dist):
+                    continue
+                if nev >= cap:
+                    err = 3
+                    break
+                r = math.sqrt(r2)
+                if r > 0.0:
+                    nx, ny, nz = dx / r, dy / r, dz / r
+                else:
+                    nx, ny, nz = 1.0, 0.0, 0.0
+                vcn = (
+                    (vt[i, 0] - vt[j, 0]) * nx
+                    + (vt[i, 1] - vt[j, 1]) * ny
+                    + (vt[i, 2] - vt[j, 2]) * nz
+                )
+                contact[k] = 1
+                for c in range(H_EVENT):
+                    hist[k, c] = 0.0
+                hist[k, H_T_START] = t + dt_p
+                hist[k, H_VCN] = vcn
+                hist[k, H_EVENT] = next_id
+                ev_t[nev] = t + dt_p
+                ev_i[nev] = i
+                ev_j[nev] = j
+                ev_k[nev] = 1
+                ev_v[nev] = vcn
+                ev_id[nev] = next_id
+                next_id += 1
+                nev += 1
+                ra = root[i]
+                rb = root[j]
+                if ra == rb:
+                    continue
+                # move the two bodies to touching, split by mass (centre of mass kept)
+                ea = _gather(ra, nxt, buf, 0)
+                eb = _gather(rb, nxt, buf, ea)
+                uax, uay, uaz = 0.0, 0.0, 0.0
+                for a in range(ea):
+                    uax += vt[buf[a], 0]
+                    uay += vt[buf[a], 1]
+                    uaz += vt[buf[a], 2]
+                ubx, uby, ubz = 0.0, 0.0, 0.0
+                for a in range(ea, eb):
+                    ubx += vt[buf[a], 0]
+                    uby += vt[buf[a], 1]
+                    ubz += vt[buf[a], 2]
+                na = ea
+                nbm = eb - ea
+                sx, sy, sz = R.touching_shift(
+                    dx, dy, dz, ubx / nbm - uax / na, uby / nbm - uay / na,
+                    ubz / nbm - uaz / na, dist, dt_p,
+                )  # fmt: skip
+                fa = nbm / eb
+                fb = na / eb
+                for a in range(ea):
+                    q = buf[a]
+                    xt[q, 0] -= fa * sx
+                    xt[q, 1] -= fa * sy
+                    xt[q, 2] -= fa * sz
+                for a in range(ea, eb):
+                    q = buf[a]
+                    xt[q, 0] += fb * sx
+                    xt[q, 1] += fb * sy
+                    xt[q, 2] += fb * sz
+                # one rigid motion with the members' total momentum and angular momentum
+                rn = _merge_bodies(ra, rb, root, nxt, size)
+                en = _gather(rn, nxt, buf, 0)
+                idx = buf[:en]
+                R.body_moments(idx, xt, vt, wt, mass, inertia, box, rel, merged)
+                if not (merged[R.B_EXTENT] < half):
+                    err = 4
+                    break
+                R.rigid_velocities(idx, rel, merged, vt, wt)
+            if err != 0:
+                break
+            # --- commit ------------------------------------------------------------------------
+            for ch in numba.prange(nchunk):
+                for q in range(ch * n // nchunk, (ch + 1) * n // nchunk):
+                    for c in range(3):
+                        x[q, c] = xt[q, c] % box
+                        v[q, c] = vt[q, c]
+                        w[q, c] = wt[q, c]
+            counters[0] += n
+            counters[1] += n - in_bodies
+            counters[4] += nb
+        if err == 0:
+            for q in range(n):
+                if not (math.isfinite(v[q, 0] + v[q, 1] + v[q, 2] + w[q, 0] + w[q, 1] + w[q, 2])):
+                    err = 1
+                if not math.isfinite(x[q, 0] + x[q, 1] + x[q, 2]):
+                    err = 1
+        return nev, err, next_id
+
+    return kernel
+
+
 class DEMIntegrator:
     """The particle phase of dnsdem, advanced one fluid step at a time (module docstring).
 
@@ -439,7 +789,8 @@ class DEMIntegrator:
     ----------
     contact : ContactModel; fluid : FluidForceModel, or None for no fluid forces
     box : L [L0]; dt_fluid : dt_F; dt_particle : dt_p; dt_collision : dt_C [T0]
-        (dt_F/dt_p and dt_p/dt_C must be integers)
+        (dt_F/dt_p and dt_p/dt_C must be integers; dt_C is unused by ``"hit-and-stick"``,
+        which also requires ``contact.lubrication.enabled`` false)
     kernel : interpolation kernel (``"roma3"``, ``"peskin4"``)
     v_max : bound on particle speeds for the search radius [U0]; skin : extra radius [L0]
     flag_gap : surface gap below which a pair is integrated with dt_C [L0]
@@ -476,6 +827,12 @@ class DEMIntegrator:
             raise ValueError("contact must be a ContactModel")
         if fluid is not None and not isinstance(fluid, FluidForceModel):
             raise ValueError("fluid must be a FluidForceModel or None")
+        if contact.kind == "hit-and-stick" and contact.lubrication.enabled:
+            raise ValueError(
+                "lubrication is not resolved by the 'hit-and-stick' contact kind (rigid "
+                "agglomerates; the approach of a pair is not integrated): use "
+                "Lubrication(enabled=False)"
+            )
         self.contact = contact
         self.fluid = fluid
         self.box = positive("box", box)
@@ -525,11 +882,11 @@ class DEMIntegrator:
             np.empty(self.event_capacity),
             np.empty(self.event_capacity),
         )
-        self._cnt = np.zeros(4, np.int64)
+        self._cnt = np.zeros(5, np.int64)
 
     def _check_bond_resolution(self) -> None:
         c = self.contact
-        if c.kind in ("jkr", "hit-and-stick"):
+        if c.kind == "jkr":
             # small-oscillation period of a bond at zero load, k = dP/dδ = 1.8F_C/(6^{1/3}δ_C)
             k = 1.8 * c.pull_off_force / (6.0 ** (1.0 / 3.0) * c.critical_overlap)
             period = 2.0 * math.pi * math.sqrt(c.reduced_mass / k)
@@ -626,6 +983,7 @@ class DEMIntegrator:
         c.free_particle_steps += int(cnt[1])
         c.collision_particle_substeps += int(cnt[2])
         c.collision_pair_substeps += int(cnt[3])
+        c.agglomerate_steps += int(cnt[4])
         if err != _ERR_OK:
             raise IntegrationError(
                 f"{_ERR_TEXT[int(err)]} in the fluid step starting at t = {t0:g}"

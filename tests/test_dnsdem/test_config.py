@@ -65,3 +65,16 @@ def test_presets_cover_the_matrix_and_lean_variants_keep_n0_gamma0():
         config.preset("paper-5.8-64")
     with pytest.raises(ValueError, match="paper matrix"):
         config.preset("paper-St5-Ad64")
+
+
+def test_hit_and_stick_scenes_have_no_lubrication():
+    # rigid agglomerates do not resolve the approach: lubrication off, explicit true rejected
+    s = config.preset("lean32-St5.8-Ad64", physics={"contact": "hit-and-stick"})
+    assert s.physics.lubrication is False and s.physics.lubrication_in_contact is False
+    assert config.parse_scene(s.as_dict()) == s
+    assert config.preset("lean32-St5.8-Ad64").physics.lubrication is True  # jkr default kept
+    for key in ("lubrication", "lubrication_in_contact"):
+        with pytest.raises(ValueError, match="hit-and-stick"):
+            config.parse_scene({"physics": {"contact": "hit-and-stick", key: True}})
+    with pytest.raises(ValueError, match="lubrication"):
+        config.PhysicsSection(contact="hit-and-stick")

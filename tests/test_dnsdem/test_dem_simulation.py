@@ -58,6 +58,24 @@ def test_two_way_run_outputs_and_bit_identical_resume(tmp_path, cache):
         Simulation(_scene(lift=False), tmp_path / "a", cache_dir=cache, progress=False).run()
 
 
+def test_hit_and_stick_run_builds_rigid_agglomerates_and_resumes_bit_identically(tmp_path, cache):
+    sc = _scene(contact="hit-and-stick")  # lubrication set off for this kind
+    assert not sc.physics.lubrication
+    full = Simulation(sc, tmp_path / "a", cache_dir=cache, progress=False).run()
+    assert full.collisions >= 1 and full.largest >= 2
+    Simulation(sc, tmp_path / "b", cache_dir=cache, progress=False).run(stop_after_steps=23)
+    Simulation(sc, tmp_path / "b", cache_dir=cache, progress=False).run()
+    a, b = _arrays(tmp_path / "a"), _arrays(tmp_path / "b")
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k
+    col = pd.read_parquet(tmp_path / "a" / "collisions.parquet")
+    assert len(col) == full.collisions and col["stuck"].all()
+    meta = json.loads((tmp_path / "a" / "metadata.json").read_text())
+    c = meta["counters"]
+    assert c["agglomerate_steps"] > 0 and c["collision_particle_substeps"] == 0
+    assert c["breaks"] == 0
+
+
 def test_frozen_ghost_run_measures_pair_statistics(tmp_path, cache):
     sc = config.parse_scene({**_scene().as_dict(), "physics": {"contact": "ghost"},
                              "fluid": {"N": 16, "spinup_steps": 20, "average_steps": 0,

@@ -1,0 +1,354 @@
+"""Rigid agglomerates of the hit-and-stick kind: the rigid-body laws against numpy/scipy
+references, and the analytic twins of the integrator (sticking head-on and off-centre
+collisions, free rotation, a doublet relaxing in a uniform flow, the extent check)."""
+
+import math
+
+import numba
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from dnsdem.dem import contact as C
+from dnsdem.dem import integrator as I
+from dnsdem.dem import rigid as R
+from dnsdem.dem import state as S
+from dnsdem.dem.agglomerates import component_labels
+from dnsdem.dem.fluid_forces import FluidForceModel
+
+RP = 0.01
+MODEL = C.ContactModel(
+    kind="hit-and-stick",
+    radius=RP,
+    density=80.0,
+    normal=C.NormalElastic(1e6, 0.3, 1.0),
+    lubrication=C.Lubrication(enabled=False),
+)
+M = MODEL.mass
+IP = MODEL.moment_of_inertia
+
+_rotate = numba.njit(R.rotate)
+_solve = numba.njit(R.solve_inertia)
+_moments = numba.njit(R.body_moments)
+_step = numba.njit(R.body_step)
+_shift = numba.njit(R.touching_shift)
+_bodies = numba.njit(I._bodies_from_bonds)
+_merge = numba.njit(I._merge_bodies)
+
+
+# --- numpy references ----------------------------------------------------------------------
+def _ref_moments(x, v, w):
+    xc = x.mean(axis=0)
+    vc = v.mean(axis=0)
+    r = x - xc
+    ell = M * np.cross(r, v - vc).sum(axis=0) + IP * w.sum(axis=0)
+    inertia = M * (np.sum(r * r) * np.eye(3) - r.T @ r) + len(x) * IP * np.eye(3)
+    return xc, vc, r, ell, inertia
+
+
+def _angular_momentum(x, v, w):
+    """Total angular momentum about the total centre of mass (unwrapped x)."""
+    return _ref_moments(x, v, w)[3]
+
+
+def _sym(a):
+    xx, yy, zz, xy, xz, yz = a
+    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+
+
+# --- the laws ------------------------------------------------------------------------------
+@pytest.mark.numba
+def test_rodrigues_rotation_matches_scipy(rng):
+    for scale in (0.0, 1e-9, 1e-3, 0.7, 3.0, 10.0):
+        for _ in range(5):
+            r = rng.normal(size=3)
+            th = rng.normal(size=3) * scale
+            got = np.array(_rotate(*r, *th))
+            ref = Rotation.from_rotvec(th).apply(r)
+            assert np.max(np.abs(got - ref)) < 1e-14 * np.linalg.norm(r) * max(1.0, scale)
+            assert abs(np.linalg.norm(got) / np.linalg.norm(r) - 1.0) < 1e-15 * 4
+
+
+@pytest.mark.numba
+def test_inertia_solve_matches_numpy(rng):
+    for _ in range(10):
+        a = rng.normal(size=(3, 3))
+        s = a @ a.T + 0.1 * np.eye(3)
+        packed = np.array([s[0, 0], s[1, 1], s[2, 2], s[0, 1], s[0, 2], s[1, 2]])
+        ell = rng.normal(size=3)
+        got = np.array(_solve(packed, *ell))
+        assert np.max(np.abs(got - np.linalg.solve(s, ell))) < 1e-12 * np.linalg.norm(got)
+
+
+def _cluster(rng, n=5, box=1.0, at=0.999):
+    # a random non-rigid state of n members near a box corner (periodic unwrapping exercised)
+    x = at + rng.uniform(-0.02, 0.02, (n, 3))
+    return x, rng.normal(0.0, 0.2, (n, 3)), rng.normal(0.0, 5.0, (n, 3)), x % box
+
+
+@pytest.mark.numba
+def test_body_moments_match_numpy_reference(rng):
+    x, v, w, xw = _cluster(rng)
+    idx = np.array([3, 0, 1, 2, 4])
+    rel = np.zeros((5, 3))
+    b = np.zeros(R.N_BODY)
+    _moments(idx, xw, v, w, M, IP, 1.0, rel, b)
+    xc, vc, r, ell, inertia = _ref_moments(x, v, w)
+    assert b[R.B_MASS] == 5 * M
+    assert np.max(np.abs(_wrap(b[R.B_X : R.B_X + 3] - xc))) < 1e-15
+    assert np.max(np.abs(rel - r)) < 1e-15
+    assert np.max(np.abs(b[R.B_V : R.B_V + 3] - vc)) < 1e-15
+    assert np.max(np.abs(b[R.B_L : R.B_L + 3] - ell)) < 1e-12 * np.max(np.abs(ell))
+    assert np.max(np.abs(_sym(b[R.B_INERTIA : R.B_INERTIA + 6]) - inertia)) < 1e-12 * IP
+    assert abs(b[R.B_EXTENT] - np.max(np.ptp(x, axis=0))) < 1e-15
+
+
+def _wrap(d):
+    return S.minimum_image(d, 1.0)
+
+
+@pytest.mark.numba
+def test_body_step_matches_numpy_reference(rng):
+    x, v, w, xw = _cluster(rng)
+    idx = np.arange(5)
+    f = rng.normal(0.0, 1e-4, (5, 3))
+    tau = rng.normal(0.0, 1e-7, (5, 3))
+    dt = 2.5e-4
+    rel = np.zeros((5, 3))
+    b = np.zeros(R.N_BODY)
+    xt, vt, wt = np.zeros((5, 3)), np.zeros((5, 3)), np.zeros((5, 3))
+    _moments(idx, xw, v, w, M, IP, 1.0, rel, b)
+    _step(idx, f, tau, M, IP, dt, rel, b, xt, vt, wt)
+    # reference: kick V, L; rotate by I⁻¹L′ dt; drift X; Ω′ = I′⁻¹L′
+    xc, vc, r, ell, inertia = _ref_moments(x, v, w)
+    v1 = vc + dt * f.sum(axis=0) / (5 * M)
+    l1 = ell + dt * (np.cross(r, f).sum(axis=0) + tau.sum(axis=0))
+    r1 = Rotation.from_rotvec(np.linalg.solve(inertia, l1) * dt).apply(r)
+    x1 = xc + dt * v1 + r1
+    inertia1 = M * (np.sum(r1 * r1) * np.eye(3) - r1.T @ r1) + 5 * IP * np.eye(3)
+    om1 = np.linalg.solve(inertia1, l1)
+    assert np.max(np.abs(_wrap(xt - x1))) < 1e-15
+    assert np.max(np.abs(vt - (v1 + np.cross(om1, r1)))) < 1e-12
+    assert np.max(np.abs(wt - om1)) < 1e-12 * np.max(np.abs(om1))
+    # the state after the step is rigid, and its angular momentum is L′
+    assert np.max(np.abs(_angular_momentum(x1, vt, wt) - l1)) < 1e-12 * np.max(np.abs(l1))
+    d0 = np.linalg.norm(r[:, None] - r[None], axis=2)
+    d1 = np.linalg.norm(x1[:, None] - x1[None], axis=2)
+    assert np.max(np.abs(d1 - d0)) < 1e-15
+
+
+@pytest.mark.numba
+def test_touching_shift_rewinds_along_the_approach_or_pushes_along_centres():
+    d = np.array([0.019, 0.004, 0.0])
+    u = np.array([-0.3, 0.05, 0.02])
+    e = np.array(_shift(*d, *u, 2 * RP, 1.0))
+    assert abs(np.linalg.norm(d + e) - 2 * RP) < 1e-15
+    assert np.linalg.norm(np.cross(e, u)) < 1e-15 * np.linalg.norm(e) * np.linalg.norm(u)
+    assert np.dot(e, u) < 0  # back along the approach
+    # moving apart, or a rewind longer than allowed: along the line of centres
+    for uu, rewind in ((-u, 1.0), (u, 1e-6)):
+        e = np.array(_shift(*d, *uu, 2 * RP, rewind))
+        assert abs(np.linalg.norm(d + e) - 2 * RP) < 1e-15
+        assert np.linalg.norm(np.cross(e, d)) < 1e-17
+    assert _shift(0.03, 0.0, 0.0, -1.0, 0.0, 0.0, 2 * RP, 1.0) == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.numba
+def test_bodies_from_bonds_and_sorted_merge(rng):
+    n = 40
+    pi = rng.integers(0, n, 30)
+    pj = rng.integers(0, n, 30)
+    keep = pi < pj
+    pi, pj = pi[keep], pj[keep]
+    contact = (rng.uniform(size=pi.size) < 0.6).astype(np.int8)
+    root, nxt, size = (np.empty(n, np.int64) for _ in range(3))
+    _bodies(pi, pj, contact, n, root, nxt, size)
+    labels = component_labels(n, pi[contact == 1], pj[contact == 1])
+    for q in range(n):
+        same = np.nonzero(labels == labels[q])[0]
+        assert root[q] == same[0] and size[root[q]] == same.size
+        chain, a = [], root[q]
+        while a >= 0:
+            chain.append(a)
+            a = nxt[a]
+        assert chain == list(same)  # ascending member list
+    ra, rb = 5, 3
+    _bodies(pi[:0], pj[:0], contact[:0], n, root, nxt, size)
+    nxt[3], nxt[9] = 9, -1  # body {3, 9}
+    root[9], size[3] = 3, 2
+    nxt[5], nxt[7] = 7, -1  # body {5, 7}
+    root[7], size[5] = 5, 2
+    new = _merge(ra, rb, root, nxt, size)
+    chain, a = [], new
+    while a >= 0:
+        chain.append(a)
+        a = nxt[a]
+    assert new == 3 and chain == [3, 5, 7, 9] and size[3] == 4
+    assert all(root[q] == 3 for q in chain)
+
+
+# --- the integrator ------------------------------------------------------------------------
+def _run(integ, p, n_steps, field=None, pairs=None):
+    pairs = integ.pairs(p) if pairs is None else pairs
+    events = []
+    for s in range(n_steps):
+        pairs = integ.pairs(p, pairs)
+        events.append(integ.fluid_step(p, pairs, field, s * integ.dt_fluid))
+    return pairs, events
+
+
+def _unwrapped(p, box):
+    return p.position[0] + S.minimum_image(p.position - p.position[0], box)
+
+
+def _bond_touching(integ, p):
+    pairs = integ.pairs(p)
+    d = np.linalg.norm(
+        S.minimum_image(p.position[pairs.j] - p.position[pairs.i], integ.box), axis=1
+    )
+    pairs.contact[np.abs(d - 2 * RP) < 1e-12] = 1
+    return pairs
+
+
+@pytest.mark.numba
+def test_head_on_collision_sticks_with_the_mean_velocity():
+    integ = I.DEMIntegrator(MODEL, None, box=1.0)
+    x = np.array([[0.99, 0.5, 0.5], [0.99 + 2 * RP + 1e-4, 0.5, 0.5]]) % 1.0  # across x = 1
+    p = S.ParticleState(x, np.array([[0.3, 0, 0], [-0.1, 0, 0]]), np.zeros((2, 3)))
+    pairs, events = _run(integ, p, 3)
+    ev = [e for e in events if len(e)]
+    assert len(ev) == 1 and list(ev[0].kind) == [1] and ev[0].event_id[0] == 0
+    assert abs(ev[0].normal_velocity[0] - 0.4) < 1e-12
+    assert pairs.contact.tolist() == [1]
+    assert np.max(np.abs(p.velocity - [0.1, 0.0, 0.0])) < 1e-12  # momentum 0.2 m
+    assert np.max(np.abs(p.velocity.sum(axis=0) - [0.2, 0, 0])) < 1e-12
+    assert np.max(np.abs(p.angular_velocity)) < 1e-12
+    d = np.linalg.norm(S.minimum_image(p.position[1] - p.position[0], 1.0))
+    assert abs(d - 2 * RP) < 1e-12  # moved apart to touching
+    assert integ.counters.agglomerate_steps > 0 and integ.counters.collision_particle_substeps == 0
+
+
+@pytest.mark.numba
+def test_off_centre_collision_conserves_momentum_and_angular_momentum(rng):
+    box = 1.0
+    integ = I.DEMIntegrator(MODEL, None, box=box)
+    # a spinning doublet (rigid state) hit off-centre by a spinning particle
+    xd = np.array([[0.5, 0.5, 0.5], [0.5, 0.5 + 2 * RP, 0.5]])
+    om = np.array([0.0, 2.0, 5.0])
+    vd = np.array([0.05, 0.0, 0.01]) + np.cross(om, xd - xd.mean(axis=0))
+    x = np.vstack([xd, [0.5 + 2 * RP + 3e-4, 0.5 + 0.7 * RP, 0.503]])
+    v = np.vstack([vd, [-0.25, 0.02, -0.01]])
+    w = np.vstack([om, om, [1.0, -3.0, 2.0]])
+    p = S.ParticleState(x, v, w)
+    pairs = _bond_touching(integ, p)
+    assert pairs.contact.sum() == 1
+    p0 = M * p.velocity.sum(axis=0)
+    l0 = _angular_momentum(_unwrapped(p, box), p.velocity, p.angular_velocity)
+    pairs, events = _run(integ, p, 2, pairs=pairs)
+    assert sum(len(e) for e in events) == 1 and pairs.contact.sum() == 2
+    scale = M * 0.25 * RP  # m |v| r_p
+    assert np.max(np.abs(M * p.velocity.sum(axis=0) - p0)) < 1e-12 * M * 0.25
+    l1 = _angular_momentum(_unwrapped(p, box), p.velocity, p.angular_velocity)
+    assert np.max(np.abs(l1 - l0)) < 1e-10 * scale
+    assert np.ptp(p.angular_velocity, axis=0).max() == 0.0  # one rigid body: one Ω
+    assert np.linalg.norm(p.angular_velocity[0] - om) > 1.0  # the impact changed it
+
+
+@pytest.mark.numba
+def test_free_rotating_agglomerate_keeps_distances_and_angular_momentum():
+    box = 1.0
+    integ = I.DEMIntegrator(MODEL, None, box=box)
+    # a bent chain (no symmetry axis) crossing the periodic boundary while it tumbles
+    x = 0.995 + 2 * RP * np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 1.0]])
+    om = np.array([3.0, -20.0, 40.0])  # not along a principal axis: Ω precesses
+    v = np.array([0.1, 0.05, -0.02]) + np.cross(om, x - x.mean(axis=0))
+    p = S.ParticleState(x % box, v, np.tile(om, (4, 1)))
+    pairs = _bond_touching(integ, p)
+    assert pairs.contact.sum() == 3
+    d0 = np.linalg.norm(x[:, None] - x[None], axis=2)
+    l0 = _angular_momentum(x, v, p.angular_velocity)
+    _run(integ, p, 20, pairs=pairs)
+    xu = _unwrapped(p, box)
+    d1 = np.linalg.norm(xu[:, None] - xu[None], axis=2)
+    assert np.max(np.abs(d1 - d0)) < 1e-12
+    l1 = _angular_momentum(xu, p.velocity, p.angular_velocity)
+    assert np.max(np.abs(l1 - l0)) < 1e-12 * np.linalg.norm(l0)
+    assert np.linalg.norm(p.angular_velocity[0] - om) > 1e-2 * np.linalg.norm(om)
+    assert np.max(np.abs(p.velocity.mean(axis=0) - [0.1, 0.05, -0.02])) < 1e-14
+    drift = S.minimum_image(xu.mean(axis=0) - x.mean(axis=0), box) - 0.1 * np.array(
+        [0.1, 0.05, -0.02]
+    )
+    assert np.max(np.abs(drift)) < 1e-13
+
+
+@pytest.mark.numba
+def test_doublet_in_uniform_flow_relaxes_like_one_body_with_twice_the_drag():
+    fluid = FluidForceModel(volume_fraction=0.0, saffman=False, magnus=False)
+    box = 2 * math.pi
+    integ = I.DEMIntegrator(MODEL, fluid, box=box)
+    field = np.zeros((6, 8, 8, 8))
+    field[0] = 0.3
+    x = np.array([[1.0, 2.0, 3.0], [1.0 + 2 * RP * 0.6, 2.0 + 2 * RP * 0.8, 3.0]])
+    p = S.ParticleState.at_rest(x)
+    pairs = _bond_touching(integ, p)
+    assert pairs.contact.sum() == 1
+    steps = 40
+    _run(integ, p, steps, field, pairs=pairs)
+    tau = fluid.response_time(80.0)  # M/(2·3πμd) = m/(3πμd) = τ_p
+    t = steps * integ.dt_fluid
+    exact_discrete = 0.3 * (1 - (1 - integ.dt_particle / tau) ** (steps * integ.n_particle))
+    assert np.max(np.abs(p.velocity[:, 0] - exact_discrete)) < 1e-12
+    assert np.max(np.abs(p.velocity[:, 0] / (0.3 * (1 - math.exp(-t / tau))) - 1)) < 1e-3
+    assert np.max(np.abs(p.angular_velocity)) < 1e-15
+    assert abs(np.linalg.norm(p.position[1] - p.position[0]) - 2 * RP) < 1e-12
+
+
+@pytest.mark.numba
+def test_agglomerate_reaching_half_the_box_stops_the_run():
+    box = 0.08  # search radius 0.035 < box/2
+    integ = I.DEMIntegrator(MODEL, None, box=box)
+    x = np.array([[0.01, 0.04, 0.04], [0.03, 0.04, 0.04], [0.05, 0.04, 0.04]])
+    p = S.ParticleState.at_rest(x)
+    pairs = _bond_touching(integ, p)
+    assert pairs.contact.sum() == 2
+    with pytest.raises(I.IntegrationError, match="half the periodic box"):
+        _run(integ, p, 1, pairs=pairs)
+
+
+@pytest.mark.numba
+def test_rigid_result_does_not_depend_on_the_thread_count(rng):
+    n = 16
+    g = np.arange(n) * 2 * math.pi / n
+    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
+    field = np.zeros((6, n, n, n))
+    for c in range(6):
+        field[c] = 0.3 * np.sin((c + 1) * X + Y) * np.cos(Z - c)
+    box = 0.6
+    x = S.random_positions(1200, RP, box, seed=3)
+    v = rng.normal(0.0, 0.5, (1200, 3))
+    fluid = FluidForceModel(saffman=False, magnus=False)
+    out = []
+    for threads in (1, 2):
+        integ = I.DEMIntegrator(MODEL, fluid, box=box, interpolate_every=20, threads=threads)
+        p = S.ParticleState(x.copy(), v.copy(), np.zeros((1200, 3)))
+        pairs, events = _run(integ, p, 3, field)
+        out.append((p.position, p.velocity, p.angular_velocity, pairs.contact, events))
+    assert sum(len(e) for e in out[0][4]) > 5 and out[0][3].sum() > 5
+    for a, b in zip(out[0][:4], out[1][:4], strict=True):
+        assert np.array_equal(a, b)
+    for ea, eb in zip(out[0][4], out[1][4], strict=True):
+        assert np.array_equal(ea.time, eb.time) and np.array_equal(ea.i, eb.i)
+        assert np.array_equal(ea.normal_velocity, eb.normal_velocity)
+
+
+def test_rigid_kernel_is_its_own_specialisation_and_lubrication_is_rejected():
+    a = I.make_fluid_step_kernel(C.KIND_STICK, False, False, False, False)
+    assert a is I.make_rigid_step_kernel(False, False, False)
+    assert a is not I.make_fluid_step_kernel(C.KIND_JKR, False, False, False, False)
+    lub = C.ContactModel(
+        kind="hit-and-stick", radius=RP, density=80.0, normal=C.NormalElastic(1e6, 0.3, 1.0)
+    )
+    with pytest.raises(ValueError, match="lubrication"):
+        I.DEMIntegrator(lub, None)
+    # no bond oscillation to resolve: any dt_C is accepted
+    I.DEMIntegrator(MODEL, None, box=1.0, dt_collision=2.5e-4)
