@@ -11,6 +11,10 @@ Reads top to bottom as the run does: models from the scene; the fluid from the c
    particles, at their end-of-step positions, enters :meth:`FluidSolver.finish_step`;
    one-way: f_P = 0. In ``fluid.mode = "frozen"`` the spun-up field is held (tests, studies).
 
+With ``contact = "hit-and-stick"`` the bonded particles move as rigid agglomerates (no contact
+mechanics, no lubrication; :mod:`dnsdem.dem.rigid`); the collision log, the agglomerate
+snapshots and the checkpoints are those of the other kinds (the bonds are the contact flags).
+
 Agglomerate snapshots are taken every ``output_every``; a checkpoint (fluid + particles + logs,
 one HDF5 file written atomically) every ``checkpoint_seconds`` of wall time and at the end. A
 run restarted on the same output folder continues from the checkpoint; the continuation is

@@ -201,12 +201,12 @@ def _unwrapped(p, box):
     return p.position[0] + S.minimum_image(p.position - p.position[0], box)
 
 
-def _bond_touching(integ, p):
+def _bond_touching(integ, p, tol=1e-12):
     pairs = integ.pairs(p)
     d = np.linalg.norm(
         S.minimum_image(p.position[pairs.j] - p.position[pairs.i], integ.box), axis=1
     )
-    pairs.contact[np.abs(d - 2 * RP) < 1e-12] = 1
+    pairs.contact[np.abs(d - 2 * RP) < tol] = 1
     return pairs
 
 
@@ -324,16 +324,22 @@ def test_rigid_result_does_not_depend_on_the_thread_count(rng):
     for c in range(6):
         field[c] = 0.3 * np.sin((c + 1) * X + Y) * np.cos(Z - c)
     box = 0.6
-    x = S.random_positions(1200, RP, box, seed=3)
+    # 400 bonded doublets (bodies in parallel chunks) and 400 free particles, colliding
+    c = S.random_positions(800, 2 * RP, box, seed=3)
+    u = rng.normal(size=(400, 3))
+    u *= RP / np.linalg.norm(u, axis=1)[:, None]
+    x = np.vstack([c[:400] - u, c[:400] + u, c[400:]]) % box
     v = rng.normal(0.0, 0.5, (1200, 3))
     fluid = FluidForceModel(saffman=False, magnus=False)
     out = []
     for threads in (1, 2):
         integ = I.DEMIntegrator(MODEL, fluid, box=box, interpolate_every=20, threads=threads)
         p = S.ParticleState(x.copy(), v.copy(), np.zeros((1200, 3)))
-        pairs, events = _run(integ, p, 3, field)
+        pairs = _bond_touching(integ, p, tol=1e-9)
+        assert pairs.contact.sum() == 400
+        pairs, events = _run(integ, p, 5, field, pairs=pairs)
         out.append((p.position, p.velocity, p.angular_velocity, pairs.contact, events))
-    assert sum(len(e) for e in out[0][4]) > 5 and out[0][3].sum() > 5
+    assert sum(len(e) for e in out[0][4]) > 5 and out[0][3].sum() > 405
     for a, b in zip(out[0][:4], out[1][:4], strict=True):
         assert np.array_equal(a, b)
     for ea, eb in zip(out[0][4], out[1][4], strict=True):
