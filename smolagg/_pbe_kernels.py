@@ -69,19 +69,13 @@ def coagulation_jacobian(
 
 @numba.jit(**_JIT)
 def _dot(row: np.ndarray, x: np.ndarray, stop: int) -> float:
-    """Σ_{k<stop} row[k] x[k] (see :func:`_dot_range`)."""
-    return _dot_range(row, x, 0, stop)
-
-
-@numba.jit(**_JIT)
-def _dot_range(row: np.ndarray, x: np.ndarray, start: int, stop: int) -> float:
-    """Σ_{start<=k<stop} row[k] x[k] with four partial sums (instruction-level parallelism
-    without fastmath; a fixed, deterministic summation order)."""
+    """Σ_{k<stop} row[k] x[k] with four partial sums (instruction-level parallelism without
+    fastmath; a fixed, deterministic summation order)."""
     s0 = 0.0
     s1 = 0.0
     s2 = 0.0
     s3 = 0.0
-    k = start
+    k = 0
     while k + 4 <= stop:
         s0 += row[k] * x[k]
         s1 += row[k + 1] * x[k + 1]
@@ -118,22 +112,6 @@ def drop_rhs(kernel: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
 
 
 @numba.jit(**_JIT)
-def matvec(a: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
-    """out = A x for a C-contiguous square A (no BLAS)."""
-    n = a.shape[0]
-    for i in range(n):
-        out[i] = _dot(a[i], x, n)
-
-
-@numba.jit(**_JIT)
-def forward_substitution(low: np.ndarray, r: np.ndarray, out: np.ndarray) -> None:
-    """Solve L z = r for a lower-triangular C-contiguous L (no BLAS)."""
-    n = low.shape[0]
-    for i in range(n):
-        out[i] = (r[i] - _dot(low[i], out, i)) / low[i, i]
-
-
-@numba.jit(**_JIT)
 def lower_solve_block(
     lo: int,
     hi: int,
@@ -165,83 +143,31 @@ def lower_solve_block(
             q[r, a] = f[r, a] * za
 
 
-# --- parallel variants for large N ----------------------------------------------------------
-# Row blocks are fixed by N alone (never by the thread count) and partial results are summed
-# in block order, so the result is the same with 1 or many threads.
+# --- large N: the loss rates from BLAS ------------------------------------------------------
 
-#: From this size on :mod:`smolagg.pbe` and :mod:`smolagg.solvers` use the parallel kernels.
-PARALLEL_FROM: int = 256
-_ROW_BLOCKS = 8
-_SUB_BLOCK = 128
-
-_JIT_PAR = {**_JIT, "parallel": True}
+#: From this size on :meth:`smolagg.pbe.PBESystem.rhs` takes the loss rates K u from BLAS
+#: dsymv (upper triangle, SIMD: 0.18 ms at N = 1000 against 0.4 ms for the scalar loop) and
+#: the rest from :func:`drop_rhs_given_loss`.
+BLAS_FROM: int = 256
 
 
 @numba.jit(**_JIT)
-def _balanced_row_blocks(n: int, blocks: int) -> np.ndarray:
-    # bounds of row blocks with equal work in drop_rhs: row i costs n + max(0, n − 2i − 2)
-    total = 0.0
-    for i in range(n):
-        total += n + max(0, n - 2 * i - 2)
-    bounds = np.empty(blocks + 1, np.int64)
-    bounds[0] = 0
-    acc = 0.0
-    c = 1
-    for i in range(n):
-        acc += n + max(0, n - 2 * i - 2)
-        while c < blocks and acc >= c * total / blocks:
-            bounds[c] = i + 1
-            c += 1
-    while c <= blocks:
-        bounds[c] = n
-        c += 1
-    return bounds
-
-
-@numba.jit(**_JIT_PAR)
-def drop_rhs_parallel(kernel: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
-    """:func:`drop_rhs` over fixed row blocks in parallel (thread-count independent)."""
+def drop_rhs_given_loss(
+    kernel: np.ndarray, y: np.ndarray, loss: np.ndarray, out: np.ndarray
+) -> None:
+    """:func:`drop_rhs` with the loss rates loss = K u given: out[:N] = gain − u·loss,
+    out[N] = the primaries' flux past N."""
     n = kernel.shape[0]
-    bounds = _balanced_row_blocks(n, _ROW_BLOCKS)
-    partial = np.zeros((_ROW_BLOCKS, n))
-    for c in numba.prange(_ROW_BLOCKS):
-        p = partial[c]
-        for i in range(bounds[c], bounds[c + 1]):
-            ui = y[i]
-            row = kernel[i]
-            p[i] -= ui * _dot(row, y, n)
-            if 2 * i + 1 < n:
-                p[2 * i + 1] += 0.5 * row[i] * ui * ui
-            for j in range(i + 1, n - 1 - i):
-                p[i + j + 1] += row[j] * ui * y[j]
     for a in range(n):
-        s = 0.0
-        for c in range(_ROW_BLOCKS):
-            s += partial[c, a]
-        out[a] = s
+        out[a] = -y[a] * loss[a]
+    for i in range(n):
+        ui = y[i]
+        row = kernel[i]
+        if 2 * i + 1 < n:
+            out[2 * i + 1] += 0.5 * row[i] * ui * ui
+        for j in range(i + 1, n - 1 - i):
+            out[i + j + 1] += row[j] * ui * y[j]
     flux = 0.0
     for a in range(n):
         flux -= (a + 1.0) * out[a]
     out[n] = flux
-
-
-@numba.jit(**_JIT_PAR)
-def matvec_parallel(a: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
-    """:func:`matvec` with the rows in parallel (each row's sum as in the serial kernel)."""
-    n = a.shape[0]
-    for i in numba.prange(n):
-        out[i] = _dot(a[i], x, n)
-
-
-@numba.jit(**_JIT_PAR)
-def forward_substitution_parallel(low: np.ndarray, r: np.ndarray, out: np.ndarray) -> None:
-    """:func:`forward_substitution` in row blocks of 128: each block's products with the
-    solved part in parallel, then the block's own triangle in sequence."""
-    n = low.shape[0]
-    acc = np.empty(_SUB_BLOCK)
-    for start in range(0, n, _SUB_BLOCK):
-        stop = min(n, start + _SUB_BLOCK)
-        for i in numba.prange(start, stop):
-            acc[i - start] = _dot(low[i], out, start)
-        for i in range(start, stop):
-            out[i] = (r[i] - acc[i - start] - _dot_range(low[i], out, start, i)) / low[i, i]

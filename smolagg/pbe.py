@@ -37,12 +37,14 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg.blas as blas
 from scipy.special import gammaln, xlogy
 
 from smolagg import _pbe_kernels as kern
 from smolagg._checks import choice, positive
 
 TRUNCATIONS: tuple[str, ...] = ("drop", "retain")
+_SYMV = blas.dsymv
 
 #: Truncation loss (fraction of the primaries) above which a result is flagged.
 LOSS_WARNING_LEVEL: float = 0.01
@@ -211,8 +213,10 @@ class PBESystem:
         n = self.size_count
         k = self.scaled_kernel
         if self.truncation == "drop":
-            if n >= kern.PARALLEL_FROM:
-                kern.drop_rhs_parallel(k, y, out)
+            if n >= kern.BLAS_FROM:
+                # K is symmetric: Kᵀ is a column-major view whose upper triangle dsymv reads
+                loss = _SYMV(1.0, k.T, y[:n], lower=0)
+                kern.drop_rhs_given_loss(k, y, loss, out)
             else:
                 kern.drop_rhs(k, y, out)
             return

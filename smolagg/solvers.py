@@ -8,7 +8,7 @@ integrator can be selected by name and covered by the same tests:
     Jacobian of :class:`smolagg.pbe.PBESystem`, non-negativity constraints on every state and
     no practical step limit. Below 100 states the Newton systems use SUNDIALS' dense LU; from
     100 on CVODE's GMRES with J v from the stored analytic J and the lower triangle of I − γJ
-    as preconditioner (forward substitution, O(N²); see :class:`CVODESolver`). CVODE's
+    as preconditioner (BLAS forward substitution, O(N²); see :class:`CVODESolver`). CVODE's
     internal step count is not exposed by scikit-sundae 1.2 in this mode: ``nsteps`` = −1.
 ``cvode-krylov``
     CVODE BDF with GMRES, analytic matrix-free Jacobian-vector products and a Jacobi
@@ -42,7 +42,6 @@ import numpy as np
 import scipy.integrate as si
 from scipy.optimize import brentq
 
-from smolagg import _pbe_kernels as kern
 from smolagg._checks import choice, positive
 from smolagg.pbe import (
     LOSS_WARNING_LEVEL,
@@ -188,9 +187,9 @@ class CVODESolver(PBESolver):
         def factor(gamma: float) -> None:
             if triangular:
                 p = store.get("buf")
-                if p is None:
-                    p = store["buf"] = np.empty((m, m))
-                np.multiply(store["J"], -gamma, out=p)
+                if p is None:  # single precision: a preconditioner needs no more
+                    p = store["buf"] = np.empty((m, m), dtype=np.float32)
+                np.multiply(store["J"], -gamma, out=p, casting="same_kind")
                 p[np.diag_indices(m)] += 1.0
                 store["P"] = p  # only the lower triangle is read
             else:
@@ -208,18 +207,21 @@ class CVODESolver(PBESolver):
                 jnew[0] = 1
                 factor(gamma)
 
-        big = m >= kern.PARALLEL_FROM
-        substitute = kern.forward_substitution_parallel if big else kern.forward_substitution
-        multiply = kern.matvec_parallel if big else kern.matvec
+        # BLAS level 2 (strsv on the single-precision triangle, dgemv; the Makefile pins
+        # OpenBLAS to one thread): at N = 1000 0.10 ms and 0.15–0.3 ms against 0.24 ms and
+        # 0.43 ms for the scalar numba loops
+        trsv = sl.get_blas_funcs("trsv", dtype=np.float32)
 
         def psolve(t, y, yp, rvec, zvec, gamma, delta, lr) -> None:
             if triangular:
-                substitute(store["P"], np.ascontiguousarray(rvec), zvec)
+                # lower(P) z = r as upper(Pᵀ)ᵀ z = r: Pᵀ is a column-major view of P
+                r32 = np.asarray(rvec, dtype=np.float32)
+                zvec[:] = trsv(store["P"].T, r32, lower=0, trans=1)
             else:
                 zvec[:] = sl.lu_solve(store["P"], rvec, check_finite=False)
 
         def jtimes(t: float, y: np.ndarray, yp: np.ndarray, v: np.ndarray, jv: np.ndarray) -> None:
-            multiply(store["J"], np.ascontiguousarray(v), jv)
+            jv[:] = store["J"] @ np.asarray(v)
 
         return {
             "linsolver": "gmres",

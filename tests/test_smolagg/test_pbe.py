@@ -170,32 +170,10 @@ def test_bad_times_and_starts_are_named() -> None:
 
 
 @pytest.mark.numba
-@pytest.mark.parametrize("n", [1, 3, 4, 9])
-def test_blas_free_linear_algebra_kernels(n: int) -> None:
-    a = RNG.random((n, n)) + n * np.eye(n)
-    x = RNG.random(n)
-    out = np.empty(n)
-    kern.matvec(a, x, out)
-    np.testing.assert_allclose(out, a @ x, rtol=1e-13)
-    low = np.tril(a)
-    kern.forward_substitution(a, x, out)  # reads the lower triangle only
-    np.testing.assert_allclose(low @ out, x, rtol=1e-12, atol=1e-14)
-
-
-@pytest.mark.numba
 @pytest.mark.parametrize("n", [3, 17, 300])
-def test_parallel_kernels_match_the_serial_ones(n: int) -> None:
-    # fixed row blocks: the same numbers as the serial kernels up to the summation split
+def test_drop_rhs_given_blas_loss_matches_the_fused_kernel(n: int) -> None:
     k, y = _random_kernel(n), RNG.random(n + 1)
-    serial, par = np.empty(n + 1), np.empty(n + 1)
-    kern.drop_rhs(k, y, serial)
-    kern.drop_rhs_parallel(k, y, par)
-    np.testing.assert_allclose(par, serial, rtol=1e-12, atol=1e-14 * np.abs(serial).max())
-    a = RNG.random((n, n)) + n * np.eye(n)
-    x = RNG.random(n)
-    m1, m2 = np.empty(n), np.empty(n)
-    kern.matvec(a, x, m1)
-    kern.matvec_parallel(a, x, m2)
-    assert np.array_equal(m1, m2)  # row sums in the same order
-    kern.forward_substitution_parallel(a, x, m2)
-    np.testing.assert_allclose(np.tril(a) @ m2, x, rtol=1e-12, atol=1e-14)
+    fused, split = np.empty(n + 1), np.empty(n + 1)
+    kern.drop_rhs(k, y, fused)
+    kern.drop_rhs_given_loss(k, y, k @ y[:n], split)
+    np.testing.assert_allclose(split, fused, rtol=1e-12, atol=1e-14 * np.abs(fused).max())
