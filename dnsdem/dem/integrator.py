@@ -125,6 +125,10 @@ def dependency_key(*modules: str) -> int:
     return int.from_bytes(h.digest()[:7], "little")
 
 
+#: From this many pairs in contact or lubrication range, the collision sub-steps evaluate the
+#: pair laws in two fixed halves in parallel (``make_fluid_step_kernel``).
+PARALLEL_PAIRS = 1024
+
 KERNEL_DEPENDENCIES = (
     "dnsdem.dem.integrator",
     "dnsdem.dem.contact",
@@ -245,13 +249,28 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
         flag = np.zeros(n, np.bool_)
         active = np.zeros(m, np.bool_)
         members = np.empty(n, np.int64)
-        cf = np.zeros((n, 3))
-        ct = np.zeros((n, 3))
         dummy_f = np.zeros((n, 3))
         act = np.empty(m, np.int64)
-        v0 = np.empty((n, 3))
-        w0 = np.empty((n, 3))
         cdrag = np.zeros(n)
+        # compact copies of an interacting group (see _gather_group)
+        lidx = np.empty(n, np.int64)
+        xl = np.empty((n, 3))
+        vl = np.empty((n, 3))
+        wl = np.empty((n, 3))
+        v0l = np.empty((n, 3))
+        w0l = np.empty((n, 3))
+        ffl = np.empty((n, 3))
+        fml = np.empty((n, 3))
+        cfl = np.empty((n, 3))
+        ctl = np.empty((n, 3))
+        cf2 = np.empty((n, 3))
+        ct2 = np.empty((n, 3))
+        evl = np.zeros(m, np.int64)
+        cdl = np.empty(n)
+        li = np.empty(m, np.int64)
+        lj = np.empty(m, np.int64)
+        cl = np.empty(m, contact.dtype)
+        hl = np.empty((m, hist.shape[1]))
         taylor = interp_every > 1
         grad = np.zeros((n, 9)) if taylor else np.zeros((1, 9))
         x_ref = np.zeros((n, 3)) if taylor else np.zeros((1, 3))
@@ -371,9 +390,6 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
                 if flag[q]:
                     members[nf] = q
                     nf += 1
-                    for c in range(3):
-                        v0[q, c] = v[q, c]
-                        w0[q, c] = w[q, c]
                 else:
                     for c in range(3):
                         x[q, c] = xt[q, c] % box
@@ -383,53 +399,72 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
             counters[1] += n - nf
             # --- roll back the interacting groups and re-integrate with dt_C --------------------
             if nf > 0 and not ghost:
+                # the sub-steps run on compact copies of the group's particles and pairs: the
+                # same arithmetic in the same order, on arrays that stay in cache
+                _gather_group(
+                    members, nf, act, n_active, pi, pj, x, v, w, ff, fm, cdrag, contact, hist,
+                    lidx, xl, vl, wl, v0l, w0l, ffl, fml, cdl, li, lj, cl, hl,
+                )  # fmt: skip
+                # pairs in two fixed halves on two threads from PARALLEL_PAIRS active pairs:
+                # the second half adds into its own force arrays, summed after; the split
+                # depends on n_active only, so the result does not depend on the threads
+                halves = 2 if n_active >= PARALLEL_PAIRS else 1
                 for sub in range(n_sub):
                     ts = t + sub * dt_c
-                    for a in range(nf):
-                        q = members[a]
-                        # fluid force linearised about the step start: the drag follows the
-                        # sub-step velocity, lift and u, ω are held (τ_p ≫ dt_p)
-                        for c in range(3):
-                            cf[q, c] = ff[q, c] - cdrag[q] * (v[q, c] - v0[q, c])
-                            ct[q, c] = fm[q, c] - crot * (w[q, c] - w0[q, c])
+                    for ch in numba.prange(nchunk):
+                        for a in range(ch * nf // nchunk, (ch + 1) * nf // nchunk):
+                            # fluid force linearised about the step start: the drag follows
+                            # the sub-step velocity, lift and u, ω are held (τ_p ≫ dt_p)
+                            for c in range(3):
+                                cfl[a, c] = ffl[a, c] - cdl[a] * (vl[a, c] - v0l[a, c])
+                                ctl[a, c] = fml[a, c] - crot * (wl[a, c] - w0l[a, c])
+                                if halves == 2:
+                                    cf2[a, c] = 0.0
+                                    ct2[a, c] = 0.0
+                    for half in numba.prange(halves):
+                        fo = cfl if half == 0 else cf2
+                        to = ctl if half == 0 else ct2
+                        for ka in range(half * n_active // halves, (half + 1) * n_active // halves):
+                            i = li[ka]
+                            j = lj[ka]
+                            dx = minimum_image(xl[j, 0] - xl[i, 0], box)
+                            dy = minimum_image(xl[j, 1] - xl[i, 1], box)
+                            dz = minimum_image(xl[j, 2] - xl[i, 2], box)
+                            evl[ka] = C.pair_interaction(
+                                kind,
+                                lub,
+                                pc,
+                                i,
+                                j,
+                                dx,
+                                dy,
+                                dz,
+                                vl,
+                                wl,
+                                cl,
+                                hl,
+                                ka,
+                                dt_c,
+                                ts,
+                                fo,
+                                to,
+                            )
+                    # events in pair order, as a serial loop would log them
                     for ka in range(n_active):
-                        k = act[ka]
-                        i = pi[k]
-                        j = pj[k]
-                        dx = minimum_image(x[j, 0] - x[i, 0], box)
-                        dy = minimum_image(x[j, 1] - x[i, 1], box)
-                        dz = minimum_image(x[j, 2] - x[i, 2], box)
-                        ev = C.pair_interaction(
-                            kind,
-                            lub,
-                            pc,
-                            i,
-                            j,
-                            dx,
-                            dy,
-                            dz,
-                            v,
-                            w,
-                            contact,
-                            hist,
-                            k,
-                            dt_c,
-                            ts,
-                            cf,
-                            ct,
-                        )
+                        ev = evl[ka]
                         if ev != 0:
                             if nev >= cap:
                                 err = 3
                                 break
+                            k = act[ka]
                             ev_t[nev] = ts
-                            ev_i[nev] = i
-                            ev_j[nev] = j
+                            ev_i[nev] = pi[k]
+                            ev_j[nev] = pj[k]
                             ev_k[nev] = ev
                             if ev == 1:
-                                hist[k, H_EVENT] = next_id
+                                hl[ka, H_EVENT] = next_id
                                 next_id += 1
-                                vcn = hist[k, H_VCN]
+                                vcn = hl[ka, H_VCN]
                                 ev_v[nev] = vcn
                                 if vcn > 0.0:
                                     tc = 2.87 * (mij * mij / (rr * eij * eij * vcn)) ** 0.2
@@ -437,22 +472,23 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
                                         err = 2
                             else:
                                 ev_v[nev] = math.nan
-                            ev_id[nev] = hist[k, H_EVENT]
+                            ev_id[nev] = hl[ka, H_EVENT]
                             nev += 1
                     if err == 3:
                         break
-                    for a in range(nf):
-                        q = members[a]
-                        for c in range(3):
-                            v[q, c] += dt_c * cf[q, c] * inv_m
-                            w[q, c] += dt_c * ct[q, c] * inv_i
-                            x[q, c] += dt_c * v[q, c]
+                    for ch in numba.prange(nchunk):
+                        for a in range(ch * nf // nchunk, (ch + 1) * nf // nchunk):
+                            for c in range(3):
+                                if halves == 2:
+                                    cfl[a, c] += cf2[a, c]
+                                    ctl[a, c] += ct2[a, c]
+                                vl[a, c] += dt_c * cfl[a, c] * inv_m
+                                wl[a, c] += dt_c * ctl[a, c] * inv_i
+                                xl[a, c] += dt_c * vl[a, c]
                     counters[2] += nf
                     counters[3] += n_active
-                for a in range(nf):
-                    q = members[a]
-                    for c in range(3):
-                        x[q, c] = x[q, c] % box
+                _scatter_group(members, nf, act, n_active, x, v, w, contact, hist, box,
+                               xl, vl, wl, cl, hl)  # fmt: skip
             # --- sanity ---------------------------------------------------------------------
             for a in range(nf):
                 q = members[a]
@@ -469,6 +505,51 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
         return nev, err, next_id
 
     return kernel
+
+
+@numba.extending.register_jitable
+def _gather_group(
+    members, nf, act, n_active, pi, pj, x, v, w, ff, fm, cdrag, contact, hist,
+    lidx, xl, vl, wl, v0l, w0l, ffl, fml, cdl, li, lj, cl, hl,
+):  # fmt: skip
+    # Copy the rolled-back particles members[:nf] (state at the step start, fluid force) and
+    # the active pairs act[:n_active] (local particle indices, contact flag, history) into
+    # compact arrays: the collision sub-steps then touch O(group) memory, not O(n).
+    for a in range(nf):
+        q = members[a]
+        lidx[q] = a
+        for c in range(3):
+            xl[a, c] = x[q, c]
+            vl[a, c] = v[q, c]
+            wl[a, c] = w[q, c]
+            v0l[a, c] = v[q, c]
+            w0l[a, c] = w[q, c]
+            ffl[a, c] = ff[q, c]
+            fml[a, c] = fm[q, c]
+        cdl[a] = cdrag[q]
+    for ka in range(n_active):
+        k = act[ka]
+        li[ka] = lidx[pi[k]]
+        lj[ka] = lidx[pj[k]]
+        cl[ka] = contact[k]
+        for h in range(hist.shape[1]):
+            hl[ka, h] = hist[k, h]
+
+
+@numba.extending.register_jitable
+def _scatter_group(members, nf, act, n_active, x, v, w, contact, hist, box, xl, vl, wl, cl, hl):
+    # Write the re-integrated group back (positions wrapped into the box).
+    for a in range(nf):
+        q = members[a]
+        for c in range(3):
+            x[q, c] = xl[a, c] % box
+            v[q, c] = vl[a, c]
+            w[q, c] = wl[a, c]
+    for ka in range(n_active):
+        k = act[ka]
+        contact[k] = cl[ka]
+        for h in range(hist.shape[1]):
+            hist[k, h] = hl[ka, h]
 
 
 @numba.extending.register_jitable

@@ -210,3 +210,29 @@ def test_result_does_not_depend_on_the_thread_count(rng):
         assert np.array_equal(ea.time, eb.time) and np.array_equal(ea.i, eb.i)
     with pytest.raises(ValueError, match="threads"):
         I.DEMIntegrator(_model(), None, threads=0)
+
+
+@pytest.mark.numba
+def test_parallel_pair_halves_conserve_momentum_and_ignore_threads(rng):
+    # 1200 bonded doublets (≥ PARALLEL_PAIRS): the pair laws run in two halves; without fluid
+    # the total momentum is conserved to round-off and the thread count changes nothing
+    m = _model(gamma=3.0)
+    n_pairs = 1200
+    assert n_pairs >= I.PARALLEL_PAIRS
+    box = 2 * math.pi
+    centres = S.random_positions(n_pairs, 3 * RP, box, seed=6)
+    u = rng.normal(size=(n_pairs, 3))
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    d = 2 * RP - 0.5 * m.critical_overlap  # in contact, near equilibrium
+    x = np.vstack([centres - 0.5 * d * u, centres + 0.5 * d * u]) % box
+    v = rng.normal(0.0, 0.05, x.shape)
+    out = []
+    for threads in (1, 2):
+        integ = I.DEMIntegrator(m, None, threads=threads)
+        p = S.ParticleState(x.copy(), v.copy(), np.zeros_like(x))
+        pairs, _events = _run(integ, p, 2)
+        assert int(pairs.contact.sum()) == n_pairs
+        out.append(p)
+    assert np.array_equal(out[0].position, out[1].position)
+    assert np.array_equal(out[0].velocity, out[1].velocity)
+    np.testing.assert_allclose(out[0].velocity.sum(axis=0), v.sum(axis=0), atol=1e-12)
