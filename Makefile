@@ -29,6 +29,7 @@ format: $(STAMP)
 	$(PY) -m ruff check --fix .
 
 bench: $(STAMP)
+	$(PY) -m pip install -q lammps mpich || true  # optional: the LAMMPS JKR comparison
 	$(PY) -m benchmarks.run
 
 validate: $(STAMP)
