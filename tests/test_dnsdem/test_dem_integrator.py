@@ -212,10 +212,10 @@ def test_result_does_not_depend_on_the_thread_count(rng):
         I.DEMIntegrator(_model(), None, threads=0)
 
 
-@pytest.mark.numba
 def test_parallel_pair_halves_conserve_momentum_and_ignore_threads(rng):
     # 1200 bonded doublets (≥ PARALLEL_PAIRS): the pair laws run in two halves; without fluid
-    # the total momentum is conserved to round-off and the thread count changes nothing
+    # the total momentum is conserved to round-off and the thread count changes nothing.
+    # Not a `numba`-marked test: it is about the compiled threads, and takes minutes uncompiled
     m = _model(gamma=3.0)
     n_pairs = 1200
     assert n_pairs >= I.PARALLEL_PAIRS
