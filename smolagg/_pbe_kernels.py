@@ -90,25 +90,14 @@ def _dot(row: np.ndarray, x: np.ndarray, stop: int) -> float:
 
 @numba.jit(**_JIT)
 def drop_rhs(kernel: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
-    """Eq. (11) with the ``drop`` truncation, fused: out[:N] = gain − u (K u) and
-    out[N] = Σ_A A (u_A (K u)_A − gain_A), the primaries' flux past N (one pass over K,
-    no BLAS: immune to BLAS thread oversubscription)."""
+    """Eq. (11) with the ``drop`` truncation: out[:N] = gain − u (K u) and
+    out[N] = Σ_A A (u_A (K u)_A − gain_A), the primaries' flux past N; the loss rates K u by
+    row sums (no BLAS: immune to BLAS thread oversubscription, fastest for small N)."""
     n = kernel.shape[0]
-    for a in range(n):
-        out[a] = 0.0
+    loss = np.empty(n)
     for i in range(n):
-        ui = y[i]
-        row = kernel[i]
-        out[i] -= ui * _dot(row, y, n)
-        if 2 * i + 1 < n:
-            out[2 * i + 1] += 0.5 * row[i] * ui * ui
-        for j in range(i + 1, n - 1 - i):
-            out[i + j + 1] += row[j] * ui * y[j]
-    # Σ A dn_A/dt = −(flux past N)
-    flux = 0.0
-    for a in range(n):
-        flux -= (a + 1.0) * out[a]
-    out[n] = flux
+        loss[i] = _dot(kernel[i], y, n)
+    drop_rhs_given_loss(kernel, y, loss, out)
 
 
 @numba.jit(**_JIT)

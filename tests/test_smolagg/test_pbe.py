@@ -171,7 +171,7 @@ def test_bad_times_and_starts_are_named() -> None:
 
 @pytest.mark.numba
 @pytest.mark.parametrize("n", [3, 17, 300])
-def test_drop_rhs_given_blas_loss_matches_the_fused_kernel(n: int) -> None:
+def test_drop_rhs_given_blas_loss_matches_the_row_sum_kernel(n: int) -> None:
     k, y = _random_kernel(n), RNG.random(n + 1)
     fused, split = np.empty(n + 1), np.empty(n + 1)
     kern.drop_rhs(k, y, fused)
