@@ -144,7 +144,7 @@ def test_extreme_magnitudes(factor: float) -> None:
 
 @pytest.mark.slow
 def test_gelling_kernel_n1e4_long_horizon() -> None:
-    # ≈ 1 min here; the same at N = 10⁵ did not finish in 15 min on this 2-core machine
+    # ≈ 40 s here; the same at N = 10⁵ did not finish in 17 min on this 2-core machine
     n = 10_000
     with pytest.warns(GelationWarning):
         res = solve_fast(gyration, n, N0, np.linspace(0.0, 5e-3, 6), rtol=1e-6, atol=1e-12)
