@@ -55,15 +55,21 @@ def _free_flight(contact, fluid, field, n, interpolate_every=1):
     return per, t_nb, t_sp
 
 
-def _contacts(contact, fluid, field, n_pairs):
-    integ = DEMIntegrator(contact, fluid, box=BOX)
+def bonded_doublets(contact, n_pairs: int) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and velocities (2n, 3) of n doublets at the JKR equilibrium distance with
+    random orientations and small random velocities; rows k and k + n form doublet k."""
     centres = S.random_positions(n_pairs, 3 * contact.radius, BOX, seed=6)
     d_eq = 2 * contact.radius - jkr.OVERLAP_RATIO_EQUILIBRIUM * contact.critical_overlap
     rng = np.random.default_rng(7)
     u = rng.normal(size=(n_pairs, 3))
     u /= np.linalg.norm(u, axis=1)[:, None]
     x = np.vstack([centres - 0.5 * d_eq * u, centres + 0.5 * d_eq * u]) % BOX
-    v = rng.normal(0.0, 0.01, x.shape)
+    return x, rng.normal(0.0, 0.01, x.shape)
+
+
+def _contacts(contact, fluid, field, n_pairs):
+    integ = DEMIntegrator(contact, fluid, box=BOX)
+    x, v = bonded_doublets(contact, n_pairs)
     p = S.ParticleState(x, v, np.zeros_like(x))
     pairs = integ.pairs(p)
     integ.fluid_step(p, pairs, field, 0.0)  # forms the bonds, compiles

@@ -69,9 +69,8 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from benchmarks.bench_dem import BOX, _contacts, _fluid_step
+from benchmarks.bench_dem import BOX, _contacts, _fluid_step, bonded_doublets
 from dnsdem.config import preset
-from dnsdem.dem import state as S
 from dnsdem.dem.contact import ContactModel
 from dnsdem.dem.simulation import build_models
 from smolagg import jkr
@@ -143,14 +142,8 @@ def lammps_coefficients(contact: ContactModel) -> LammpsCoefficients:
 
 def doublets(contact: ContactModel, n_pairs: int) -> tuple[np.ndarray, np.ndarray]:
     """Positions and velocities (2n, 3) of ``bench_dem._contacts``'s doublets, interleaved:
-    rows 2k and 2k + 1 are doublet k (same seeds and construction as there)."""
-    centres = S.random_positions(n_pairs, 3 * contact.radius, BOX, seed=6)
-    d_eq = 2 * contact.radius - jkr.OVERLAP_RATIO_EQUILIBRIUM * contact.critical_overlap
-    rng = np.random.default_rng(7)
-    u = rng.normal(size=(n_pairs, 3))
-    u /= np.linalg.norm(u, axis=1)[:, None]
-    x = np.vstack([centres - 0.5 * d_eq * u, centres + 0.5 * d_eq * u]) % BOX
-    v = rng.normal(0.0, 0.01, x.shape)
+    rows 2k and 2k + 1 are doublet k."""
+    x, v = bonded_doublets(contact, n_pairs)
     order = np.arange(2 * n_pairs).reshape(2, n_pairs).T.ravel()  # k, k + n → 2k, 2k + 1
     return x[order], v[order]
 
