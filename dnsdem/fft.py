@@ -139,6 +139,20 @@ class SpectralPlan(ABC):
     def backward_destroy(self, uh: np.ndarray, out: np.ndarray) -> np.ndarray:
         """c2r inverse of a 3- or 6-component spectrum into ``out``; ``uh`` may be overwritten."""
 
+    def backward_band(self, uh: np.ndarray, out: np.ndarray, band: int) -> np.ndarray:
+        """As :meth:`backward_destroy`, for a spectrum that is zero outside the box
+        |k_x|, |k_y|, k_z ≤ ``band`` (a dealiased field, :attr:`dnsdem.grid.SpectralGrid.band`).
+
+        Backends may skip the 1-D transforms of lines that are all zero (pruning); the result
+        equals the full transform's up to round-off. ``uh`` may be overwritten (the pyfftw
+        backend writes only the slab k_z ≤ band). This base version is the full transform."""
+        return self.backward_destroy(uh, out)
+
+    def forward_band(self, u: np.ndarray, out: np.ndarray, band: int) -> np.ndarray:
+        """As :meth:`forward_raw`, but ``out`` is only valid in the box |k_x| ≤ N/2,
+        |k_y|, k_z ≤ ``band`` (backends may leave the rest unfinished). Base: full transform."""
+        return self.forward_raw(u, out)
+
     def forward(self, u: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """û = FFT(u)/N³ of a 3-component field (normalised; ``u`` is kept)."""
         if out is None:
@@ -297,6 +311,7 @@ class PyFFTWPlan(SpectralPlan):
         self._f3 = [fwd(self.real3[c], self.spec3[c]) for c in range(3)]
         self._b3 = [bwd(self.spec3[c], self.real3[c]) for c in range(3)]
         self._b6 = [bwd(self.spec6[c], self.real6[c]) for c in range(6)]
+        self._pruned: dict[int, tuple[list, list]] = {}
         if len(pyfftw.export_wisdom()[0]) != n_before:
             self._save_wisdom()
 
@@ -348,6 +363,72 @@ class PyFFTWPlan(SpectralPlan):
             p.execute()
         if out is not dst:
             out[...] = dst
+        return out
+
+    def _band_plans(self, band: int) -> tuple[list, list] | None:
+        """The pruned (backward 6-component, forward 3-component) plans of a band, made once.
+
+        Backward: c2c along x, in place, on the lines with |k_y|, k_z ≤ band only (the others
+        are zero); c2c along y, in place, on k_z ≤ band; c2r along z, out of place, which
+        keeps its input (pyfftw asks FFTW to preserve the input of 1-D c2r), so the k_z > band
+        part of the buffer stays zero. Forward: r2c along z, then y and x in place on the lines
+        that the band needs. For the 2/3 rule this skips 5/9 of the x lines and 1/3 of the y
+        lines."""
+        N = self.N
+        band = int(band)
+        if band < 0 or 2 * band >= N:
+            return None
+        plans = self._pruned.get(band)
+        if plans is not None:
+            return plans
+        pyfftw = self._pyfftw
+        n_wisdom = len(pyfftw.export_wisdom()[0])
+        kept = [self.spec6.copy(), self.real6.copy(), self.spec3.copy(), self.real3.copy()]
+        nz = band + 1
+        flags = (self.planner_effort,)
+        ky_ranges = [slice(0, nz)] + ([slice(N - band, N)] if band > 0 else [])
+
+        def plan(src, dst, axis, direction):
+            return pyfftw.FFTW(
+                src, dst, axes=(axis,), direction=direction, flags=flags, threads=self.threads
+            )
+
+        s6, s3 = self.spec6, self.spec3
+        back = [plan(s6[:, :, r, :nz], s6[:, :, r, :nz], 1, "FFTW_BACKWARD") for r in ky_ranges]
+        back.append(plan(s6[:, :, :, :nz], s6[:, :, :, :nz], 2, "FFTW_BACKWARD"))
+        back.append(plan(s6, self.real6, 3, "FFTW_BACKWARD"))
+        fwd = [plan(self.real3, s3, 3, "FFTW_FORWARD")]
+        fwd.append(plan(s3[:, :, :, :nz], s3[:, :, :, :nz], 2, "FFTW_FORWARD"))
+        fwd += [plan(s3[:, :, r, :nz], s3[:, :, r, :nz], 1, "FFTW_FORWARD") for r in ky_ranges]
+        for buf, saved in zip((self.spec6, self.real6, self.spec3, self.real3), kept, strict=True):
+            buf[...] = saved  # planning with FFTW_MEASURE overwrites the arrays
+        self._pruned[band] = (back, fwd)
+        if len(pyfftw.export_wisdom()[0]) != n_wisdom:
+            self._save_wisdom()
+        return back, fwd
+
+    def backward_band(self, uh, out, band):
+        plans = self._band_plans(band) if uh.shape[0] == 6 else None
+        if plans is None:
+            return self.backward_destroy(uh, out)
+        if uh is not self.spec6:
+            self.spec6[...] = uh
+        for p in plans[0]:
+            p.execute()
+        if out is not self.real6:
+            out[...] = self.real6
+        return out
+
+    def forward_band(self, u, out, band):
+        plans = self._band_plans(band)
+        if plans is None:
+            return self.forward_raw(u, out)
+        if u is not self.real3:
+            self.real3[...] = u
+        for p in plans[1]:
+            p.execute()
+        if out is not self.spec3:
+            out[...] = self.spec3
         return out
 
     def buffer_real(self, ncomp: int) -> np.ndarray:

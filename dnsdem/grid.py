@@ -79,6 +79,19 @@ class SpectralGrid:
         """Largest retained wavenumber magnitude used for k_max·η: N/3 or √2·N/3."""
         return self.N / 3.0 if self.dealias == "2/3" else math.sqrt(2.0) * self.N / 3.0
 
+    @property
+    def band(self) -> int:
+        """Largest |k_i| along any axis that the dealiasing keeps (2/3 rule at N = 128: 42).
+
+        Every retained mode lies in the box |k_x|, |k_y|, k_z ≤ band, which is what the plan's
+        band-limited transforms need (:meth:`dnsdem.fft.SpectralPlan.backward_band`)."""
+        N = self.N
+        lim = N / 3.0 if self.dealias == "2/3" else N / 2.0
+        band = math.ceil(lim) - 1
+        if math.isfinite(self.k2max):
+            band = min(band, math.ceil(math.sqrt(self.k2max)) - 1)
+        return band
+
     def k2(self) -> np.ndarray:
         """|k|² on the local spectral block (allocates; diagnostics and references only)."""
         return (

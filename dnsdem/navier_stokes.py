@@ -8,7 +8,8 @@ In Fourier space, with the projector P(k) = I − k kᵀ/|k|² (which removes �
 
 :class:`FluidConfig` holds the case parameters; :class:`NavierStokes` evaluates the pieces of
 the right-hand side with the fused kernels of :mod:`dnsdem.kernels` on the plan's own
-buffers: 6 inverse FFTs (u, ω) and 3 forward FFTs (u × ω + f_P) per evaluation.
+buffers: 6 inverse FFTs (u, ω) and 3 forward FFTs (u × ω + f_P) per evaluation, band-limited
+(pruned) to the dealiased modes where the plan can.
 """
 
 from __future__ import annotations
@@ -139,10 +140,13 @@ class NavierStokes:
     def nonlinear_raw(self, f_P: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
         """Unnormalised F{u × ω + f_P} from the loaded (û, ω̂), into the plan's 3-buffer.
 
-        The 6-component spectral buffer is destroyed. Returns (buffer, Π_p = ⟨u·f_P⟩,
+        Both transforms are band-limited (:meth:`dnsdem.fft.SpectralPlan.backward_band`): the
+        loaded spectra must vanish outside the dealiasing box, and the result is only valid
+        inside it (all that the dealiased step reads). The 6-component spectral buffer is
+        destroyed. Returns (buffer, Π_p = ⟨u·f_P⟩,
         max_x(|u|+|v|+|w|)).
         """
-        self.plan.backward_destroy(self.spec6, self.real6)
+        self.plan.backward_band(self.spec6, self.real6, self.grid.band)
         return self.cross_and_forward(f_P)
 
     def cross_and_forward(self, f_P: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
@@ -156,7 +160,7 @@ class NavierStokes:
             kernels.cross_product_force(self.real6, f_P, self.real3, self.phys_partial)
         power = p.allreduce_sum(float(self.phys_partial[:, 0].sum())) / self.n_points
         umax = p.allreduce_max(float(self.phys_partial[:, 1].max()))
-        p.forward_raw(self.real3, self.spec3)
+        p.forward_band(self.real3, self.spec3, self.grid.band)
         return self.spec3, power, umax
 
     def energies(self, uh: np.ndarray, kf2: float) -> tuple[float, float, float]:

@@ -176,11 +176,11 @@ class FluidSolver:
         if self.config.scheme == "ab2":
             if not self._spec6_ready:
                 self.ns.load_velocity_vorticity(self.uh)
-            self.plan.backward_destroy(self.ns.spec6, self.ns.real6)
+            self.plan.backward_band(self.ns.spec6, self.ns.real6, self.grid.band)
             self._spec6_ready = False
         else:
             self.ns.load_velocity_vorticity(self.uh)
-            self.plan.backward_destroy(self.ns.spec6, self.ns.real6)
+            self.plan.backward_band(self.ns.spec6, self.ns.real6, self.grid.band)
         self._begun = True
         return self.ns.real6
 

@@ -61,3 +61,41 @@ def test_bad_input(wisdom_dir):
 def test_wisdom_is_stored(tmp_path):
     make_plan(10, 1, "pyfftw", planner_effort="FFTW_MEASURE", wisdom_dir=tmp_path)
     assert (tmp_path / "fftw-wisdom.pkl").stat().st_size > 0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize(("N", "threads"), [(15, 1), (16, 1), (16, 2), (24, 2)])
+def test_band_limited_transforms_equal_the_full_ones(backend, N, threads, wisdom_dir, rng):
+    from dnsdem.grid import SpectralGrid
+
+    plan = make_plan(N, threads, backend, planner_effort="FFTW_ESTIMATE", wisdom_dir=wisdom_dir)
+    band = SpectralGrid.from_plan(plan).band
+    kx, ky, kz = plan.local_wavenumbers()
+    in_box = (np.abs(ky)[:, None] <= band) & (kz[None, :] <= band)  # (k_y, k_z)
+    box = (np.abs(kx)[:, None, None] <= band) & in_box[None]
+    # backward: a band-limited 6-component spectrum of a real field
+    spec = np.fft.rfftn(rng.standard_normal((6, N, N, N)), axes=(1, 2, 3)) * box
+    uh = plan.buffer_spectral(6)
+    uh[...] = spec
+    out = plan.empty_real(6)
+    plan.backward_band(uh, out, band)
+    full = np.fft.irfftn(spec, s=(N, N, N), axes=(1, 2, 3)) * N**3
+    assert np.max(np.abs(out - full)) < 1e-14 * np.max(np.abs(full))
+    if backend == "pyfftw":  # the pruned plans never write the slab above the band
+        assert not np.any(uh[..., band + 1 :])
+    # forward: valid wherever |k_y|, k_z <= band (all k_x)
+    u = rng.standard_normal((3, N, N, N))
+    kept = u.copy()
+    res = plan.forward_band(u, plan.empty_spectral(3), band)
+    ref = np.fft.rfftn(u, axes=(1, 2, 3))
+    assert np.max(np.abs((res - ref)[:, :, in_box])) < 1e-14 * np.max(np.abs(ref))
+    assert np.array_equal(u, kept)
+
+
+def test_band_outside_the_prunable_range_falls_back_to_full(wisdom_dir, rng):
+    N = 8
+    plan = make_plan(N, 1, "pyfftw", planner_effort="FFTW_ESTIMATE", wisdom_dir=wisdom_dir)
+    u = rng.standard_normal((6, N, N, N))
+    out = plan.empty_real(6)
+    plan.backward_band(np.fft.rfftn(u, axes=(1, 2, 3)) / N**3, out, N // 2)
+    assert np.max(np.abs(out - u)) < 1e-13
