@@ -16,4 +16,13 @@ Fluid API (issue 5)
     Command line.
 """
 
+import os as _os
+
+# libgomp (numba's "omp" threading layer) lets idle workers spin for ~300 000 iterations after
+# each parallel loop; on 2 cores they then steal the CPU from the FFTW threads that run next.
+# 10 000 spins cut the 2-thread 128³ fluid step by ~15 % (bench_dnsdem_fluid) and left the DEM
+# loops as fast as before (bench_dem_rigid); it must be set before libgomp is loaded, and a
+# value that the user has set wins.
+_os.environ.setdefault("GOMP_SPINCOUNT", "10000")
+
 __version__ = "0.1.0"
