@@ -116,13 +116,13 @@ def lower_solve_block(
 ) -> None:
     """Forward substitution of (I + γ diag(loss) − γ G) z = rhs on rows lo..hi−1, where
     (G z)[a] = Σ_r λ_r Σ_{j<a} c[r, a−1−j] f[r, j] z[j] (the gain part of the Jacobian of the
-    low-rank Smoluchowski equation, c = f ⊙ u). ``h`` holds the contributions of j < lo;
-    ``q[r, j] = f[r, j] z[j]`` is filled as z is found. ``diag_inv`` = 1/(1 + γ loss)."""
+    low-rank Smoluchowski equation, c = f ⊙ u). ``h[a]`` holds the λ-weighted contributions
+    of j < lo; ``q[r, j] = f[r, j] z[j]`` is filled as z is found. ``diag_inv`` = 1/(1 + γ loss)."""
     rank = c.shape[0]
     for a in range(lo, hi):
-        total = 0.0
+        total = h[a]
         for r in range(rank):
-            acc = h[r, a]
+            acc = 0.0
             for j in range(lo, a):
                 acc += c[r, a - 1 - j] * q[r, j]
             total += lam[r] * acc

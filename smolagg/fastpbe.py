@@ -23,13 +23,14 @@ gyration-radius Saffman–Turner form (R_i + R_j)³ (4). The achieved accuracy i
 on sampled pairs (or on every pair for N ≤ 2048) and reported.
 
 Integrators: ``cvode`` (default), CVODE BDF with GMRES, matrix-free Jacobian-vector products
-through the same FFTs, preconditioned by the exact lower-triangular part of I − γJ (gain and
-loss; :class:`LowerSolver`, O(N R log² N)) so that GMRES converges in about R + 2 iterations;
-this is what keeps gelling kernels affordable (at N = 1000, 1.3k evaluations against 62k with a
-Jacobi preconditioner and 68k with RK45). ``cvode-adams``, and ``rk45``/``dop853`` (scipy's
-error-controlled explicit methods), are cheaper for non-stiff kernels such as the constant one
-(``dop853`` is the fastest there). Keep ``atol`` ≥ 1e-14: below, FFT round-off in the far tail
-dominates the error test and forces ~10x more steps.
+through the same FFTs, preconditioned by the exact inverse of I − γJ: its lower-triangular
+part (gain and loss; :class:`LowerSolver`, O(N R log² N)) plus the rank-R rest by the Woodbury
+identity (:class:`NewtonSolver`), so that GMRES converges in one iteration; this is what keeps
+gelling kernels affordable (at N = 1000 the triangular part alone took 1.3k evaluations,
+against 62k with a Jacobi preconditioner and 68k with RK45). ``cvode-adams``, and
+``rk45``/``dop853`` (scipy's error-controlled explicit methods), are cheaper for non-stiff
+kernels such as the constant one (``dop853`` is the fastest there). Keep ``atol`` ≥ 1e-14:
+below, FFT round-off in the far tail dominates the error test and forces ~10x more steps.
 """
 
 from __future__ import annotations
@@ -215,10 +216,10 @@ class _Convolver:
 
 class LowerSolver:
     """Solves (I + γ diag(loss) − γ G_L) z = r in O(N R log² N): the lower-triangular part of
-    I − γJ (gain and loss; J's remaining part −diag(u) Γ̃ has rank R, so GMRES preconditioned
-    with this solve converges in about R + 2 iterations). Forward substitution whose causal
-    convolution sums are computed online: blocks of ``block`` rows directly (numba), larger
-    off-diagonal blocks by FFT (divide and conquer)."""
+    I − γJ (gain and loss). Forward substitution whose causal convolution sums are computed
+    online: blocks of ``block`` rows directly (numba), larger off-diagonal blocks by FFT
+    (divide and conquer; the R spectra are summed with their weights λ_r before the one
+    inverse transform)."""
 
     def __init__(self, f: np.ndarray, lam: np.ndarray, block: int = 64) -> None:
         self.f = f
@@ -242,7 +243,9 @@ class LowerSolver:
         key = (length, size)
         spec = self._c_spectra.get(key)
         if spec is None:
-            spec = self._c_spectra[key] = sfft.rfft(self.c[:, :length], n=size, axis=1)
+            spec = sfft.rfft(self.c[:, :length], n=size, axis=1)
+            spec *= self.lam[:, None]
+            self._c_spectra[key] = spec
         return spec
 
     def solve(self, rhs: np.ndarray, gamma: float) -> np.ndarray:
@@ -252,7 +255,7 @@ class LowerSolver:
         n = self.f.shape[1]
         self.gamma = float(gamma)
         diag_inv = 1.0 / (1.0 + gamma * self.loss)
-        h = np.zeros_like(self.f)
+        h = np.zeros(n)
         q = np.zeros_like(self.f)
         z = np.zeros(n)
         r = np.ascontiguousarray(rhs, dtype=float)
@@ -265,17 +268,63 @@ class LowerSolver:
                 return
             mid = lo + (hi - lo) // 2
             rec(lo, mid)
-            # contributions of q[lo:mid] to rows mid..hi−1: h[a] += Σ_j c[a−1−j] q[j]
+            # contributions of q[lo:mid] to rows mid..hi−1: h[a] += Σ_r λ_r Σ_j c_r[a−1−j] q_r[j]
             la, lb = mid - lo, hi - lo - 1
             size = 1 << (la + lb - 1).bit_length()
             qa = sfft.rfft(q[:, lo:mid], n=size, axis=1)
             qa *= self._c_spectrum(lb, size)
-            conv = sfft.irfft(qa, n=size, axis=1)
-            h[:, mid:hi] += conv[:, la - 1 : la - 1 + (hi - mid)]
+            conv = sfft.irfft(qa.sum(axis=0), n=size)
+            h[mid:hi] += conv[la - 1 : la - 1 + (hi - mid)]
             rec(mid, hi)
 
         rec(0, n)
         return z
+
+
+class NewtonSolver:
+    """Exact solve of (I − γJ) z = r for the low-rank Smoluchowski Jacobian
+    J = G_L − diag(loss) − diag(u) Γ̃ with Γ̃ = Fᵀ Λ F of rank R.
+
+    I − γJ = P + U Vᵀ with the triangular part P (:class:`LowerSolver`), U = γ diag(u) Fᵀ Λ
+    and V = Fᵀ, so by the Sherman–Morrison–Woodbury identity
+
+        z = P⁻¹r − W (I_R + F W)⁻¹ F P⁻¹r,   W = P⁻¹U,
+
+    which costs one triangular solve per call plus R of them whenever γ changes. As the
+    preconditioner of GMRES it makes one Krylov iteration per Newton iteration enough (the
+    triangular part alone needed about R + 2)."""
+
+    def __init__(self, f: np.ndarray, lam: np.ndarray, block: int = 256) -> None:
+        self.lower = LowerSolver(f, lam, block=block)
+        self.f = f
+        self.lam = lam
+        self.u = np.zeros(f.shape[1])
+        self._gamma: float | None = None
+        self._w = np.zeros_like(f)
+        self._cap = np.eye(f.shape[0])
+        self.triangular_solves = 0
+
+    def setup(self, u: np.ndarray, loss: np.ndarray) -> None:
+        """Linearise at the scaled state u with its loss rates (Γ̃ u)."""
+        self.lower.setup(u, loss)
+        self.u = np.array(u, dtype=float)
+        self._gamma = None
+
+    def _lower(self, r: np.ndarray, gamma: float) -> np.ndarray:
+        self.triangular_solves += 1
+        return self.lower.solve(r, gamma)
+
+    def solve(self, rhs: np.ndarray, gamma: float) -> np.ndarray:
+        """z with (I − γJ) z = rhs at the state of :meth:`setup`."""
+        gamma = float(gamma)
+        if gamma != self._gamma:
+            for r in range(self.f.shape[0]):
+                self._w[r] = self._lower(gamma * self.lam[r] * self.u * self.f[r], gamma)
+            self._cap = np.eye(self.f.shape[0]) + self.f @ self._w.T
+            self._gamma = gamma
+        z = self._lower(rhs, gamma)
+        coef = np.linalg.solve(self._cap, self.f @ z)
+        return z - coef @ self._w
 
 
 @dataclass(eq=False)
@@ -544,7 +593,7 @@ def _cvode(
     n = m - 1
     # measured on the gelling kernel at N = 1000: block 256 took half the time of 64; a
     # Jacobi preconditioner in "non-stiff" phases (γ·max loss < 1) took 8x more evaluations
-    lower = LowerSolver(system.f, system.lam, block=256)
+    newton = NewtonSolver(system.f, system.lam, block=256)
 
     def rhsfn(t: float, y: np.ndarray, yp: np.ndarray) -> None:
         system.rhs(y, yp)
@@ -560,11 +609,11 @@ def _cvode(
             jnew[0] = 0
         else:
             u = np.array(y[:n])
-            lower.setup(u, (system.lam * (system.f @ u)) @ system.f)
+            newton.setup(u, (system.lam * (system.f @ u)) @ system.f)
             jnew[0] = 1
 
     def psolve(t, y, yp, rvec, zvec, gamma, delta, lr) -> None:
-        z = lower.solve(rvec[:n], gamma)
+        z = newton.solve(rvec[:n], gamma)
         zvec[:n] = z
         # the lost-mass row of I − γJ is −γ(−A · J z) with nothing above it: exact
         du = np.empty(m)

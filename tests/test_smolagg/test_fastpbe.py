@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 import scipy.linalg as sl
 
-from smolagg.fastpbe import FastPBESystem, LowerSolver, low_rank_kernel, solve_fast
+from smolagg.fastpbe import (
+    FastPBESystem,
+    LowerSolver,
+    NewtonSolver,
+    low_rank_kernel,
+    solve_fast,
+)
 from smolagg.pbe import GelationWarning, PBESystem, constant_kernel_solution, jacobian_reference
 from smolagg.solvers import solve_pbe
 
@@ -89,6 +95,28 @@ def test_lower_solver_is_the_triangular_part_of_the_newton_matrix() -> None:
     r = rng.random(n)
     z = solver.solve(r, gamma)
     np.testing.assert_allclose(z, sl.solve_triangular(t, r, lower=True), rtol=1e-11, atol=1e-13)
+
+
+@pytest.mark.numba
+def test_newton_solver_inverts_the_full_newton_matrix() -> None:
+    n = 150
+    lr = low_rank_kernel(gyration, n)
+    sys_ = FastPBESystem(lr, np.r_[1.0, np.zeros(n - 1)])
+    rng = np.random.default_rng(3)
+    u = rng.random(n) * np.exp(-np.arange(n) / 15.0)
+    k = (sys_.f.T * sys_.lam) @ sys_.f
+    loss = k @ u
+    solver = NewtonSolver(sys_.f, sys_.lam, block=8)
+    solver.setup(u, loss)
+    for gamma in (0.8, 30.0, 0.8):  # a new γ rebuilds the Woodbury factors, a repeat reuses them
+        newton = np.eye(n) - gamma * jacobian_reference(k, u)
+        r = rng.random(n)
+        z = solver.solve(r, gamma)
+        np.testing.assert_allclose(newton @ z, r, rtol=0, atol=1e-11 * np.max(np.abs(r)))
+    assert solver.triangular_solves == 3 * (lr.rank + 1)
+    before = solver.triangular_solves
+    solver.solve(rng.random(n), 0.8)
+    assert solver.triangular_solves == before + 1
 
 
 def test_constant_kernel_n1e5_explicit() -> None:
