@@ -100,11 +100,13 @@ def drop_rhs(kernel: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
     drop_rhs_given_loss(kernel, y, loss, out)
 
 
-@numba.jit(**_JIT)
+# the dot products of the triangular solve may be summed in any order (SIMD): a
+# preconditioner does not need the last bit, and the order is still fixed run to run
+@numba.jit(nopython=True, cache=True, fastmath={"reassoc"})
 def lower_solve_block(
     lo: int,
     hi: int,
-    c: np.ndarray,
+    c_rev: np.ndarray,
     f: np.ndarray,
     lam: np.ndarray,
     rhs: np.ndarray,
@@ -116,15 +118,22 @@ def lower_solve_block(
 ) -> None:
     """Forward substitution of (I + γ diag(loss) − γ G) z = rhs on rows lo..hi−1, where
     (G z)[a] = Σ_r λ_r Σ_{j<a} c[r, a−1−j] f[r, j] z[j] (the gain part of the Jacobian of the
-    low-rank Smoluchowski equation, c = f ⊙ u). ``h[a]`` holds the λ-weighted contributions
-    of j < lo; ``q[r, j] = f[r, j] z[j]`` is filled as z is found. ``diag_inv`` = 1/(1 + γ loss)."""
-    rank = c.shape[0]
+    low-rank Smoluchowski equation, c = f ⊙ u), given ``c_rev = c[:, ::-1]`` so that each sum
+    is a contiguous dot product: c[r, a−1−j] = c_rev[r, N−a+j]. ``h[a]`` holds the
+    λ-weighted contributions of j < lo; ``q[r, j] = f[r, j] z[j]`` is filled as z is found.
+    ``diag_inv`` = 1/(1 + γ loss)."""
+    rank = c_rev.shape[0]
+    n = c_rev.shape[1]
     for a in range(lo, hi):
         total = h[a]
         for r in range(rank):
+            # slices indexed from 0: LLVM then drops numba's negative-index wraparound and
+            # vectorises the dot product (4x faster at 200 rows)
+            c_seg = c_rev[r, n - a + lo :]
+            q_seg = q[r, lo:]
             acc = 0.0
-            for j in range(lo, a):
-                acc += c[r, a - 1 - j] * q[r, j]
+            for j in range(a - lo):
+                acc += c_seg[j] * q_seg[j]
             total += lam[r] * acc
         za = (rhs[a] + gamma * total) * diag_inv[a]
         z[a] = za

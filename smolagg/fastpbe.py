@@ -226,6 +226,7 @@ class LowerSolver:
         self.lam = lam
         self.block = int(block)
         self.c = np.zeros_like(f)
+        self.c_rev = np.zeros_like(f)
         self.diag_inv = np.ones(f.shape[1])
         self.gamma = 0.0
         self.loss = np.zeros(f.shape[1])
@@ -234,6 +235,7 @@ class LowerSolver:
     def setup(self, u: np.ndarray, loss: np.ndarray) -> None:
         """Linearise at the scaled state u with its loss rates (Γ̃ u)."""
         self.c = np.ascontiguousarray(self.f * u)
+        self.c_rev = np.ascontiguousarray(self.c[:, ::-1])
         self.loss = np.asarray(loss, dtype=float)
         self._c_spectra = {}  # spectra of c's leading segments, one per recursion node size
 
@@ -263,14 +265,17 @@ class LowerSolver:
         def rec(lo: int, hi: int) -> None:
             if hi - lo <= self.block:
                 kern.lower_solve_block(
-                    lo, hi, self.c, self.f, self.lam, r, diag_inv, self.gamma, h, z, q
+                    lo, hi, self.c_rev, self.f, self.lam, r, diag_inv, self.gamma, h, z, q
                 )
                 return
             mid = lo + (hi - lo) // 2
             rec(lo, mid)
             # contributions of q[lo:mid] to rows mid..hi−1: h[a] += Σ_r λ_r Σ_j c_r[a−1−j] q_r[j]
+            # for a − 1 − j in [0, lb). A cyclic convolution of length ≥ lb is exact at the
+            # wanted outputs la−1 … (its wrap-around lands past the linear product's end), so
+            # the transforms are half as long as a full linear convolution's.
             la, lb = mid - lo, hi - lo - 1
-            size = 1 << (la + lb - 1).bit_length()
+            size = 1 << (lb - 1).bit_length()
             qa = sfft.rfft(q[:, lo:mid], n=size, axis=1)
             qa *= self._c_spectrum(lb, size)
             conv = sfft.irfft(qa.sum(axis=0), n=size)

@@ -171,13 +171,22 @@ def test_extreme_magnitudes(factor: float) -> None:
 
 
 @pytest.mark.slow
-def test_gelling_kernel_n1e4_long_horizon() -> None:
-    # ≈ 40 s here; the same at N = 10⁵ did not finish in 17 min on this 2-core machine
+def test_gelling_kernel_n1e4_long_horizon_fast_and_discrete_agree() -> None:
+    # ≈ 30 s (fast) and 4.5 min, 3.7 GB (the discrete solver's dense path) on this machine;
+    # 3 collision times past the 1 % loss
     n = 10_000
+    t = np.linspace(0.0, 5e-3, 6)
     with pytest.warns(GelationWarning):
-        res = solve_fast(gyration, n, N0, np.linspace(0.0, 5e-3, 6), rtol=1e-6, atol=1e-12)
+        res = solve_fast(gyration, n, N0, t, rtol=1e-6, atol=1e-12)
     assert res.success and np.all(np.isfinite(res.n)) and res.min_concentration >= -1e-12
     assert res.truncation_loss[-1] > 0.5
+    sizes = np.arange(1.0, n + 1)
+    with pytest.warns(GelationWarning):
+        dense = solve_pbe(gyration(sizes[:, None], sizes[None, :]), N0, t, rtol=1e-6, atol=1e-12)
+    assert dense.success and dense.min_concentration >= -1e-12
+    np.testing.assert_allclose(res.truncation_loss, dense.truncation_loss, atol=1e-4)
+    np.testing.assert_allclose(res.n / N0, dense.n / N0, rtol=0, atol=1e-5)
+    assert res.loss_time == pytest.approx(dense.loss_time, rel=1e-3)
 
 
 def test_bad_input_is_named() -> None:
