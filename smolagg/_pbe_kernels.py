@@ -100,9 +100,7 @@ def drop_rhs(kernel: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
     drop_rhs_given_loss(kernel, y, loss, out)
 
 
-# the dot products of the triangular solve may be summed in any order (SIMD): a
-# preconditioner does not need the last bit, and the order is still fixed run to run
-@numba.jit(nopython=True, cache=True, fastmath={"reassoc"})
+@numba.jit(**_JIT)
 def lower_solve_block(
     lo: int,
     hi: int,
@@ -127,8 +125,9 @@ def lower_solve_block(
     for a in range(lo, hi):
         total = h[a]
         for r in range(rank):
-            # slices indexed from 0: LLVM then drops numba's negative-index wraparound and
-            # vectorises the dot product (4x faster at 200 rows)
+            # slices indexed from 0 let LLVM drop numba's negative-index wraparound: 1.6x
+            # faster at 200 rows. (Reassociating the sum for SIMD was 4x faster per call
+            # but doubled CVODE's evaluations on the gelling kernel at N = 10⁴.)
             c_seg = c_rev[r, n - a + lo :]
             q_seg = q[r, lo:]
             acc = 0.0
