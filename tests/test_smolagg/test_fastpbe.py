@@ -78,15 +78,19 @@ def test_fft_rhs_and_jvp_match_the_dense_equation() -> None:
     np.testing.assert_allclose(jv, jac @ v, rtol=0, atol=1e-12 * np.max(np.abs(jac @ v)))
 
 
+def _linearisation(n: int, rng: np.random.Generator):
+    """A low-rank gyration system of N = n sizes, a state u, its dense kernel and loss rates."""
+    sys_ = FastPBESystem(low_rank_kernel(gyration, n), np.r_[1.0, np.zeros(n - 1)])
+    u = rng.random(n) * np.exp(-np.arange(n) / 15.0)
+    k = (sys_.f.T * sys_.lam) @ sys_.f
+    return sys_, u, k, k @ u
+
+
 @pytest.mark.numba
 def test_lower_solver_is_the_triangular_part_of_the_newton_matrix() -> None:
     n = 150
-    lr = low_rank_kernel(gyration, n)
-    sys_ = FastPBESystem(lr, np.r_[1.0, np.zeros(n - 1)])
     rng = np.random.default_rng(2)
-    u = rng.random(n) * np.exp(-np.arange(n) / 15.0)
-    k = (sys_.f.T * sys_.lam) @ sys_.f
-    loss = k @ u
+    sys_, u, k, loss = _linearisation(n, rng)
     gain_part = jacobian_reference(k, u) + u[:, None] * k + np.diag(loss)
     gamma = 0.8
     t = np.eye(n) + gamma * np.diag(loss) - gamma * gain_part
@@ -100,12 +104,8 @@ def test_lower_solver_is_the_triangular_part_of_the_newton_matrix() -> None:
 @pytest.mark.numba
 def test_newton_solver_inverts_the_full_newton_matrix() -> None:
     n = 150
-    lr = low_rank_kernel(gyration, n)
-    sys_ = FastPBESystem(lr, np.r_[1.0, np.zeros(n - 1)])
     rng = np.random.default_rng(3)
-    u = rng.random(n) * np.exp(-np.arange(n) / 15.0)
-    k = (sys_.f.T * sys_.lam) @ sys_.f
-    loss = k @ u
+    sys_, u, k, loss = _linearisation(n, rng)
     solver = NewtonSolver(sys_.f, sys_.lam, block=8)
     solver.setup(u, loss)
     for gamma in (0.8, 30.0, 0.8):  # a new γ rebuilds the Woodbury factors, a repeat reuses them
@@ -113,7 +113,7 @@ def test_newton_solver_inverts_the_full_newton_matrix() -> None:
         r = rng.random(n)
         z = solver.solve(r, gamma)
         np.testing.assert_allclose(newton @ z, r, rtol=0, atol=1e-11 * np.max(np.abs(r)))
-    assert solver.triangular_solves == 3 * (lr.rank + 1)
+    assert solver.triangular_solves == 3 * (sys_.kernel.rank + 1)
     before = solver.triangular_solves
     solver.solve(rng.random(n), 0.8)
     assert solver.triangular_solves == before + 1
