@@ -143,8 +143,7 @@ class NavierStokes:
         Both transforms are band-limited (:meth:`dnsdem.fft.SpectralPlan.backward_band`): the
         loaded spectra must vanish outside the dealiasing box, and the result is only valid
         inside it (all that the dealiased step reads). The 6-component spectral buffer is
-        destroyed. Returns (buffer, Π_p = ⟨u·f_P⟩,
-        max_x(|u|+|v|+|w|)).
+        destroyed. Returns (buffer, Π_p = ⟨u·f_P⟩, max_x(|u|+|v|+|w|)).
         """
         self.plan.backward_band(self.spec6, self.real6, self.grid.band)
         return self.cross_and_forward(f_P)
