@@ -25,9 +25,11 @@ on sampled pairs (or on every pair for N ≤ 2048) and reported.
 Integrators: ``cvode`` (default), CVODE BDF with GMRES, matrix-free Jacobian-vector products
 through the same FFTs, preconditioned by the exact inverse of I − γJ: its lower-triangular
 part (gain and loss; :class:`LowerSolver`, O(N R log² N)) plus the rank-R rest by the Woodbury
-identity (:class:`NewtonSolver`), so that GMRES converges in one iteration; this is what keeps
-gelling kernels affordable (at N = 1000 the triangular part alone took 1.3k evaluations,
-against 62k with a Jacobi preconditioner and 68k with RK45). ``cvode-adams``, and
+identity (:class:`NewtonSolver`), so that GMRES converges in one iteration; every state
+carries CVODE's non-negativity constraint (on the gelling kernel at N = 10⁴ this also cut the
+evaluations from 1570 to 934). This is what keeps gelling kernels affordable (at N = 1000
+the triangular part alone took 1.3k evaluations, against 62k with a Jacobi preconditioner
+and 68k with RK45). ``cvode-adams``, and
 ``rk45``/``dop853`` (scipy's error-controlled explicit methods), are cheaper for non-stiff
 kernels such as the constant one (``dop853`` is the fastest there). Keep ``atol`` ≥ 1e-14:
 below, FFT round-off in the far tail dominates the error test and forces ~10x more steps.
@@ -640,6 +642,8 @@ def _cvode(
         jactimes=CVODEJacTimes(jt_setup, jt_solve),
         precond=CVODEPrecond(psetup, psolve, side="left"),
         max_num_steps=int(max_steps),
+        constraints_idx=np.arange(m),
+        constraints_type=np.ones(m, dtype=int),
         eventsfn=eventsfn,
         num_events=1,
     )
