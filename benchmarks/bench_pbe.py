@@ -10,7 +10,9 @@ Tables printed, all measured in this run:
    Jacobian (``bdf-fd``, the same right-hand side) at N = 50, 500, 2000 on the paper kernel;
 3. the fast low-rank FFT solver at N = 2¹⁴, 2¹⁷, 2²⁰ (constant kernel, τ = K n0 t = 1000,
    against the exact solution);
-4. the stiff case: the paper's kernel at N = 1000 through gelation (t ≤ 200 T0).
+4. the stiff case: the paper's kernel at N = 1000 through gelation (t ≤ 200 T0);
+5. the fast solver through gelation at N = 10⁴ and 10⁵ (gyration-radius kernel of rank 4),
+   with BDF order ≤ 3 (its default) against ≤ 5 in the same run.
 
 Goals (issue 3): ≥ 10× over bdf-fd at N = 500; paper scene < 5 ms; stiff N = 1000 < 1 s;
 N = 2²⁰ < 174 s. Set ``OPENBLAS_NUM_THREADS=1`` for the timings (oversubscription on a shared
@@ -26,6 +28,7 @@ import warnings
 import numpy as np
 
 from smolagg.fastpbe import low_rank_kernel, solve_fast
+from smolagg.fractal import gyration_radius
 from smolagg.pbe import GelationWarning, constant_kernel_solution
 from smolagg.solvers import METHODS, solve_pbe
 
@@ -219,11 +222,46 @@ def stiff_table() -> None:
     print(f"  (fast: low-rank ZWW kernel max rel error {lr.max_rel_error:.1%} on the diagonal)")
 
 
+def _gyration_cubed(i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    # Saffman–Turner-like (R_g(i) + R_g(j))³ with the paper's R_g (seed Eq. 13), r_p = 1:
+    # exactly rank 4, homogeneous of degree 3/D_f ≈ 1.8 for large sizes
+    return 3.691e-9 * ((gyration_radius(i, 1.0) + gyration_radius(j, 1.0)) / 2.0) ** 3
+
+
+def gelling_fast_table() -> None:
+    quick = os.environ.get("SMOLAGG_BENCH_QUICK", "") not in ("", "0")
+    n0 = 1.6126e11  # [1/m³]
+    t = np.linspace(0.0, 5e-3, 6)  # the 1 % loss comes at ≈ 2.5e-3 s
+    print(
+        "\n5. fast solver through gelation: (R_g(i) + R_g(j))³ kernel (rank 4), t = 0..5 ms, "
+        "rtol 1e-6, atol 1e-12, BDF order ≤ 3 (default) and ≤ 5"
+    )
+    print(
+        f"  {'N':>7} {'order':>5} {'wall s':>8} {'rhs':>6} {'1 % loss ms':>12} "
+        f"{'lost at 5 ms':>13} {'max|defect|':>12} {'min n/n_s':>10}"
+    )
+    runs = ((10_000, 3), (10_000, 5)) if quick else ((10_000, 3), (10_000, 5), (100_000, 3))
+    for n, order in runs:  # order 5 at N = 10⁵ took > 15 min (steps of 1e-10 s)
+        lr = low_rank_kernel(_gyration_cubed, n)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", GelationWarning)
+            res = solve_fast(lr, n, n0, t, rtol=1e-6, atol=1e-12, max_order=order)
+        lt = res.loss_time * 1e3 if res.loss_time is not None else float("nan")
+        print(
+            f"  {n:>7} {order:>5} {res.wall_time:8.1f} {res.nfev:>6} {lt:12.4f} "
+            f"{res.truncation_loss[-1]:13.4%} {np.max(np.abs(res.mass_defect)):12.1e} "
+            f"{res.min_concentration:10.1e}"
+        )
+    if quick:
+        print("  (N = 10^5 skipped: SMOLAGG_BENCH_QUICK)")
+
+
 def main() -> None:
     work_precision_tables()
     speed_ratio_table()
     stiff_table()
     fast_table()
+    gelling_fast_table()
 
 
 if __name__ == "__main__":

@@ -33,6 +33,24 @@ and 68k with RK45). ``cvode-adams``, and
 ``rk45``/``dop853`` (scipy's error-controlled explicit methods), are cheaper for non-stiff
 kernels such as the constant one (``dop853`` is the fastest there). Keep ``atol`` ≥ 1e-14:
 below, FFT round-off in the far tail dominates the error test and forces ~10x more steps.
+
+Three choices carry the gelling kernel to N = 10⁵ and past gelation (measured on the
+gyration kernel, t = 0–5e-3 s, rtol 1e-6, atol 1e-12, 1 thread):
+
+- The lost primaries' rate is the flux Σ_{i+j>N} i Γ̃(i, j) u_i u_j itself, from suffix sums
+  (:meth:`FastPBESystem._flux_past_end`), not the mass balance −Σ A du_A: that sum weights
+  the FFT round-off of every size by A. The low-rank factors cancel (Σ_r |λ_r| f_r(1)² is
+  3e5 Γ(1, 1) at N = 10⁵), so before gelation, with a true flux of ~1e-100, it read
+  4e-6 ± 3e-7 per collision time. The mass defect now shows that round-off instead.
+- The lost primaries' absolute tolerance is N · atol (see :func:`solve_fast`).
+- BDF order ≤ 3 (``max_order``). BDF4 and BDF5 are not A-stable, and the capture chain of
+  the large sizes is strongly non-normal, with rates ∝ A^1.8 up to 10⁹ times the monomers'.
+  At N = 10⁴, order 5 took 868 evaluations, shifted the 1 % loss time by 0.5 % and left
+  a mass defect of 1e-3; orders 2/3/4 took 1087/390/251 and agreed to 4e-5. At N = 10⁵,
+  order 3 took 333 evaluations and 70 s; at order 5 the steps fell to 1e-10 s after
+  gelation, and order 4 did not finish in 5 min. The price is paid by smooth problems:
+  the constant kernel at N = 4096, rtol 1e-8, took 2558 evaluations at order 3 against
+  587 at order 5. Pass ``max_order=5`` there, or use ``dop853``.
 """
 
 from __future__ import annotations
@@ -394,7 +412,7 @@ class FastPBESystem:
         """dy/ds into ``out``."""
         n = self.size_count
         u = y[:n]
-        _, spec, mom = self._parts(u)
+        w, spec, mom = self._parts(u)
         total = np.einsum("r,rk->k", 0.5 * self.lam, spec * spec)
         conv = self.conv.inverse(total)
         self.nfft += 1
@@ -402,11 +420,21 @@ class FastPBESystem:
         gain[0] = 0.0
         gain[1:] = conv[: n - 1]
         loss = (self.lam * mom) @ self.f
-        du = gain - u * loss
-        out[:n] = du
-        out[n] = -float(self.sizes @ du)
+        out[:n] = gain - u * loss
+        out[n] = self._flux_past_end(w, w)
         # CVODE sets up J v at the state it has just evaluated: keep the spectra
-        self._cache = {"u": np.array(u), "spec": spec, "loss": loss}
+        self._cache = {"u": np.array(u), "w": w, "spec": spec, "loss": loss}
+
+    def _flux_past_end(self, w: np.ndarray, v: np.ndarray) -> float:
+        """Σ_r λ_r Σ_i i w_r(i) Σ_{j > N−i} v_r(j): with v = w = f ⊙ u the flux of primaries
+        past N, Σ_{i+j>N} i Γ̃(i, j) u_i u_j, from suffix sums in O(N R).
+
+        In exact arithmetic it equals −Σ_A A du_A, but that sum weights the FFT round-off of
+        every size by A: at N = 10⁵ before gelation (true flux ~1e-100) it read 4e-6 ± 3e-7,
+        a spurious loss whose noise, through this state's error test, cut CVODE's steps to
+        1e-10 s. Here only the states themselves enter."""
+        suffix = np.cumsum(v[:, ::-1], axis=1)  # suffix[r, i−1] = Σ_{j ≥ N−i+1} v_r(j)
+        return float(np.sum(self.lam * np.einsum("ri,ri->r", w * self.sizes, suffix)))
 
     def setup_jv(self, y: np.ndarray) -> None:
         """Cache the spectra of f_r ⊙ u at the linearisation point."""
@@ -414,8 +442,8 @@ class FastPBESystem:
         if self._cache and np.array_equal(self._cache["u"], y[:n]):
             return
         u = np.array(y[:n])
-        _, spec, mom = self._parts(u)
-        self._cache = {"u": u, "spec": spec, "loss": (self.lam * mom) @ self.f}
+        w, spec, mom = self._parts(u)
+        self._cache = {"u": u, "w": w, "spec": spec, "loss": (self.lam * mom) @ self.f}
 
     def jvp(self, y: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
         """J(y) v into ``out`` (two FFT passes; uses the cache of :meth:`setup_jv`)."""
@@ -425,7 +453,8 @@ class FastPBESystem:
             self.setup_jv(y)
             c = self._cache
         u, z = c["u"], v[:n]
-        zs = self.conv.forward(self.f * z)
+        wz = self.f * z
+        zs = self.conv.forward(wz)
         self.nfft += self.kernel.rank
         total = np.einsum("r,rk->k", self.lam, c["spec"] * zs)
         conv = self.conv.inverse(total)
@@ -434,9 +463,8 @@ class FastPBESystem:
         dgain[0] = 0.0
         dgain[1:] = conv[: n - 1]
         dloss = (self.lam * (self.f @ z)) @ self.f
-        du = dgain - z * c["loss"] - u * dloss
-        out[:n] = du
-        out[n] = -float(self.sizes @ du)
+        out[:n] = dgain - z * c["loss"] - u * dloss
+        out[n] = self._flux_past_end(wz, c["w"]) + self._flux_past_end(c["w"], wz)
 
     def jacobian_diagonal(self, y: np.ndarray) -> np.ndarray:
         """diag J(y): −loss(A) − u_A Γ̃(A, A)/Γ_s (the gain part is strictly lower)."""
@@ -489,6 +517,7 @@ def solve_fast(
     threads: int | None = None,
     krylov_dim: int = 10,
     max_steps: int = 1_000_000,
+    max_order: int = 3,
 ) -> FastPBEResult:
     """Integrate Eq. (11) for sizes 1..N (``drop`` truncation) with the low-rank FFT method.
 
@@ -502,6 +531,10 @@ def solve_fast(
     rtol, atol : tolerances (atol in units of n_s)
     tol, max_rank : low-rank truncation (ignored when a LowRankKernel is given)
     threads : FFT threads (default 1)
+    max_order : highest BDF order of ``cvode`` (1 … 5; default 3, see the module docstring)
+
+    The lost primaries (the last state) get the absolute tolerance N · atol: an error atol
+    in n(A) near A = N is a mass error N · atol, and that is where they come from.
     """
     n = int(size_count)
     if n < 2:
@@ -510,6 +543,8 @@ def solve_fast(
     choice("integrator", integrator, INTEGRATORS)
     rtol = positive("rtol", rtol)
     atol = positive("atol", atol)
+    if not 1 <= int(max_order) <= 5:
+        raise ValueError(f"max_order must be in [1, 5], got {max_order!r}")
     if n_init is not None:
         start = np.asarray(n_init, dtype=float)
         if start.shape != (n,) or np.any(start < 0) or not np.any(start > 0):
@@ -538,7 +573,7 @@ def solve_fast(
     if integrator.startswith("cvode"):
         bdf = integrator == "cvode"
         y, nfev, success, message, s_loss = _cvode(
-            system, s_eval, rtol, atol, krylov_dim, max_steps, bdf
+            system, s_eval, rtol, atol, krylov_dim, max_steps, bdf, int(max_order)
         )
     else:
         y, nfev, success, message, s_loss = _explicit(system, s_eval, rtol, atol, integrator)
@@ -593,6 +628,7 @@ def _cvode(
     krylov_dim: int,
     max_steps: int,
     bdf: bool = True,
+    max_order: int = 3,
 ) -> tuple[np.ndarray, int, bool, str, float | None]:
     from sksundae.cvode import CVODE, CVODEJacTimes, CVODEPrecond
 
@@ -632,11 +668,14 @@ def _cvode(
 
     eventsfn.terminal = [False]  # type: ignore[attr-defined]
     eventsfn.direction = [1]  # type: ignore[attr-defined]
+    tolerances = np.full(m, atol)
+    tolerances[n] = atol * n  # the lost primaries: see solve_fast
     solver = CVODE(
         rhsfn,
         method="BDF" if bdf else "Adams",
         rtol=rtol,
-        atol=atol,
+        atol=tolerances,
+        **({"max_order": max_order} if bdf else {}),
         linsolver="gmres",
         krylov_dim=int(krylov_dim),
         jactimes=CVODEJacTimes(jt_setup, jt_solve),

@@ -78,6 +78,21 @@ def test_fft_rhs_and_jvp_match_the_dense_equation() -> None:
     np.testing.assert_allclose(jv, jac @ v, rtol=0, atol=1e-12 * np.max(np.abs(jac @ v)))
 
 
+def test_flux_past_end_is_exact_where_no_pair_reaches_past_n() -> None:
+    # all sizes ≤ N/2: no pair passes N, so the lost primaries' rate is exactly zero; the
+    # mass balance −Σ A du_A instead reads the FFT round-off weighted by A (2e-5 here,
+    # against rates up to 1e4)
+    n = 1 << 14
+    fast = FastPBESystem(low_rank_kernel(gyration, n), np.r_[N0, np.zeros(n - 1)])
+    y = np.zeros(n + 1)
+    y[: n // 2] = np.exp(-np.arange(n // 2) / 50.0)
+    out = np.empty(n + 1)
+    fast.rhs(y, out)
+    assert out[n] == 0.0
+    assert abs(float(np.arange(1, n + 1) @ out[:n])) > 0.0  # round-off the flux avoids
+    # (the flux and its derivative against the dense pair sums: the test above)
+
+
 def _linearisation(n: int, rng: np.random.Generator):
     """A low-rank gyration system of N = n sizes, a state u, its dense kernel and loss rates."""
     sys_ = FastPBESystem(low_rank_kernel(gyration, n), np.r_[1.0, np.zeros(n - 1)])
@@ -126,7 +141,9 @@ def test_constant_kernel_n1e5_explicit() -> None:
     m = exact > 1e-8
     assert np.max(np.abs(res.n[m] / exact[m] - 1.0)) <= 1e-6
     assert res.rank == 1 and res.min_concentration >= -1e-12
-    assert abs(res.mass_defect[-1]) < 1e-12
+    # the lost primaries are the direct flux, so the defect carries the FFT round-off of the
+    # gain summed with weight A over 10⁵ sizes (measured 2e-11)
+    assert abs(res.mass_defect[-1]) < 1e-9
 
 
 def test_constant_kernel_implicit_matrix_free() -> None:
@@ -189,6 +206,28 @@ def test_gelling_kernel_n1e4_long_horizon_fast_and_discrete_agree() -> None:
     assert res.loss_time == pytest.approx(dense.loss_time, rel=1e-3)
 
 
+@pytest.mark.slow
+def test_gelling_kernel_n1e5_long_horizon_two_orders_agree() -> None:
+    # ≈ 70 s (BDF ≤ 3, the default) and 2.5 min (BDF ≤ 2) on this machine; no dense solver
+    # fits at 10⁵ sizes, so two integrators of different order check each other
+    n = 100_000
+    t = np.linspace(0.0, 5e-3, 6)
+    lr = low_rank_kernel(gyration, n)
+    runs = []
+    for order in (3, 2):
+        with pytest.warns(GelationWarning):
+            res = solve_fast(lr, n, N0, t, rtol=1e-6, atol=1e-12, max_order=order)
+        assert res.success and np.all(np.isfinite(res.n))
+        assert res.min_concentration >= -1e-12 and np.max(np.abs(res.mass_defect)) < 1e-3
+        runs.append(res)
+    a, b = runs
+    assert a.truncation_loss[-1] > 0.9  # 3 collision times past the 1 % loss
+    np.testing.assert_allclose(a.truncation_loss, b.truncation_loss, atol=1e-3)
+    # the monomers after gelation differed most: 1.4e-5 n0 (1.6e-4 relative) at t = 3 ms
+    np.testing.assert_allclose(a.n / N0, b.n / N0, rtol=0, atol=5e-5)
+    assert a.loss_time == pytest.approx(b.loss_time, rel=1e-3)
+
+
 def test_bad_input_is_named() -> None:
     with pytest.raises(ValueError, match="N >= 2"):
         solve_fast(constant, 1, 1.0, [0.0, 1.0])
@@ -198,6 +237,8 @@ def test_bad_input_is_named() -> None:
         solve_fast(constant, 10, 1.0, [0.0, 2.0, 1.0])
     with pytest.raises(ValueError, match="integrator"):
         solve_fast(constant, 10, 1.0, [0.0, 1.0], integrator="euler")
+    with pytest.raises(ValueError, match="max_order"):
+        solve_fast(constant, 10, 1.0, [0.0, 1.0], max_order=6)
     with pytest.raises(ValueError, match="symmetric"):
         low_rank_kernel(lambda i, j: i + 2 * j, 10)
     with pytest.raises(ValueError, match="non-negative"):
