@@ -43,14 +43,20 @@ gyration kernel, t = 0–5e-3 s, rtol 1e-6, atol 1e-12, 1 thread):
   3e5 Γ(1, 1) at N = 10⁵), so before gelation, with a true flux of ~1e-100, it read
   4e-6 ± 3e-7 per collision time. The mass defect now shows that round-off instead.
 - The lost primaries' absolute tolerance is N · atol (see :func:`solve_fast`).
-- BDF order ≤ 3 (``max_order``). BDF4 and BDF5 are not A-stable, and the capture chain of
-  the large sizes is strongly non-normal, with rates ∝ A^1.8 up to 10⁹ times the monomers'.
+- BDF order ≤ 3 (``max_order``) for stiff kernels. BDF4 and BDF5 are not A-stable, and the
+  capture chain of the large sizes is strongly non-normal, with rates ∝ A^1.8 up to 10⁹
+  times the monomers'.
   At N = 10⁴, order 5 took 868 evaluations, shifted the 1 % loss time by 0.5 % and left
   a mass defect of 1e-3; orders 2/3/4 took 1087/390/251 and agreed to 4e-5. At N = 10⁵,
   order 3 took 333 evaluations and 70 s; at order 5 the steps fell to 1e-10 s after
   gelation, and order 4 did not finish in 5 min. The price is paid by smooth problems:
   the constant kernel at N = 4096, rtol 1e-8, took 2558 evaluations at order 3 against
-  587 at order 5. Pass ``max_order=5`` there, or use ``dop853``.
+  587 at order 5. By default the order limit is therefore 3 only when the loss rates under
+  a monomer bath spread by more than :data:`STIFF_RATE_SPREAD`, Γ̃(N, 1)/Γ̃(1, 1) > 10⁴,
+  and 5 otherwise (``dop853`` is faster still for smooth kernels). Measured evaluations,
+  order 3 against 5: gyration kernel, spread 1.7e4 at N = 1000, 932 against 1021; spread
+  7e4 at N = 3000, 826 against 1789; ZWW paper kernel, spread 2e3 at N = 1000, 646 against
+  520.
 """
 
 from __future__ import annotations
@@ -73,6 +79,8 @@ log = logging.getLogger(__name__)
 
 KernelFunction = Callable[[np.ndarray, np.ndarray], np.ndarray]
 INTEGRATORS: tuple[str, ...] = ("cvode", "cvode-adams", "rk45", "dop853")
+#: Γ̃(N, 1)/Γ̃(1, 1) above which ``cvode`` limits BDF to order 3 by default (module docstring).
+STIFF_RATE_SPREAD: float = 1e4
 
 
 # ---------------------------------------------------------------------------------------------
@@ -500,6 +508,7 @@ class FastPBEResult:
     message: str
     fft_backend: str
     warnings: tuple[str, ...] = ()
+    max_order: int | None = None  # the BDF order limit used (None: not BDF)
 
 
 def solve_fast(
@@ -517,7 +526,7 @@ def solve_fast(
     threads: int | None = None,
     krylov_dim: int = 10,
     max_steps: int = 1_000_000,
-    max_order: int = 3,
+    max_order: int | None = None,
 ) -> FastPBEResult:
     """Integrate Eq. (11) for sizes 1..N (``drop`` truncation) with the low-rank FFT method.
 
@@ -531,7 +540,8 @@ def solve_fast(
     rtol, atol : tolerances (atol in units of n_s)
     tol, max_rank : low-rank truncation (ignored when a LowRankKernel is given)
     threads : FFT threads (default 1)
-    max_order : highest BDF order of ``cvode`` (1 … 5; default 3, see the module docstring)
+    max_order : highest BDF order of ``cvode`` (1 … 5). Default: 3 if Γ̃(N, 1)/Γ̃(1, 1) >
+        :data:`STIFF_RATE_SPREAD` (stiff, e.g. gelling kernels), else 5; see the module docstring
 
     The lost primaries (the last state) get the absolute tolerance N · atol: an error atol
     in n(A) near A = N is a mass error N · atol, and that is where they come from.
@@ -543,7 +553,7 @@ def solve_fast(
     choice("integrator", integrator, INTEGRATORS)
     rtol = positive("rtol", rtol)
     atol = positive("atol", atol)
-    if not 1 <= int(max_order) <= 5:
+    if max_order is not None and not 1 <= int(max_order) <= 5:
         raise ValueError(f"max_order must be in [1, 5], got {max_order!r}")
     if n_init is not None:
         start = np.asarray(n_init, dtype=float)
@@ -567,13 +577,16 @@ def solve_fast(
     else:
         lr = low_rank_kernel(kernel, n, tol=tol, max_rank=max_rank)
     system = FastPBESystem(lr, start, threads=th)
+    order = None
+    if integrator == "cvode":
+        order = int(max_order) if max_order is not None else default_max_order(lr)
     setup = time.perf_counter() - t_setup
     s_eval = t / system.time_scale
     t0 = time.perf_counter()
     if integrator.startswith("cvode"):
         bdf = integrator == "cvode"
         y, nfev, success, message, s_loss = _cvode(
-            system, s_eval, rtol, atol, krylov_dim, max_steps, bdf, int(max_order)
+            system, s_eval, rtol, atol, krylov_dim, max_steps, bdf, order or 5
         )
     else:
         y, nfev, success, message, s_loss = _explicit(system, s_eval, rtol, atol, integrator)
@@ -616,8 +629,15 @@ def solve_fast(
         success=success,
         message=message,
         fft_backend=system.conv.backend,
+        max_order=order,
         warnings=tuple(msgs),
     )
+
+
+def default_max_order(kernel: LowRankKernel) -> int:
+    """3 if the monomer loss rates spread by more than :data:`STIFF_RATE_SPREAD`, else 5."""
+    spread = abs(float(kernel(kernel.size_count, 1)) / float(kernel(1, 1)))
+    return 3 if spread > STIFF_RATE_SPREAD else 5
 
 
 def _cvode(
