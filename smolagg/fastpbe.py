@@ -52,7 +52,8 @@ gyration kernel, t = 0–5e-3 s, rtol 1e-6, atol 1e-12, 1 thread):
   gelation, and order 4 did not finish in 5 min. The price is paid by smooth problems:
   the constant kernel at N = 4096, rtol 1e-8, took 2558 evaluations at order 3 against
   587 at order 5. By default the order limit is therefore 3 only when the loss rates under
-  a monomer bath spread by more than :data:`STIFF_RATE_SPREAD`, Γ̃(N, 1)/Γ̃(1, 1) > 10⁴,
+  a monomer bath spread by more than :data:`smolagg.pbe.STIFF_RATE_SPREAD`,
+  Γ̃(N, 1)/Γ̃(1, 1) > 10⁴,
   and 5 otherwise (``dop853`` is faster still for smooth kernels). Measured evaluations,
   order 3 against 5: gyration kernel, spread 1.7e4 at N = 1000, 932 against 1021; spread
   7e4 at N = 3000, 826 against 1789; ZWW paper kernel, spread 2e3 at N = 1000, 646 against
@@ -73,14 +74,18 @@ import numpy as np
 import scipy.fft as sfft
 
 from smolagg._checks import choice, positive
-from smolagg.pbe import LOSS_WARNING_LEVEL, AccuracyWarning, GelationWarning, check_output_times
+from smolagg.pbe import (
+    LOSS_WARNING_LEVEL,
+    AccuracyWarning,
+    GelationWarning,
+    bdf_order_limit,
+    check_output_times,
+)
 
 log = logging.getLogger(__name__)
 
 KernelFunction = Callable[[np.ndarray, np.ndarray], np.ndarray]
 INTEGRATORS: tuple[str, ...] = ("cvode", "cvode-adams", "rk45", "dop853")
-#: Γ̃(N, 1)/Γ̃(1, 1) above which ``cvode`` limits BDF to order 3 by default (module docstring).
-STIFF_RATE_SPREAD: float = 1e4
 
 
 # ---------------------------------------------------------------------------------------------
@@ -541,7 +546,8 @@ def solve_fast(
     tol, max_rank : low-rank truncation (ignored when a LowRankKernel is given)
     threads : FFT threads (default 1)
     max_order : highest BDF order of ``cvode`` (1 … 5). Default: 3 if Γ̃(N, 1)/Γ̃(1, 1) >
-        :data:`STIFF_RATE_SPREAD` (stiff, e.g. gelling kernels), else 5; see the module docstring
+        :data:`smolagg.pbe.STIFF_RATE_SPREAD` (stiff, e.g. gelling kernels), else 5; see the
+        module docstring
 
     The lost primaries (the last state) get the absolute tolerance N · atol: an error atol
     in n(A) near A = N is a mass error N · atol, and that is where they come from.
@@ -635,9 +641,11 @@ def solve_fast(
 
 
 def default_max_order(kernel: LowRankKernel) -> int:
-    """3 if the monomer loss rates spread by more than :data:`STIFF_RATE_SPREAD`, else 5."""
-    spread = abs(float(kernel(kernel.size_count, 1)) / float(kernel(1, 1)))
-    return 3 if spread > STIFF_RATE_SPREAD else 5
+    """3 if the monomer loss rates spread by more than ``smolagg.pbe.STIFF_RATE_SPREAD``,
+    else 5."""
+    diag = abs(float(kernel(1, 1)))
+    spread = abs(float(kernel(kernel.size_count, 1))) / diag if diag > 0 else math.inf
+    return bdf_order_limit(spread)
 
 
 def _cvode(

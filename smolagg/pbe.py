@@ -48,6 +48,12 @@ _SYMV = blas.dsymv
 
 #: Truncation loss (fraction of the primaries) above which a result is flagged.
 LOSS_WARNING_LEVEL: float = 0.01
+#: Γ(N, 1)/Γ(1, 1) above which CVODE's BDF is limited to order 3 by default. BDF4 and BDF5
+#: are not A-stable, and the monomer-capture chain of a kernel whose rates spread this much
+#: is stiff and strongly non-normal. Gelling gyration kernel at N = 10⁴ (spread 1e6), dense
+#: path: 478 evaluations and 137 s at order 3 against 907 and 242 s at order 5, same result;
+#: the fast solver's measurements are in :mod:`smolagg.fastpbe`.
+STIFF_RATE_SPREAD: float = 1e4
 
 
 class GelationWarning(UserWarning):
@@ -344,3 +350,9 @@ def product_kernel_solution(sizes: np.ndarray, tau: float, n0: float = 1.0) -> n
         return n0 * (a == 1).astype(float)
     logn = (a - 1) * np.log(a * tau) - a * tau - np.log(a) - gammaln(a + 1)
     return n0 * np.exp(logn)
+
+
+def bdf_order_limit(rate_spread: float) -> int:
+    """Default highest BDF order for a kernel whose monomer loss rates spread by
+    ``rate_spread`` = Γ(N, 1)/Γ(1, 1): 3 above :data:`STIFF_RATE_SPREAD`, else 5."""
+    return 3 if not rate_spread <= STIFF_RATE_SPREAD else 5

@@ -8,8 +8,10 @@ integrator can be selected by name and covered by the same tests:
     Jacobian of :class:`smolagg.pbe.PBESystem`, non-negativity constraints on every state and
     no practical step limit. Below 100 states the Newton systems use SUNDIALS' dense LU; from
     100 on CVODE's GMRES with J v from the stored analytic J and the lower triangle of I − γJ
-    as preconditioner (BLAS forward substitution, O(N²); see :class:`CVODESolver`). CVODE's
-    internal step count is not exposed by scikit-sundae 1.2 in this mode: ``nsteps`` = −1.
+    as preconditioner (BLAS forward substitution, O(N²); see :class:`CVODESolver`). BDF
+    order ≤ 3 for stiff kernels, Γ(N, 1)/Γ(1, 1) > 10⁴ (:data:`smolagg.pbe.STIFF_RATE_SPREAD`:
+    at N = 10⁴ on the gelling kernel it halved the run), else ≤ 5. CVODE's internal step
+    count is not exposed by scikit-sundae 1.2 in this mode: ``nsteps`` = −1.
 ``cvode-krylov``
     CVODE BDF with GMRES, analytic matrix-free Jacobian-vector products and a Jacobi
     preconditioner: no N×N Jacobian is formed or factorised (for large N).
@@ -48,6 +50,7 @@ from smolagg.pbe import (
     AccuracyWarning,
     GelationWarning,
     PBESystem,
+    bdf_order_limit,
     check_kernel_matrix,
     check_output_times,
     initial_distribution,
@@ -164,6 +167,18 @@ class CVODESolver(PBESolver):
     #: Relative change of γ (step size × BDF coefficient) that triggers a new preconditioner.
     refactor_band: float = 1.0
 
+    #: Highest BDF order; None: :func:`smolagg.pbe.bdf_order_limit` of the kernel's spread
+    #: Γ(N, 1)/Γ(1, 1) (3 for stiff, e.g. gelling, kernels; else 5).
+    max_order: int | None = None
+
+    def bdf_max_order(self) -> int:
+        """The BDF order limit this solve uses."""
+        if self.max_order is not None:
+            return int(self.max_order)
+        k = self.system.kernel
+        spread = float(k[-1, 0]) / float(k[0, 0]) if k[0, 0] > 0 else math.inf
+        return bdf_order_limit(spread)
+
     def _options(self) -> dict:
         system = self.system
         if system.n_states < self.krylov_from:
@@ -255,6 +270,7 @@ class CVODESolver(PBESolver):
             constraints_type=np.ones(m, dtype=int),
             eventsfn=eventsfn,
             num_events=1,
+            max_order=self.bdf_max_order(),
             **self._options(),
         )
         res, y, success, message, s_loss = solve_at_output_times(

@@ -190,7 +190,7 @@ def test_extreme_magnitudes(factor: float) -> None:
 
 @pytest.mark.slow
 def test_gelling_kernel_n1e4_long_horizon_fast_and_discrete_agree() -> None:
-    # ≈ 20 s (fast) and 4.5 min, 3.7 GB (the discrete solver's dense path) on this machine;
+    # ≈ 6 s (fast) and 2 min, 3.7 GB (the discrete solver's dense path, BDF ≤ 3) here;
     # 3 collision times past the 1 % loss
     n = 10_000
     t = np.linspace(0.0, 5e-3, 6)

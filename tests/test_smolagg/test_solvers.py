@@ -37,6 +37,24 @@ def test_registry_has_the_required_methods() -> None:
     assert {"cvode", "bdf", "radau", "lsoda", "bdf-fd", "cvode-krylov"} <= set(METHODS)
 
 
+def test_cvode_limits_the_bdf_order_for_stiff_kernels_only() -> None:
+    from smolagg.pbe import PBESystem
+    from smolagg.solvers import CVODESolver
+
+    def order(kernel: np.ndarray) -> int:
+        start = np.r_[1.0, np.zeros(kernel.shape[0] - 1)]
+        return CVODESolver(PBESystem(kernel, start), 1e-6, 1e-12, 10).bdf_max_order()
+
+    assert order(np.ones((1000, 1000))) == 5
+    assert order(gyration_kernel(100)) == 5  # Γ(N, 1)/Γ(1, 1) = 3e2
+    assert order(gyration_kernel(1000)) == 3  # 1.7e4
+    solver = CVODESolver(
+        PBESystem(gyration_kernel(1000), np.r_[1.0, np.zeros(999)]), 1e-6, 1e-12, 10
+    )
+    solver.max_order = 5
+    assert solver.bdf_max_order() == 5
+
+
 @pytest.mark.parametrize("n", [60, 300])
 def test_cvode_constant_kernel_exact_to_1e8(n: int) -> None:
     # N = 60 exercises the SUNDIALS dense path, N = 300 the GMRES + triangular path;
