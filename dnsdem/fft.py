@@ -407,29 +407,28 @@ class PyFFTWPlan(SpectralPlan):
             self._save_wisdom()
         return back, fwd
 
+    @staticmethod
+    def _run_stages(stages, src, plan_in, plan_out, out):
+        # the stage plans are bound to the plan's own buffers: copy in, run, copy out
+        if src is not plan_in:
+            plan_in[...] = src
+        for p in stages:
+            p.execute()
+        if out is not plan_out:
+            out[...] = plan_out
+        return out
+
     def backward_band(self, uh, out, band):
         plans = self._band_plans(band) if uh.shape[0] == 6 else None
         if plans is None:
             return self.backward_destroy(uh, out)
-        if uh is not self.spec6:
-            self.spec6[...] = uh
-        for p in plans[0]:
-            p.execute()
-        if out is not self.real6:
-            out[...] = self.real6
-        return out
+        return self._run_stages(plans[0], uh, self.spec6, self.real6, out)
 
     def forward_band(self, u, out, band):
         plans = self._band_plans(band)
         if plans is None:
             return self.forward_raw(u, out)
-        if u is not self.real3:
-            self.real3[...] = u
-        for p in plans[1]:
-            p.execute()
-        if out is not self.spec3:
-            out[...] = self.spec3
-        return out
+        return self._run_stages(plans[1], u, self.real3, self.spec3, out)
 
     def buffer_real(self, ncomp: int) -> np.ndarray:
         if ncomp not in (3, 6):
