@@ -643,9 +643,7 @@ def solve_fast(
 def default_max_order(kernel: LowRankKernel) -> int:
     """3 if the monomer loss rates spread by more than ``smolagg.pbe.STIFF_RATE_SPREAD``,
     else 5."""
-    diag = abs(float(kernel(1, 1)))
-    spread = abs(float(kernel(kernel.size_count, 1))) / diag if diag > 0 else math.inf
-    return bdf_order_limit(spread)
+    return bdf_order_limit(float(kernel(kernel.size_count, 1)), float(kernel(1, 1)))
 
 
 def _cvode(

@@ -352,7 +352,8 @@ def product_kernel_solution(sizes: np.ndarray, tau: float, n0: float = 1.0) -> n
     return n0 * np.exp(logn)
 
 
-def bdf_order_limit(rate_spread: float) -> int:
-    """Default highest BDF order for a kernel whose monomer loss rates spread by
-    ``rate_spread`` = Γ(N, 1)/Γ(1, 1): 3 above :data:`STIFF_RATE_SPREAD`, else 5."""
-    return 3 if not rate_spread <= STIFF_RATE_SPREAD else 5
+def bdf_order_limit(gamma_n1: float, gamma_11: float) -> int:
+    """Default highest BDF order for a kernel with Γ(N, 1) = ``gamma_n1`` and Γ(1, 1) =
+    ``gamma_11`` [m³/s]: 3 if their ratio exceeds :data:`STIFF_RATE_SPREAD`, else 5."""
+    spread = abs(gamma_n1 / gamma_11) if gamma_11 != 0 else math.inf
+    return 3 if not spread <= STIFF_RATE_SPREAD else 5

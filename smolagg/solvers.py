@@ -176,8 +176,7 @@ class CVODESolver(PBESolver):
         if self.max_order is not None:
             return int(self.max_order)
         k = self.system.kernel
-        spread = float(k[-1, 0]) / float(k[0, 0]) if k[0, 0] > 0 else math.inf
-        return bdf_order_limit(spread)
+        return bdf_order_limit(float(k[-1, 0]), float(k[0, 0]))
 
     def _options(self) -> dict:
         system = self.system

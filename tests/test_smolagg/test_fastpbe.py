@@ -240,6 +240,10 @@ def test_bad_input_is_named() -> None:
         solve_fast(constant, 10, 1.0, [0.0, 1.0], integrator="euler")
     with pytest.raises(ValueError, match="max_order"):
         solve_fast(constant, 10, 1.0, [0.0, 1.0], max_order=6)
+    with pytest.raises(ValueError, match="symmetric"):
+        low_rank_kernel(lambda i, j: i + 2 * j, 10)
+    with pytest.raises(ValueError, match="non-negative"):
+        low_rank_kernel(lambda i, j: -(i + j), 10)
 
 
 def test_bdf_order_limit_follows_the_spread_of_loss_rates() -> None:
@@ -249,7 +253,3 @@ def test_bdf_order_limit_follows_the_spread_of_loss_rates() -> None:
     assert solve_fast(gyration, 1000, N0, [0.0, 1e-3]).max_order == 3
     assert solve_fast(gyration, 100, N0, [0.0, 1e-3], max_order=2).max_order == 2
     assert solve_fast(constant, 100, 1.0, [0.0, 1.0], integrator="dop853").max_order is None
-    with pytest.raises(ValueError, match="symmetric"):
-        low_rank_kernel(lambda i, j: i + 2 * j, 10)
-    with pytest.raises(ValueError, match="non-negative"):
-        low_rank_kernel(lambda i, j: -(i + j), 10)
