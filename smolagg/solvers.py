@@ -494,6 +494,7 @@ def solve_pbe(
     n_init: object = None,
     estimate_error: bool = False,
     max_steps: int = DEFAULT_MAX_STEPS,
+    max_order: int | None = None,
 ) -> PBEResult:
     """Integrate the discrete Smoluchowski equation, seed Eq. (11), for sizes 1..N.
 
@@ -509,6 +510,8 @@ def solve_pbe(
     n_init : n(A, 0) [1/m³], length N, instead of the monodisperse start
     estimate_error : also solve at 10× tighter tolerances and report the difference
     max_steps : total internal step limit
+    max_order : highest BDF order of the ``cvode`` methods (1 … 5); default: 3 for stiff
+        kernels, Γ(N, 1)/Γ(1, 1) > :data:`smolagg.pbe.STIFF_RATE_SPREAD`, else 5
 
     Returns
     -------
@@ -526,17 +529,28 @@ def solve_pbe(
     atol = positive("atol", atol)
     if int(max_steps) < 1:
         raise ValueError(f"max_steps must be >= 1, got {max_steps!r}")
+    if max_order is not None:
+        if not issubclass(METHODS[method], CVODESolver):
+            raise ValueError(f"max_order applies to the cvode methods only, not {method!r}")
+        if not 1 <= int(max_order) <= 5:
+            raise ValueError(f"max_order must be in [1, 5], got {max_order!r}")
     system = PBESystem(kernel, n_start, truncation)
     s_eval = t / system.time_scale
 
-    solver = METHODS[method](system, rtol, atol, int(max_steps))
+    def make(rtol: float, atol: float) -> PBESolver:
+        solver = METHODS[method](system, rtol, atol, int(max_steps))
+        if max_order is not None:
+            solver.max_order = int(max_order)
+        return solver
+
+    solver = make(rtol, atol)
     t0 = time.perf_counter()
     raw = solver.solve(s_eval)
     wall = time.perf_counter() - t0
 
     err, err_method = math.nan, "not requested (estimate_error=False)"
     if estimate_error:
-        ref = METHODS[method](system, rtol / 10, atol / 10, int(max_steps)).solve(s_eval)
+        ref = make(rtol / 10, atol / 10).solve(s_eval)
         n_sz = system.size_count
         err = float(np.nanmax(np.abs(raw.y[:, :n_sz] - ref.y[:, :n_sz])))
         err_method = f"max |n - n_ref|/n_s vs {method} at rtol={rtol / 10:g}, atol={atol / 10:g}"

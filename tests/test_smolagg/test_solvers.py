@@ -53,6 +53,17 @@ def test_cvode_limits_the_bdf_order_for_stiff_kernels_only() -> None:
     )
     solver.max_order = 5
     assert solver.bdf_max_order() == 5
+    # through solve_pbe: the same answer at either limit, and bad limits named
+    k = gyration_kernel(300)
+    t = np.linspace(0.0, 1e-3, 3)
+    a = solve_pbe(k, N0_PAPER, t, rtol=1e-9, atol=1e-15)
+    b = solve_pbe(k, N0_PAPER, t, rtol=1e-9, atol=1e-15, max_order=2)
+    np.testing.assert_allclose(a.n / N0_PAPER, b.n / N0_PAPER, rtol=0, atol=1e-7)
+    assert a.nfev != b.nfev
+    with pytest.raises(ValueError, match="max_order must be in"):
+        solve_pbe(k, N0_PAPER, t, max_order=0)
+    with pytest.raises(ValueError, match="cvode methods only"):
+        solve_pbe(k, N0_PAPER, t, method="bdf", max_order=3)
 
 
 @pytest.mark.parametrize("n", [60, 300])
