@@ -155,22 +155,27 @@ def fast_table() -> None:
     t = np.array([0.0, 10.0, 100.0, tau])
     print(
         f"\n3. fast low-rank FFT solver, constant kernel (rank 1), τ = 0..{tau:g}, vs exact "
-        "(1 FFT thread; literature anchor: 2^20 in 174 s on 32 threads, explicit)"
+        "(FFT threads as listed; literature anchor: 2^20 in 174 s on 32 threads, explicit)"
     )
     print(
-        f"  {'N':>9} {'integrator':<11} {'wall s':>8} {'setup s':>8} {'rhs':>6} {'FFTs':>7} "
-        f"{'max rel err (n>1e-8)':>21} {'max|err|/n0':>12}"
+        f"  {'N':>9} {'integrator':<11} {'thr':>3} {'wall s':>8} {'setup s':>8} {'rhs':>6} "
+        f"{'FFTs':>7} {'max rel err (n>1e-8)':>21} {'max|err|/n0':>12}"
     )
     sizes = (2**14, 2**17) if quick else (2**14, 2**17, 2**20)
     for n in sizes:
-        # cvode (stiff-safe, lower-triangular preconditioner) is slow on this non-stiff kernel
-        for integ in ("dop853", "cvode") if n <= 2**14 else ("dop853",):
+        # cvode (stiff-safe, lower-triangular preconditioner) is slow on this non-stiff kernel;
+        # both cores only at 2^20, where the FFTs are long enough to share
+        runs = [("dop853", 1), ("cvode", 1)] if n <= 2**14 else [("dop853", 1)]
+        if n == 2**20:
+            runs.append(("dop853", 2))
+        for integ, threads in runs:
             res = solve_fast(
                 lambda i, j: np.ones(np.broadcast(i, j).shape),
                 n,
                 1.0,
                 t,
                 integrator=integ,
+                threads=threads,
                 rtol=1e-8,
                 atol=1e-14,  # above the FFT round-off floor (1e-16 forced 10x more steps)
             )
@@ -179,8 +184,8 @@ def fast_table() -> None:
             rel = float(np.max(np.abs(res.n[m] / exact[m] - 1.0)))
             ab = float(np.max(np.abs(res.n - exact)))
             print(
-                f"  {n:>9} {integ:<11} {res.wall_time:8.2f} {res.setup_time:8.2f} {res.nfev:>6} "
-                f"{res.nfft:>7} {rel:21.1e} {ab:12.1e}"
+                f"  {n:>9} {integ:<11} {threads:>3} {res.wall_time:8.2f} {res.setup_time:8.2f} "
+                f"{res.nfev:>6} {res.nfft:>7} {rel:21.1e} {ab:12.1e}"
             )
     if quick:
         print("  (N = 2^20 skipped: SMOLAGG_BENCH_QUICK)")
