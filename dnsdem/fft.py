@@ -340,14 +340,19 @@ class PyFFTWPlan(SpectralPlan):
             except OSError as exc:  # a read-only cache must not stop the solver
                 log.warning("could not store FFTW wisdom at %s: %s", self.wisdom_path, exc)
 
-    def forward_raw(self, u, out):
-        if u is not self.real3:
-            self.real3[...] = u
-        for plan in self._f3:
-            plan.execute()
-        if out is not self.spec3:
-            out[...] = self.spec3
+    @staticmethod
+    def _run_stages(stages, src, plan_in, plan_out, out):
+        # the plans are bound to the plan's own buffers: copy in, run, copy out
+        if src is not plan_in:
+            plan_in[...] = src
+        for p in stages:
+            p.execute()
+        if out is not plan_out:
+            out[...] = plan_out
         return out
+
+    def forward_raw(self, u, out):
+        return self._run_stages(self._f3, u, self.real3, self.spec3, out)
 
     def backward_destroy(self, uh, out):
         ncomp = uh.shape[0]
@@ -357,13 +362,7 @@ class PyFFTWPlan(SpectralPlan):
             plan, src, dst = self._b6, self.spec6, self.real6
         else:
             raise ValueError(f"uh must have 3 or 6 components, got {ncomp}")
-        if uh is not src:
-            src[...] = uh
-        for p in plan:
-            p.execute()
-        if out is not dst:
-            out[...] = dst
-        return out
+        return self._run_stages(plan, uh, src, dst, out)
 
     def _band_plans(self, band: int) -> tuple[list, list] | None:
         """The pruned (backward 6-component, forward 3-component) plans of a band, made once.
@@ -406,17 +405,6 @@ class PyFFTWPlan(SpectralPlan):
         if len(pyfftw.export_wisdom()[0]) != n_wisdom:
             self._save_wisdom()
         return back, fwd
-
-    @staticmethod
-    def _run_stages(stages, src, plan_in, plan_out, out):
-        # the stage plans are bound to the plan's own buffers: copy in, run, copy out
-        if src is not plan_in:
-            plan_in[...] = src
-        for p in stages:
-            p.execute()
-        if out is not plan_out:
-            out[...] = plan_out
-        return out
 
     def backward_band(self, uh, out, band):
         plans = self._band_plans(band) if uh.shape[0] == 6 else None
