@@ -35,9 +35,9 @@ TABLE_I = {
 
 def mode_energy(grid: SpectralGrid, uh: np.ndarray) -> np.ndarray:
     """|û_k|²/2 of every local mode with its Parseval weight (sums to q)."""
-    return 0.5 * grid.weights() * np.einsum("i...,i...->...", uh.real, uh.real) + (
-        0.5 * grid.weights() * np.einsum("i...,i...->...", uh.imag, uh.imag)
-    )
+    power = np.einsum("i...,i...->...", uh.real, uh.real)
+    power += np.einsum("i...,i...->...", uh.imag, uh.imag)
+    return 0.5 * grid.weights() * power
 
 
 def energy_spectrum(

@@ -52,9 +52,8 @@ gyration kernel, t = 0–5e-3 s, rtol 1e-6, atol 1e-12, 1 thread):
   gelation, and order 4 did not finish in 5 min. The price is paid by smooth problems:
   the constant kernel at N = 4096, rtol 1e-8, took 2558 evaluations at order 3 against
   587 at order 5. By default the order limit is therefore 3 only when the loss rates under
-  a monomer bath spread by more than :data:`smolagg.pbe.STIFF_RATE_SPREAD`,
-  Γ̃(N, 1)/Γ̃(1, 1) > 10⁴,
-  and 5 otherwise (``dop853`` is faster still for smooth kernels). Measured evaluations,
+  a monomer bath spread by more than :data:`smolagg.pbe.STIFF_RATE_SPREAD`, Γ̃(N, 1)/Γ̃(1, 1)
+  > 10⁴, and 5 otherwise (``dop853`` is faster still for smooth kernels). Measured evaluations,
   order 3 against 5: gyration kernel, spread 1.7e4 at N = 1000, 932 against 1021; spread
   7e4 at N = 3000, 826 against 1789; ZWW paper kernel, spread 2e3 at N = 1000, 646 against
   520.
