@@ -1,0 +1,3 @@
+from smolagg.sweep.cli import main
+
+raise SystemExit(main())
