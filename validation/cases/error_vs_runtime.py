@@ -1,0 +1,129 @@
+"""Error against run time: what smolagg's milliseconds buy against the DNS-DEM's half hour.
+
+For every reference run and every smolagg configuration (kernel × source of Θ × truncation
+size N), the prediction's largest relative κ error over 0 < t ≤ 20 (Eq. 14 fit and κ from
+M0), the error of the agglomerated fraction at t = 20, the error of the mean Γ/Γ0 over
+t = 1–20, and the run time of the prediction (kernel matrix, solve and estimators), beside the
+DNS-DEM run's wall time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from validation.case import CaseResult, Check, markdown_table, new_figure
+from validation.metrics import dns_metrics, max_abs_relative_error
+from validation.predict import KERNELS, predict, theta_sources
+from validation.reference import paper_runs, smolagg_scene
+
+TITLE = "Error against run time: smolagg configurations against the DNS-DEM runs"
+
+
+@dataclass(frozen=True)
+class Settings:
+    sizes: tuple[int, ...] = (50, 200)
+    sources: tuple[str, ...] = ("eq21-apriori", "eq21-measured", "eq16")
+    kernels: tuple[str, ...] = tuple(KERNELS)
+    fast: bool = False
+
+
+def run(settings: Settings = Settings()) -> CaseResult:
+    rows = []
+    sizes = settings.sizes[:1] if settings.fast else settings.sizes
+    runs = [r for r in paper_runs() if r.contact != "ghost"]
+    for r in runs:
+        d = dns_metrics(r)
+        d = d[d["t_T0"] <= 20.0]
+        t = d["t_T0"].to_numpy()
+        late = t > 0
+        scene = smolagg_scene(r)
+        g_dns = float(np.nanmean(d["gamma_over_gamma0"][t > 1]))
+        for kname in settings.kernels:
+            kernel = KERNELS[kname]
+            thetas = theta_sources(r, kernel)
+            for src in settings.sources:
+                for n in sizes:
+                    p = predict(scene, thetas[src], t, sizes=n, kernel=kernel)
+                    m = p.metrics
+                    rows.append(
+                        {
+                            "run": r.label,
+                            "kernel": kname,
+                            "theta_source": src,
+                            "N": n,
+                            "theta": thetas[src],
+                            "err_kappa_fit": max_abs_relative_error(
+                                m["kappa_fit"][late], d["kappa_fit"][late]
+                            ),
+                            "err_kappa_m0": max_abs_relative_error(
+                                m["kappa_m0"][late], d["kappa_m0"][late]
+                            ),
+                            "err_agglomerated_t20": float(
+                                m["in_agglomerates"].iloc[-1] / d["in_agglomerates"].iloc[-1] - 1
+                            ),
+                            "err_gamma": float(
+                                np.mean(m["gamma_over_gamma0"][t > 1]) / g_dns - 1.0
+                            ),
+                            "smolagg_s": p.run_time,
+                            "dnsdem_s": r.wall_time,
+                        }
+                    )
+    frame = pd.DataFrame(rows)
+    best = frame.loc[frame.groupby("run")["err_kappa_fit"].idxmin()]
+    checks = []
+    for row in best.itertuples():
+        checks.append(
+            Check(
+                f"best κ-fit error over t ≤ 20, {row.run} "
+                f"({row.kernel}, {row.theta_source}, N = {row.N})",
+                row.err_kappa_fit,
+                0.0,
+                0.10,
+                kind="at-most",
+                required=False,
+            )
+        )
+    speed = float((frame["dnsdem_s"] / frame["smolagg_s"]).min())
+    checks.append(
+        Check(
+            "DNS-DEM wall time / slowest smolagg prediction ≥ 1000",
+            1000.0 / speed,
+            0.0,
+            1.0,
+            kind="at-most",
+        )
+    )
+    fig, (ax,) = new_figure(width=6.0)
+    markers = {50: "o", 200: "s"}
+    for k, ((kname, src), sub) in enumerate(frame.groupby(["kernel", "theta_source"], sort=False)):
+        for n, s2 in sub.groupby("N"):
+            ax.loglog(
+                s2["smolagg_s"],
+                100 * s2["err_kappa_fit"],
+                markers.get(n, "^"),
+                color=f"C{k}",
+                label=f"{kname}, {src}" if n == settings.sizes[0] else None,
+            )
+    for w in sorted(set(frame["dnsdem_s"])):
+        ax.axvline(w, color="k", ls=":", lw=1)
+    ax.text(
+        frame["dnsdem_s"].min(), 1.0, " DNS-DEM wall times", fontsize=7, rotation=90, va="bottom"
+    )
+    ax.set_xlabel("run time [s] (o: N = 50, □: N = 200)")
+    ax.set_ylabel("max κ error over t ≤ 20 [%]")
+    ax.legend(fontsize=6)
+    text = (
+        f"Slowest smolagg prediction against the fastest DNS-DEM run: {speed:.3g}× faster.\n\n"
+        + markdown_table(frame)
+    )
+    return CaseResult(
+        "error_vs_runtime",
+        TITLE,
+        checks,
+        {"error_vs_runtime": frame},
+        {"error_vs_runtime": fig},
+        text,
+    )

@@ -1,0 +1,111 @@
+"""Seed Fig. 5(a): κ(t) of the DNS-DEM per Ad over the PBE curves Θ = 0 … 1, and κ's error for
+each source of Θ (Eq. 21 a-priori, Eq. 21 with the measured ⟨v_cn⟩, the DEM's sticking
+fraction, Eq. 16).
+
+Both κ estimators on both sides: the Eq. (14) least-squares fit (points with n/n0 ≥ 0.3 %) and
+κ from M0 = Σ n(A) (the κ of the exponential with the same number of agglomerates).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from validation.case import CaseResult, Check, markdown_table, new_figure
+from validation.metrics import dns_metrics, max_abs_relative_error
+from validation.predict import THETA_SOURCES, predict, theta_sources
+from validation.reference import paper_runs, smolagg_scene
+
+TITLE = "Fig. 5(a): κ(t) of DNS-DEM against the PBE, per source of Θ"
+PAPER_THETAS = (0.0, 0.2, 0.4, 0.8, 1.0)
+
+
+@dataclass(frozen=True)
+class Settings:
+    stokes: float = 5.8
+    t_max: float = 20.0
+    tolerance: float = 0.10
+    sources: tuple[str, ...] = THETA_SOURCES
+    fast: bool = False
+
+
+def run(settings: Settings = Settings()) -> CaseResult:
+    runs = [r for r in paper_runs() if r.stokes == settings.stokes and r.contact != "ghost"]
+    rows, checks, curves = [], [], []
+    for r in runs:
+        d = dns_metrics(r)
+        d = d[d["t_T0"] <= settings.t_max]
+        t = d["t_T0"].to_numpy()
+        thetas = theta_sources(r)
+        scene = smolagg_scene(r)
+        for src in settings.sources:
+            th = thetas[src]
+            p = predict(scene, th, t)
+            m = p.metrics
+            late = t > 0
+            row = {
+                "run": r.label,
+                "Ad": r.adhesion,
+                "theta_source": src,
+                "theta": th,
+                "max_err_kappa_fit": max_abs_relative_error(
+                    m["kappa_fit"][late], d["kappa_fit"][late]
+                ),
+                "max_err_kappa_m0": max_abs_relative_error(
+                    m["kappa_m0"][late], d["kappa_m0"][late]
+                ),
+                "max_err_kappa_fit_t15": max_abs_relative_error(
+                    m["kappa_fit"][late & (t <= 15)], d["kappa_fit"][late & (t <= 15)]
+                ),
+                "agglomerated_t20_dns": float(d["in_agglomerates"].iloc[-1]),
+                "agglomerated_t20_pbe": float(m["in_agglomerates"].iloc[-1]),
+                "smolagg_ms": 1e3 * p.run_time,
+            }
+            rows.append(row)
+            if src == "eq21-apriori":
+                checks.append(
+                    Check(
+                        f"κ fit within 10 % for t ≤ 20, Ad = {r.adhesion:g} "
+                        f"(Θ = {th:.3g}, Eq. 21 a-priori)",
+                        row["max_err_kappa_fit"],
+                        0.0,
+                        settings.tolerance,
+                        kind="at-most",
+                        required=False,
+                        note="the default design call",
+                    )
+                )
+        curves.append((r, d, thetas))
+    frame = pd.DataFrame(rows)
+    # the best a constant Θ can do, with the default kernel: the gap that the kernel leaves
+    for r, _, _ in curves:
+        sub = frame[(frame["run"] == r.label) & (frame["theta_source"] == "eq16")]
+        if len(sub):
+            checks.append(
+                Check(
+                    f"κ from M0 within 15 % for t ≤ 20 with Θ of Eq. (16), Ad = {r.adhesion:g}",
+                    float(sub["max_err_kappa_m0"].iloc[0]),
+                    0.0,
+                    0.15,
+                    kind="at-most",
+                    note="kernel shape check: Θ fitted, structure of Γ(i, j) tested",
+                )
+            )
+    fig, axes = new_figure(ncols=2, width=5.0)
+    t_dense = np.linspace(0.0, settings.t_max, 41)
+    scene = smolagg_scene(curves[0][0])
+    for est, ax in zip(("kappa_fit", "kappa_m0"), axes, strict=True):
+        for th in PAPER_THETAS:
+            m = predict(scene, th, t_dense).metrics
+            ax.plot(t_dense, m[est], "-", color=str(0.8 - 0.7 * th), lw=1, label=f"PBE Θ = {th:g}")
+        for i, (r, d, _) in enumerate(curves):
+            ax.plot(
+                d["t_T0"], d[est], "o", color=f"C{i}", ms=4, label=f"DNS-DEM Ad = {r.adhesion:g}"
+            )
+        ax.set_xlabel("t [T0]")
+        ax.set_ylabel("κ (Eq. 14 fit)" if est == "kappa_fit" else "κ from M0")
+        ax.legend(fontsize=6)
+    text = markdown_table(frame)
+    return CaseResult("fig5a_kappa", TITLE, checks, {"fig5a": frame}, {"kappa": fig}, text)

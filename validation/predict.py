@@ -1,0 +1,153 @@
+"""smolagg's prediction for a reference run, and the sticking probabilities it can use.
+
+:func:`predict` solves Eq. (11) with Γ_a = ΘΓ (Eq. 12) for the run's scene (same Γ0, same
+t = 0 with all particles primaries) and measures the result with the estimators of
+:mod:`validation.metrics`. The Θ sources of :func:`theta_sources` are the options a user has:
+
+* ``eq21-apriori``: Eq. (21) with the a-priori ⟨v_cn⟩ = (π/2)⟨|w_r|⟩ of the ZWW model (smolagg's
+  default when nothing is measured);
+* ``eq21-measured``: Eq. (21) with the DNS-DEM's measured ⟨v_cn⟩ (the paper's Ad_n, Eq. 20);
+* ``dem-sticking``: the DNS-DEM's per-collision sticking fraction;
+* ``eq16``: Θ inferred from the DNS-DEM's own κ(t) by Eq. (16), the best a constant Θ can do.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from smolagg.design import effective_kernel_ratio
+from smolagg.inference import infer_theta
+from smolagg.kernels import ZWWKernel
+from smolagg.params import Scene
+from smolagg.pbe import GelationWarning
+from smolagg.solvers import solve_pbe
+from smolagg.sticking import scene_sticking
+from smolagg.units import PAPER_UNITS
+from validation.metrics import distribution_metrics
+from validation.reference import ReferenceRun, smolagg_scene
+
+THETA_SOURCES = ("eq21-apriori", "eq21-measured", "dem-sticking", "eq16")
+#: The paper's agglomerate structure (Eq. 13) and truncation size.
+PAPER_CHI = 1.64
+PAPER_FRACTAL_DIMENSION = 1.64
+PAPER_SIZES = 50
+
+
+@dataclass(frozen=True)
+class KernelChoice:
+    """A named ZWW kernel configuration: Eq. (13) structure and :class:`ZWWOptions` fields."""
+
+    name: str = "a-priori"
+    chi: float = PAPER_CHI
+    fractal_dimension: float = PAPER_FRACTAL_DIMENSION
+    options: tuple[tuple[str, Any], ...] = ()
+
+    def kernel(self, scene: Scene) -> ZWWKernel:
+        return ZWWKernel.for_scene(
+            scene, chi=self.chi, fractal_dimension=self.fractal_dimension, **dict(self.options)
+        )
+
+
+#: The kernels the validation compares, by name.
+KERNELS: dict[str, KernelChoice] = {"a-priori": KernelChoice()}
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """smolagg's answer for one run: metrics per output time, n(A)/n0, cost."""
+
+    theta: float
+    sizes: int
+    kernel: str
+    metrics: pd.DataFrame
+    n_over_n0: np.ndarray
+    run_time: float
+    truncation_loss_end: float
+
+
+def predict(
+    scene: Scene,
+    theta: float,
+    times_T0: np.ndarray,
+    *,
+    sizes: int = PAPER_SIZES,
+    kernel: KernelChoice = KernelChoice(),
+) -> Prediction:
+    """Solve Eq. (11) with Γ_a = ΘΓ from monomers at t = 0 and measure at ``times_T0`` [T0].
+    ``run_time`` [s] covers the kernel matrix, the solve and the estimators."""
+    start = time.perf_counter()
+    gamma = kernel.kernel(scene).matrix(int(sizes))
+    n0 = scene.number_density
+    t_si = np.asarray(times_T0, dtype=float) * PAPER_UNITS.time
+    with warnings.catch_warnings():
+        # truncation losses are reported in the result, not raised
+        warnings.simplefilter("ignore", GelationWarning)
+        res = solve_pbe(max(float(theta), 0.0) * gamma, n0, t_si)
+    x = res.n / n0
+    frame = distribution_metrics(np.asarray(times_T0, dtype=float), x)
+    frame["gamma_over_gamma0"] = effective_kernel_ratio(
+        gamma, res.n, n0, scene.saffman_turner_kernel
+    )
+    elapsed = time.perf_counter() - start
+    return Prediction(
+        float(theta), int(sizes), kernel.name, frame, x, elapsed, float(res.truncation_loss[-1])
+    )
+
+
+def measured_mean_normal_velocity(run: ReferenceRun) -> float:
+    """The run's ⟨v_cn⟩ [m/s] over its collisions between agglomerates (as dnsdem reports)."""
+    return float(run.summary["mean_v_cn"]) * PAPER_UNITS.velocity
+
+
+def theta_sources(
+    run: ReferenceRun, kernel: KernelChoice = KernelChoice(), sizes: int = PAPER_SIZES
+) -> dict[str, float]:
+    """Θ for the run by each of :data:`THETA_SOURCES` (NaN where the run cannot give it).
+    Memoised per (run folder, kernel, sizes): Eq. (16) costs a dense reference solve."""
+    return dict(_theta_sources(run.path, kernel, int(sizes)))
+
+
+@lru_cache(maxsize=64)
+def _theta_sources(path, kernel: KernelChoice, sizes: int) -> tuple[tuple[str, float], ...]:
+    from validation.reference import load_run
+
+    run = load_run(path.name, path.parent)
+    scene = smolagg_scene(run)
+    out = {"eq21-apriori": float(scene_sticking(scene).theta)}
+    if run.contact == "ghost":
+        return tuple((out | {k: float("nan") for k in THETA_SOURCES[1:]}).items())
+    out["eq21-measured"] = float(
+        scene_sticking(scene, mean_normal_velocity=measured_mean_normal_velocity(run)).theta
+    )
+    out["dem-sticking"] = float(run.summary["sticking_fraction"])
+    out["eq16"] = eq16_theta(run, kernel, sizes)
+    return tuple(out.items())
+
+
+def eq16_theta(
+    run: ReferenceRun, kernel: KernelChoice = KernelChoice(), sizes: int = PAPER_SIZES
+) -> float:
+    """Θ of Eq. (16): the time average of the instantaneous Θ(t) read off the PBE κ(t; Θ) curves
+    for the run's fitted κ(t), t = 1 … t_end."""
+    from validation.metrics import dns_metrics
+
+    d = dns_metrics(run)
+    d = d[(d["t_T0"] > 0) & np.isfinite(d["kappa_fit"])]
+    scene = smolagg_scene(run)
+    g = kernel.kernel(scene).matrix(int(sizes))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GelationWarning)
+        inf = infer_theta(
+            d["t_T0"].to_numpy() * PAPER_UNITS.time,
+            d["kappa_fit"].to_numpy(),
+            g,
+            scene.number_density,
+        )
+    return float(inf.theta_mean)
