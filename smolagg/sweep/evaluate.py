@@ -3,6 +3,8 @@ reduce its result to one row of outputs. A batch of points is one task of the ex
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
 import socket
 import time
@@ -47,6 +49,29 @@ def result_outputs(result: DesignResult, outputs: OutputSpec) -> dict[str, float
     return row
 
 
+class _Collect(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.messages: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.messages.append(record.getMessage())
+
+
+@contextlib.contextmanager
+def _collected_logs():
+    """Gather the package's log warnings of one point instead of printing one per point."""
+    logger = logging.getLogger("smolagg")
+    handler, propagate = _Collect(), logger.propagate
+    logger.addHandler(handler)
+    logger.propagate = False
+    try:
+        yield handler.messages
+    finally:
+        logger.removeHandler(handler)
+        logger.propagate = propagate
+
+
 def evaluate_point(
     base: DesignInputs, outputs: OutputSpec, values: dict[str, float]
 ) -> dict[str, object]:
@@ -55,7 +80,7 @@ def evaluate_point(
     start = time.perf_counter()
     row: dict[str, object] = dict.fromkeys(outputs.columns, np.nan)
     row.update(regime="", solver_error=np.nan, status="ok", message="")
-    with warnings.catch_warnings(record=True) as caught:
+    with warnings.catch_warnings(record=True) as caught, _collected_logs() as logged:
         warnings.simplefilter("always")
         try:
             result = design_call(apply_parameters(base, values))
@@ -66,7 +91,9 @@ def evaluate_point(
         except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError) as exc:
             row["status"] = "failed"
             notes = [f"{type(exc).__name__}: {exc}"]
-    notes += [str(w.message) for w in caught if str(w.message) not in notes]
+    for text in logged + [str(w.message) for w in caught]:
+        if text not in notes:
+            notes.append(text)
     row["message"] = " | ".join(" ".join(n.split()) for n in notes)
     row["run_time"] = time.perf_counter() - start
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
