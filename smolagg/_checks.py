@@ -10,9 +10,11 @@ import numpy as np
 
 
 def _as_float(name: str, value: object) -> float:
+    if isinstance(value, (bool, np.bool_)):  # True is 1.0 to float(): never a physical value
+        raise ValueError(f"{name} must be a real number, got {value!r}")
     try:
         x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f"{name} must be a real number, got {value!r}") from None
     return x  # NaN fails every range check below, whose message names the range
 
@@ -46,6 +48,35 @@ def in_closed_interval(name: str, value: object, lo: float, hi: float, unit: str
     x = _as_float(name, value)
     if not (lo <= x <= hi):
         raise ValueError(f"{name} must be in [{lo}, {hi}]{_u(unit)}, got {x!r}")
+    return x
+
+
+def integer(name: str, value: object, lo: int, hi: int | None = None) -> int:
+    """Return ``value`` as int, requiring a whole number (no bool, no 2.5) in [lo, hi]."""
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"{name} must be an integer, got {value!r}") from None
+    top = "inf" if hi is None else str(hi)
+    if not math.isfinite(x) or x != round(x) or x < lo or (hi is not None and x > hi):
+        raise ValueError(f"{name} must be an integer in [{lo}, {top}], got {value!r}")
+    return int(x)
+
+
+def boolean(name: str, value: object) -> bool:
+    """Return ``value`` if it is a bool (``"no"`` or 1 are not silently taken as True)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be true or false, got {value!r}")
+    return bool(value)
+
+
+def finite(name: str, value: object, unit: str = "") -> float:
+    """Return ``value`` as a finite float."""
+    x = _as_float(name, value)
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be finite{_u(unit)}, got {x!r}")
     return x
 
 

@@ -1,6 +1,8 @@
-"""Command-line interface: ``smolagg run | kernel | table | sticking``.
+"""Command-line interface: ``smolagg run | kernel | table | sticking | infer``.
 
-Bad input gives one line on stderr and exit code 2, never a traceback.
+Times are seconds unless they carry a unit (``--t-end 10s``, ``5ms``, ``20T0``). Bad input
+gives one line on stderr and exit code 2, never a traceback. ``-v`` shows progress bars and
+the library's log (through tqdm, so log lines never break a bar).
 """
 
 from __future__ import annotations
@@ -8,17 +10,29 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
 log = logging.getLogger("smolagg")
 
+#: Largest N of ``smolagg kernel``: its tidy table has N(N + 1)/2 rows of 10 columns.
+KERNEL_TABLE_MAX_SIZES = 3000
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Help that lists every option's choices (argparse) and default (this formatter)."""
+
 
 class _Parser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are one line on stderr, exit code 2."""
 
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _Formatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str) -> None:  # type: ignore[override]
-        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        sys.stderr.write(f"{self.prog}: error: {' '.join(message.split())}\n")
         raise SystemExit(2)
 
 
@@ -26,23 +40,32 @@ class UsageError(ValueError):
     """A bad command line that argparse itself cannot see."""
 
 
-def _positive_float(text: str) -> float:
+def _number(text: str) -> float:
     try:
         x = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not x > 0 or x == float("inf"):
+    return x
+
+
+def _positive_float(text: str) -> float:
+    x = _number(text)
+    if not 0 < x < float("inf"):
         raise argparse.ArgumentTypeError(f"must be in (0, inf), got {text}")
     return x
 
 
 def _nonneg_float(text: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not x >= 0 or x == float("inf"):
+    x = _number(text)
+    if not 0 <= x < float("inf"):
         raise argparse.ArgumentTypeError(f"must be in [0, inf), got {text}")
+    return x
+
+
+def _unit_float(text: str) -> float:
+    x = _number(text)
+    if not 0 <= x <= 1:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {text}")
     return x
 
 
@@ -56,45 +79,93 @@ def _size(text: str) -> int:
     return n
 
 
+def _time(text: str) -> float:
+    from smolagg.units import parse_time
+
+    try:
+        return parse_time(text, "time")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _add_kernel_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("kernel model (ZWW options; defaults are the documented choices)")
-    g.add_argument("--chi", type=_positive_float, default=1.64, help="χ of Eq. (13) [-]")
-    g.add_argument("--Df", type=_positive_float, default=1.64, help="D_f of Eq. (13) [-]")
-    g.add_argument("--accel-factor", type=_nonneg_float, default=1.0, help="F_A [-] (default 1)")
+    g.add_argument(
+        "--chi",
+        type=_positive_float,
+        default=None,
+        help="χ of Eq. (13) [-], 0.1-10 (default 1.64, or the scene file's)",
+    )
+    g.add_argument(
+        "--Df",
+        type=_positive_float,
+        default=None,
+        help="D_f of Eq. (13) [-], 1-3 (default 1.64, or the scene file's)",
+    )
+    g.add_argument("--accel-factor", type=_nonneg_float, default=None, help="F_A [-] (default 1)")
     g.add_argument(
         "--g11-model",
-        default="onishi",
+        default=None,
         choices=["onishi", "reade-collins", "reade-collins-relambda", "none"],
         help="monodisperse RDF fit (default onishi)",
     )
-    g.add_argument("--g12-mode", default="normalised", choices=["normalised", "raw"])
+    g.add_argument(
+        "--g12-mode",
+        default=None,
+        choices=["normalised", "raw"],
+        help="g12 for identical pairs (default normalised)",
+    )
     g.add_argument(
         "--response-time-model",
-        default="mass-gyration",
+        default=None,
         choices=["mass-gyration", "solid-sphere", "primary"],
         help="agglomerate response time reading (default mass-gyration)",
     )
 
 
-def _kernel_kwargs(args: argparse.Namespace) -> dict:
-    return {
-        "chi": args.chi,
-        "fractal_dimension": args.Df,
-        "response_time_model": args.response_time_model,
-        "accel_factor": args.accel_factor,
-        "g11_model": args.g11_model,
-        "g12_mode": args.g12_mode,
+def _kernel_model(args: argparse.Namespace, base=None) -> dict:
+    """chi, fractal_dimension, response_time_model and the ZWW options: the command line over
+    the scene file's (``base``, a DesignInputs) over the defaults; validated."""
+    from smolagg.design import DesignInputs, check_kernel_model
+
+    base = DesignInputs() if base is None else base
+    options = dict(base.kernel_options)
+    for key, attr in (
+        ("accel_factor", "accel_factor"),
+        ("g11_model", "g11_model"),
+        ("g12_mode", "g12_mode"),
+    ):
+        if getattr(args, attr) is not None:
+            options[key] = getattr(args, attr)
+    model = {
+        "chi": base.chi if args.chi is None else args.chi,
+        "fractal_dimension": base.fractal_dimension if args.Df is None else args.Df,
+        "response_time_model": base.response_time_model
+        if args.response_time_model is None
+        else args.response_time_model,
     }
+    options = check_kernel_model(
+        model["chi"], model["fractal_dimension"], model["response_time_model"], options
+    )
+    return {**model, **options}
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``smolagg`` argument parser."""
+    from smolagg import __version__
+    from smolagg.design import SOLVERS
+    from smolagg.solvers import METHODS
+
     parser = _Parser(
         prog="smolagg",
         description="Reduced-order agglomeration of adhesive micro-particles in turbulence "
-        "(Chen, Li & Marshall 2019). SI units unless a flag says otherwise.",
+        "(Chen, Li & Marshall 2019). SI units; times in seconds unless they carry a unit "
+        "(10s, 5ms, 20T0 with the paper's T0 = 0.1 ms).",
     )
-    parser.add_argument("-v", "--verbose", action="store_true", help="log progress")
+    parser.add_argument("--version", action="version", version=f"smolagg {__version__}")
+    parser.add_argument(
+        "-v", "--verbose", action="store_true", help="show progress bars and log messages"
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     # run -------------------------------------------------------------------------------------
@@ -102,8 +173,8 @@ def build_parser() -> argparse.ArgumentParser:
         "run",
         help="engineering design call: agglomerate evolution, tables, plots, summary",
         description="Predict the agglomerate evolution for a scene (default: the paper's "
-        "St_k = 5.8, Ad = 64, N = 50, t up to 20 paper time units) and write a DataFrame "
-        "(CSV/parquet), size distributions, PNG plots and a Markdown summary.",
+        "St_k = 5.8, Ad = 64, N = 50, t up to 2 ms = 20 T0) and write tables (CSV/parquet, "
+        "units in columns.json), size distributions, PNG plots and a Markdown summary.",
     )
     p.add_argument("--out", type=Path, default=Path("output/run"), help="output folder")
     p.add_argument("--scene", type=Path, help="TOML scene file (SI; see README)")
@@ -111,25 +182,52 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--Ad", type=_nonneg_float, help="paper preset: adhesion number (Eq. 9)")
     p.add_argument("--sizes", type=_size, help="largest size N (default 50, the paper's i_C)")
     p.add_argument(
-        "--t-end", type=_positive_float, help="end time in the paper's time unit T0 (default 20)"
+        "--t-end",
+        type=str,
+        help="end time: seconds, or with a unit (10s, 5ms, 20T0); default 2 ms (paper) or the "
+        "scene file's",
     )
-    p.add_argument("--theta", type=_nonneg_float, help="sticking probability Θ (default Eq. 21)")
+    p.add_argument("--theta", type=_unit_float, help="sticking probability Θ (default Eq. 21)")
     p.add_argument("--v-cn", type=_positive_float, help="measured mean normal velocity [m/s]")
-    p.add_argument("--method", default="cvode", help="PBE solver (default cvode)")
-    p.add_argument("--format", default="csv", choices=["csv", "parquet"])
+    p.add_argument(
+        "--solver",
+        choices=list(SOLVERS),
+        default=None,
+        help="PBE solver; auto grows the size range when the truncation loss passes 1 %% "
+        "(default auto, or the scene file's)",
+    )
+    p.add_argument(
+        "--method",
+        choices=sorted(METHODS),
+        default=None,
+        help="integrator (default cvode, or the scene file's)",
+    )
+    p.add_argument("--format", default="csv", choices=["csv", "parquet"], help="table format")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
 
     # kernel ----------------------------------------------------------------------------------
     p = sub.add_parser(
         "kernel",
         help="write the ZWW agglomeration kernel Γ_a(i, j) as a tidy table",
-        description="Evaluate Γ_a(i, j) = ΘΓ(i, j) [m³/s] for sizes 1..N on the paper scene "
-        "at the given St_k and Re_λ (ε, ν, r_p held at the paper's values).",
+        description="Evaluate Γ_a(i, j) = ΘΓ(i, j) [m³/s] for sizes 1..N: for a scene file "
+        "(--scene), or the paper scene at the given St_k and Re_λ (ε, ν, r_p held at the "
+        "paper's values).",
     )
-    p.add_argument("--St", type=_positive_float, default=5.8, help="Kolmogorov Stokes number")
-    p.add_argument("--Re-lambda", type=_positive_float, default=None, help="Re_λ (default: paper)")
-    p.add_argument("--sizes", type=_size, default=50, help="largest agglomerate size N")
-    p.add_argument("--theta", type=_nonneg_float, default=1.0, help="Θ in [0, 1]")
+    p.add_argument("--scene", type=Path, help="TOML scene file (instead of --St/--Re-lambda)")
+    p.add_argument("--St", type=_positive_float, default=None, help="paper scene: St_k (5.8)")
+    p.add_argument(
+        "--Re-lambda",
+        type=_positive_float,
+        default=None,
+        help="paper scene: Re_λ (default: the paper's 93)",
+    )
+    p.add_argument(
+        "--sizes",
+        type=_size,
+        default=50,
+        help=f"largest agglomerate size N (<= {KERNEL_TABLE_MAX_SIZES})",
+    )
+    p.add_argument("--theta", type=_unit_float, default=1.0, help="Θ in [0, 1]")
     p.add_argument("--out", type=Path, required=True, help="output .csv or .parquet")
     _add_kernel_options(p)
 
@@ -137,13 +235,29 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "table",
         help="precompute a kernel lookup table over (St_k, Re_λ) for CFD codes",
-        description="Build a KernelTable (sizes 1..N × St_k × Re_λ) and save it with its "
+        description="Build a KernelTable (sizes 1..N × St_k × Re_λ) for a scene file's "
+        "particles and fluid (--scene) or the paper scene, and save Γ_a [m³/s] with its grids, "
         "metadata and measured interpolation error (.npz or .h5).",
     )
-    p.add_argument("--sizes", type=_size, default=50)
-    p.add_argument("--theta", type=_nonneg_float, default=1.0)
-    p.add_argument("--St-range", type=_positive_float, nargs=2, default=(0.05, 100.0))
-    p.add_argument("--Re-range", type=_positive_float, nargs=2, default=(30.0, 1000.0))
+    p.add_argument("--scene", type=Path, help="TOML scene file: its particles, fluid, ε, ν")
+    p.add_argument("--sizes", type=_size, default=50, help="largest agglomerate size N")
+    p.add_argument("--theta", type=_unit_float, default=1.0, help="Θ in (0, 1]")
+    p.add_argument(
+        "--St-range",
+        type=_positive_float,
+        nargs=2,
+        default=(0.05, 100.0),
+        metavar=("LOW", "HIGH"),
+        help="St_k range, within [1e-3, 1e3]",
+    )
+    p.add_argument(
+        "--Re-range",
+        type=_positive_float,
+        nargs=2,
+        default=(30.0, 1000.0),
+        metavar=("LOW", "HIGH"),
+        help="Re_λ range, within [21, 1e4]",
+    )
     p.add_argument("--out", type=Path, required=True, help="output .npz or .h5")
     _add_kernel_options(p)
 
@@ -159,13 +273,59 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--Ad", type=_nonneg_float, help="paper preset: Ad (Eq. 9)")
     p.add_argument("--St", type=_positive_float, default=5.8, help="paper preset: St_k")
     p.add_argument("--v-cn", type=_positive_float, help="measured mean normal velocity [m/s]")
-    p.add_argument("--bridge", default="hermite", choices=["hermite", "linear"])
-    p.add_argument("--model", default="eq21", choices=["eq21", "head-on"])
-    p.add_argument("--alpha", type=_nonneg_float, default=None, help="head-on: damping α")
+    p.add_argument(
+        "--bridge", default="hermite", choices=["hermite", "linear"], help="Θ on 30 < Ad_n < 50"
+    )
+    p.add_argument("--model", default="eq21", choices=["eq21", "head-on"], help="sticking model")
+    p.add_argument(
+        "--alpha",
+        type=_nonneg_float,
+        default=None,
+        help="head-on: damping α (default: the particles' 0.2)",
+    )
+
+    # infer -----------------------------------------------------------------------------------
+    p = sub.add_parser(
+        "infer",
+        help="Θ from a size-distribution table (Eq. 16) with a bootstrap uncertainty",
+        description="Read a size-distribution table (dnsdem's size_distribution.parquet or a "
+        "CSV/parquet with columns time, size, count), fit κ(t) (Eq. 14) and invert it for Θ "
+        "(Eq. 16) against the PBE of the scene; the uncertainty is a bootstrap over the "
+        "primaries (counts resampled per snapshot).",
+    )
+    p.add_argument("table", type=Path, help="size-distribution table (.csv or .parquet)")
+    p.add_argument(
+        "--scene",
+        type=Path,
+        help="TOML scene file (default: the table's run "
+        "folder's scene.toml for dnsdem data, else the paper scene)",
+    )
+    p.add_argument(
+        "--time-unit",
+        default="auto",
+        choices=["auto", "s", "T0"],
+        help="unit of the table's time column (auto: T0 for dnsdem tables)",
+    )
+    p.add_argument(
+        "--t-max",
+        type=str,
+        default=None,
+        help="use snapshots up to this time (seconds or with a unit)",
+    )
+    p.add_argument("--sizes", type=_size, default=50, help="largest size N of the PBE")
+    p.add_argument("--bootstrap", type=_size, default=200, help="bootstrap resamples")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the bootstrap")
+    p.add_argument("--out", type=Path, default=None, help="write κ(t), Θ(t) as .csv/.parquet")
     return parser
 
 
 # --------------------------------------------------------------------------------------------
+def _scene_inputs(path: Path | None):
+    from smolagg.design import DesignInputs
+
+    return None if path is None else DesignInputs.from_toml(path)
+
+
 def _cmd_kernel(args: argparse.Namespace) -> int:
     import numpy as np
     import pandas as pd
@@ -175,17 +335,32 @@ def _cmd_kernel(args: argparse.Namespace) -> int:
     from smolagg.lookup import scene_at
     from smolagg.params import Scene
 
-    base = Scene.paper(St_k=args.St, Ad=64.0)
-    re = base.turbulence.re_lambda if args.Re_lambda is None else args.Re_lambda
-    scene = scene_at(base, args.St, re)
-    kw = _kernel_kwargs(args)
+    n = args.sizes
+    if n > KERNEL_TABLE_MAX_SIZES:
+        rows = n * (n + 1) // 2
+        raise UsageError(
+            f"--sizes {n} gives {rows:.3g} pairs (about {rows * 80 / 1e9:.3g} GB); --sizes must "
+            f"be in [1, {KERNEL_TABLE_MAX_SIZES}] (use smolagg.kernels in Python for larger N)"
+        )
+    base = _scene_inputs(args.scene)
+    if base is not None:
+        if args.St is not None or args.Re_lambda is not None:
+            raise UsageError("--scene cannot be combined with --St/--Re-lambda")
+        scene = base.scene
+    else:
+        st = 5.8 if args.St is None else args.St
+        paper = Scene.paper(St_k=st, Ad=64.0)
+        re = paper.turbulence.re_lambda if args.Re_lambda is None else args.Re_lambda
+        scene = scene_at(paper, st, re)
+    kw = _kernel_model(args, base)
     kernel = ZWWKernel.for_scene(
         scene, kw.pop("chi"), kw.pop("fractal_dimension"), kw.pop("response_time_model"), **kw
-    ).with_sticking(args.theta)
-    n = args.sizes
+    )
     i, j = np.triu_indices(n)
-    parts = kernel.base.parts(i + 1, j + 1)
+    parts = kernel.parts(i + 1, j + 1)
     g0 = scene.saffman_turner_kernel
+    if not np.all(np.isfinite(parts["kernel"])):
+        raise UsageError("the kernel is not finite for these parameters")
     frame = pd.DataFrame(
         {
             "i": i + 1,
@@ -203,30 +378,30 @@ def _cmd_kernel(args: argparse.Namespace) -> int:
     path = write_table(frame, args.out)
     print(
         f"wrote {len(frame)} pairs (i <= j, sizes 1..{n}) to {path}; St_k = {scene.stokes:.4g}, "
-        f"Re_lambda = {scene.turbulence.re_lambda:.4g}, Gamma(1,1)/Gamma0 = "
-        f"{frame.Gamma_over_Gamma0.iloc[0]:.4g}"
+        f"Re_lambda = {scene.turbulence.re_lambda:.4g}, r_p/eta = "
+        f"{scene.particles.radius / scene.turbulence.kolmogorov_length:.3g}, Gamma(1,1) = "
+        f"{frame.Gamma_a_m3_per_s.iloc[0]:.4g} m^3/s (Gamma/Gamma0 = "
+        f"{frame.Gamma_over_Gamma0.iloc[0]:.4g})"
     )
     return 0
 
 
 def _cmd_table(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from smolagg.lookup import KernelTable
+    from smolagg.lookup import KernelTable, table_grid
 
     (s0, s1), (r0, r1) = args.St_range, args.Re_range
-    if s1 <= s0 or r1 <= r0:
-        raise UsageError("--St-range and --Re-range need LOW < HIGH")
-    kw = _kernel_kwargs(args)
-    per_decade_st, per_decade_re = 24, 12
-    st = np.geomspace(s0, s1, int(np.ceil(per_decade_st * np.log10(s1 / s0))) + 1)
-    re = np.geomspace(r0, r1, int(np.ceil(per_decade_re * np.log10(r1 / r0))) + 1)
-    table = KernelTable.build(None, args.sizes, st, re, args.theta, **kw)
+    st = table_grid("St-range", s0, s1, 24, (1e-3, 1e3))
+    re = table_grid("Re-range", r0, r1, 12, (21.0, 1e4))
+    base = _scene_inputs(args.scene)
+    kw = _kernel_model(args, base)
+    scene = None if base is None else base.scene
+    table = KernelTable.build(scene, args.sizes, st, re, args.theta, progress=args.verbose, **kw)
     path = table.save(args.out)
     e = table.interpolation_error
     print(
-        f"wrote {path}: sizes 1..{args.sizes}, {st.size} St_k x {re.size} Re_lambda; "
-        f"interpolation error max {e['max_relative']:.2%}, rms {e['rms_relative']:.3%}"
+        f"wrote {path}: sizes 1..{args.sizes}, {st.size} St_k x {re.size} Re_lambda, r_p/eta = "
+        f"{table.metadata['r_p_over_eta']:.3g}; interpolation error max "
+        f"{e['max_relative']:.2%}, rms {e['rms_relative']:.3%}"
     )
     return 0
 
@@ -276,31 +451,80 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from smolagg.design import DesignInputs, design_call
 
     inputs = DesignInputs.from_cli(args)
-    result = design_call(inputs)
+    result = design_call(inputs, progress=args.verbose)
     paths = result.write(args.out, table_format=args.format, plots=not args.no_plots)
     print(result.headline())
+    for note in result.solver_notes:
+        print(f"  solver: {note}")
+    if inputs.defaults_used:
+        print(f"  defaults used: {'; '.join(inputs.defaults_used)}")
     for name, path in paths.items():
         print(f"  {name}: {path}")
     return 0
 
 
-COMMANDS = {"run": _cmd_run, "kernel": _cmd_kernel, "table": _cmd_table, "sticking": _cmd_sticking}
+def _cmd_infer(args: argparse.Namespace) -> int:
+    from smolagg.inference import infer_from_table
+    from smolagg.units import parse_time
+
+    base = _scene_inputs(args.scene)
+    t_max = None if args.t_max is None else parse_time(args.t_max, "--t-max")
+    res = infer_from_table(
+        args.table,
+        inputs=base,
+        time_unit=args.time_unit,
+        t_max=t_max,
+        sizes=args.sizes,
+        n_bootstrap=args.bootstrap,
+        seed=args.seed,
+        progress=args.verbose,
+    )
+    print(res.summary())
+    if args.out is not None:
+        from smolagg.io import write_table
+
+        print(f"  wrote {write_table(res.frame(), args.out)}")
+    return 0
+
+
+COMMANDS = {
+    "run": _cmd_run,
+    "kernel": _cmd_kernel,
+    "table": _cmd_table,
+    "sticking": _cmd_sticking,
+    "infer": _cmd_infer,
+}
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``smolagg`` console script; returns the exit code."""
+    from tqdm.contrib.logging import logging_redirect_tqdm
+
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(name)s: %(message)s",
     )
-    try:
-        return COMMANDS[args.command](args)
-    except (ValueError, OSError, KeyError) as exc:
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        sys.stderr.write(f"smolagg {args.command}: error: {msg}\n")
-        return 2
+    name = f"smolagg {args.command}"
+    with warnings.catch_warnings(record=True) as caught, logging_redirect_tqdm():
+        warnings.simplefilter("always")
+        try:
+            code = COMMANDS[args.command](args)
+        except (ValueError, OSError, KeyError) as exc:
+            sys.stderr.write(f"{name}: error: {_first_line(exc)}\n")
+            return 2
+        except MemoryError:
+            sys.stderr.write(f"{name}: error: out of memory (ask for fewer sizes)\n")
+            return 2
+    for w in dict.fromkeys(" ".join(str(w.message).split()) for w in caught):
+        sys.stderr.write(f"{name}: warning: {w}\n")
+    return code
 
 
 if __name__ == "__main__":

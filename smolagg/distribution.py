@@ -51,6 +51,19 @@ def particle_fraction(n: object, n0: float) -> np.ndarray:
     return x * sizes / positive("n0", n0, "1/m^3")
 
 
+def kappa_from_number(m0_over_n0: object) -> np.ndarray:
+    """κ = −1/ln(1 − M0/n0) [-]: the κ of Eq. (14) with the same total number M0 = Σ n(A).
+
+    For Eq. (14), Σ_A n(A)/n0 = β q/(1 − q) = 1 − q with q = e^{−1/κ}. Unlike the paper's
+    least-squares fit (whose point set jumps when a size crosses the 0.3 % cut), it is smooth
+    in time; where the two differ, the distribution departs from the exponential form.
+    M0/n0 = 1 (monodisperse) gives κ = 0; values outside [0, 1] are clipped.
+    """
+    x = np.clip(np.asarray(m0_over_n0, dtype=float), 0.0, 1.0)
+    with np.errstate(divide="ignore"):
+        return np.where(x < 1.0, -1.0 / np.log1p(-np.minimum(x, 1.0 - 1e-300)), 0.0)
+
+
 @dataclass(frozen=True)
 class MeanSizes:
     """Mean agglomerate sizes [-] of a discrete distribution (sizes 1..N)."""

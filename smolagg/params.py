@@ -460,3 +460,103 @@ class Scene:
             "a_0 [m]": p.equilibrium_contact_radius,
             "delta_C [m]": p.critical_overlap,
         }
+
+
+# --------------------------------------------------------------------------------------------
+#: Ranges of the sense checks of :func:`plausibility`: (low, high) for a warning, and the
+#: bounds past which a value is an error (a result would be meaningless).
+#: The ZWW kernel's DNS basis is St_k ≈ 0.1–10 at Re_λ up to ~75 (its accelerative term needs
+#: Re_λ > ~21); the seed's DNS-DEM extends it to St_k = 23 at Re_λ = 93.
+VALIDATED_STOKES: tuple[float, float] = (0.1, 25.0)
+VALIDATED_RE_LAMBDA: tuple[float, float] = (21.0, 100.0)
+#: The model's particle range (1–100 µm) with a factor-of-two margin [m].
+PLAUSIBLE_RADIUS: tuple[float, float] = (0.5e-6, 200e-6)
+#: Past this radius [m] the value is taken as a unit slip (an error).
+RADIUS_ERROR: float = 1e-2
+#: Particle density range of real materials (aerogels to osmium) [kg/m³]; past the error
+#: bound no material exists.
+PLAUSIBLE_DENSITY: tuple[float, float] = (5.0, 23000.0)
+DENSITY_ERROR: float = 1e5
+#: Volume fraction φ: above the first a warning (not ≪ 1), above the second an error (a
+#: dense suspension: binary collisions of a dilute PBE are meaningless).
+VOLUME_FRACTION_WARN: float = 1e-3
+VOLUME_FRACTION_ERROR: float = 0.1
+
+
+def plausibility(scene: Scene, *, errors_only: bool = False) -> list[str]:
+    """Sense checks of a scene for the agglomeration model: messages naming the value and
+    the range it left. With ``errors_only`` only the values that make a result meaningless
+    (unit slips, φ ≥ 0.1, impossible densities); otherwise the warnings (a radius or density
+    outside the model's range, φ not ≪ 1, St_k or Re_λ outside the validated range of the ZWW
+    kernel, r_p/η > 1, likely unit slips of γ, ε or n0)."""
+    p, t = scene.particles, scene.turbulence
+    errors: list[str] = []
+    notes: list[str] = []
+    if p.radius > RADIUS_ERROR:
+        errors.append(
+            f"radius = {p.radius:g} m is larger than {RADIUS_ERROR:g} m: radii are in metres "
+            f"(5 µm is 5e-6); the model is for [{PLAUSIBLE_RADIUS[0]:g}, "
+            f"{PLAUSIBLE_RADIUS[1]:g}] m"
+        )
+    if p.density > DENSITY_ERROR:
+        errors.append(
+            f"density = {p.density:g} kg/m^3: no material is denser than {DENSITY_ERROR:g} kg/m^3"
+            " (is it in g/m^3?)"
+        )
+    phi = scene.volume_fraction
+    if phi >= VOLUME_FRACTION_ERROR and not errors:
+        errors.append(
+            f"volume fraction phi = n0 (4/3) pi r_p^3 = {phi:.3g} >= {VOLUME_FRACTION_ERROR:g}: "
+            "a dense suspension, outside the dilute Smoluchowski model (check number_density "
+            "[1/m^3] and radius [m])"
+        )
+    if errors_only:
+        return errors
+    lo, hi = PLAUSIBLE_RADIUS
+    if not lo <= p.radius <= hi and p.radius <= RADIUS_ERROR:
+        notes.append(
+            f"radius = {p.radius:g} m is outside the model's range [{lo:g}, {hi:g}] m "
+            "(1-100 µm primaries; Brownian motion and settling are not modelled)"
+        )
+    lo, hi = PLAUSIBLE_DENSITY
+    if not lo <= p.density <= hi and p.density <= DENSITY_ERROR:
+        notes.append(
+            f"density = {p.density:g} kg/m^3 is outside [{lo:g}, {hi:g}] kg/m^3 of real "
+            "particles (kg/m^3, not g/cm^3?)"
+        )
+    if VOLUME_FRACTION_WARN < phi < VOLUME_FRACTION_ERROR:
+        notes.append(
+            f"volume fraction phi = {phi:.3g} is not << 1 (above {VOLUME_FRACTION_WARN:g}): "
+            "the dilute model neglects many-body effects"
+        )
+    st = scene.stokes
+    lo, hi = VALIDATED_STOKES
+    if not lo <= st <= hi:
+        notes.append(f"St_k = {st:.3g} is outside the ZWW kernel's validated range [{lo}, {hi}]")
+    re = t.re_lambda
+    lo, hi = VALIDATED_RE_LAMBDA
+    if not lo <= re <= hi:
+        notes.append(
+            f"Re_lambda = {re:.3g} is outside the ZWW kernel's validated range [{lo}, {hi}]"
+        )
+    ratio = p.radius / t.kolmogorov_length
+    if ratio > 1.0 and p.radius <= RADIUS_ERROR:
+        notes.append(
+            f"r_p/eta = {ratio:.3g} > 1: the ZWW kernel assumes particles smaller than the "
+            "Kolmogorov length"
+        )
+    if p.surface_energy > 10.0:
+        notes.append(
+            f"surface_energy = {p.surface_energy:g} J/m^2 is above 10 J/m^2 of any solid "
+            "(mJ/m^2 given as J/m^2?)"
+        )
+    if not 1e-6 <= t.dissipation_rate <= 1e6:
+        notes.append(
+            f"dissipation_rate = {t.dissipation_rate:g} m^2/s^3 is outside [1e-6, 1e6] m^2/s^3"
+        )
+    if scene.number_density < 1e3:
+        notes.append(
+            f"number_density = {scene.number_density:g} 1/m^3 is tiny (per cm^3 given as per "
+            "m^3? 1/cm^3 = 1e6 1/m^3)"
+        )
+    return notes

@@ -106,3 +106,41 @@ class PaperUnits:
 
 #: The seed paper's units (r_p = 10 µm, U0 = 10 m/s, ρ_f = 1 kg/m³).
 PAPER_UNITS = PaperUnits()
+
+
+#: Time units accepted by :func:`parse_time`, in seconds ("T0" is the paper's T0 = 0.1 ms).
+TIME_UNITS: dict[str, float] = {
+    "s": 1.0,
+    "ms": 1e-3,
+    "us": 1e-6,
+    "µs": 1e-6,
+    "min": 60.0,
+    "h": 3600.0,
+    "T0": PAPER_UNITS.time,
+}
+
+
+def parse_time(value: object, name: str = "time") -> float:
+    """A time in seconds from a number [s] or a string with a unit: ``"10s"``, ``"10 s"``,
+    ``"5ms"``, ``"20 T0"`` (the paper's T0 = 0.1 ms), ``"2 min"``. Must be finite and > 0."""
+    if isinstance(value, (bool, type(None))):
+        raise ValueError(f"{name} must be a time, got {value!r}")
+    if isinstance(value, (int, float)):
+        return positive(name, value, "s")
+    text = str(value).strip()
+    for unit in sorted(TIME_UNITS, key=len, reverse=True):
+        if text.endswith(unit):
+            number = text[: -len(unit)].strip()
+            try:
+                x = float(number)
+            except ValueError:
+                break
+            return positive(name, x * TIME_UNITS[unit], "s")
+    try:
+        return positive(name, float(text), "s")
+    except ValueError:
+        pass
+    units = ", ".join(TIME_UNITS)
+    raise ValueError(
+        f"{name} must be a time in seconds or a number with a unit ({units}), got {value!r}"
+    )

@@ -44,7 +44,7 @@ def test_paper_default_call(paper_result):
         "regime",
         "mass_defect",
         "truncation_loss",
-        "truncation_flux",
+        "truncation_flux_per_m3_s",
     ):
         assert col in ts
     assert np.all(np.diff(ts.kappa_moment) > 0)
@@ -171,7 +171,9 @@ def test_bad_inputs(changes, match):
 
 
 def test_cli_run(tmp_path, capsys):
-    assert main(["run", "--out", str(tmp_path), "--t-end", "4", "--sizes", "20", "--no-plots"]) == 0
+    assert (
+        main(["run", "--out", str(tmp_path), "--t-end", "4T0", "--sizes", "20", "--no-plots"]) == 0
+    )
     assert (tmp_path / "summary.md").exists() and not (tmp_path / "kappa.png").exists()
     assert "Theta" in capsys.readouterr().out
     assert main(["run", "--out", str(tmp_path), "--scene", str(tmp_path / "none.toml")]) == 2

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from smolagg.kernels import ZWWKernel
-from smolagg.lookup import KernelTable, scene_at
+from smolagg.lookup import KernelTable, LookupAccuracyWarning, scene_at
 from smolagg.params import Scene
 
 ST = np.geomspace(1.0, 20.0, 7)
@@ -66,13 +66,25 @@ def test_compiled_lookup_matches_numpy(table):
     )
 
 
-def test_si_kernel_scales_with_local_dissipation(table):
+def test_si_kernel_scales_with_local_dissipation_at_the_tables_rp_over_eta(table):
     base = table.metadata["base_scene"]
-    g = table.kernel(2, 3, 5.0, 100.0)
-    g4 = table.kernel(2, 3, 5.0, 100.0, dissipation_rate=4 * base["dissipation_rate"])
-    assert float(g4 / g) == pytest.approx(2.0, rel=1e-12)
+    eps, nu = base["dissipation_rate"], base["kinematic_viscosity"]
+    # the coarse test grid is above the 2 % accuracy target: every look-up is flagged
+    with pytest.warns(LookupAccuracyWarning):
+        g = table.kernel(2, 3, 5.0, 100.0)
+    with pytest.warns(LookupAccuracyWarning):
+        # ε×4 and ν×4^(1/3) keep η = (ν³/ε)^(1/4), so r_p/η: Γ0 ∝ (ε/ν)^(1/2) grows 4^(1/3)
+        g4 = table.kernel(
+            2, 3, 5.0, 100.0, dissipation_rate=4 * eps, kinematic_viscosity=4 ** (1 / 3) * nu
+        )
+    assert float(g4 / g) == pytest.approx(4 ** (1 / 3), rel=1e-12)
     g0 = Scene.paper().saffman_turner_kernel
     assert float(g) == pytest.approx(float(table.ratio(2, 3, 5.0, 100.0)) * g0, rel=1e-12)
+    # another r_p/η or another particle radius cannot be answered by this table
+    with pytest.raises(ValueError, match="r_p/eta"):
+        table.kernel(2, 3, 5.0, 100.0, dissipation_rate=4 * eps)
+    with pytest.raises(ValueError, match="radius"):
+        table.kernel(2, 3, 5.0, 100.0, particle_radius=5e-6)
 
 
 def test_bad_lookups(table):
