@@ -23,50 +23,46 @@ Truncation (what happens to collisions whose product is larger than N):
 Gelation. A kernel homogeneous of degree λ > 1 (the paper's gyration-radius kernel has
 λ = 3/D_f ≈ 1.8) gels in finite time: in the untruncated system mass escapes to infinite size,
 in the truncated one it shows up as a truncation loss that grows without converging in N, and
-the second moment M2 blows up. :mod:`smolagg.solvers` watches the loss and warns with a
-:class:`GelationWarning` once it passes 1 %.
+the second moment M2 blows up. :func:`smolagg.pbe.result.make_result` watches the loss and warns
+with a :class:`~smolagg.pbe.result.GelationWarning` once it passes 1 %.
 
-Internally the equation is solved in scaled variables u = n/n_s, s = t Γ_s n_s with n_s = M1(0)
-(the primaries' concentration) and Γ_s the initial mean kernel, so the same code serves SI
-inputs of any magnitude and nondimensional ones (n0 = 1, K = 1).
+Internally the equation is solved in the scaled variables of :mod:`smolagg.pbe.system`
+(u = n/n_s, s = t Γ_s n_s with n_s = M1(0) and Γ_s the initial mean kernel).
 """
 
 from __future__ import annotations
 
-import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg.blas as blas
-from scipy.special import gammaln, xlogy
 
-from smolagg import _pbe_kernels as kern
-from smolagg._checks import choice, positive
+from smolagg._checks import choice
+from smolagg.pbe import numba_kernels as kern
+from smolagg.pbe.result import PBEResult
+from smolagg.pbe.solvers import (
+    DEFAULT_ATOL,
+    DEFAULT_MAX_STEPS,
+    DEFAULT_RTOL,
+    check_solver_options,
+    integrate,
+)
+from smolagg.pbe.system import ScaledSystem, check_output_times, initial_distribution
+
+__all__ = [
+    "TRUNCATIONS",
+    "PBESystem",
+    "check_kernel_matrix",
+    "gain_reference",
+    "jacobian_reference",
+    "solve_pbe",
+]
 
 TRUNCATIONS: tuple[str, ...] = ("drop", "retain")
 _SYMV = blas.dsymv
 
-#: Truncation loss (fraction of the primaries) above which a result is flagged.
-LOSS_WARNING_LEVEL: float = 0.01
-#: Γ(N, 1)/Γ(1, 1) above which CVODE's BDF is limited to order 3 by default. BDF4 and BDF5
-#: are not A-stable, and the monomer-capture chain of a kernel whose rates spread this much
-#: is stiff and strongly non-normal. Gelling gyration kernel at N = 10⁴ (spread 1e6), dense
-#: path: 478 evaluations and 137 s at order 3 against 907 and 242 s at order 5, same result;
-#: the fast solver's measurements are in :mod:`smolagg.fastpbe`.
-STIFF_RATE_SPREAD: float = 1e4
 
-
-class GelationWarning(UserWarning):
-    """The truncation hides a growing mass flux (gelation or too small N): the size
-    distribution past the reported time is not that of the untruncated equation."""
-
-
-class AccuracyWarning(UserWarning):
-    """An integrator stopped early or its result is not trustworthy."""
-
-
-# ---------------------------------------------------------------------------------------------
-# input checks
 def check_kernel_matrix(kernel_matrix: object, name: str = "kernel_matrix") -> np.ndarray:
     """Return the kernel as a float (N, N) array; ValueError unless square with N >= 2, finite,
     non-negative and symmetric (to 1e-12 of its largest entry)."""
@@ -88,46 +84,6 @@ def check_kernel_matrix(kernel_matrix: object, name: str = "kernel_matrix") -> n
         if float(np.max(np.abs(block - k[:, r0 : r0 + step].T))) > 1e-12 * kmax:
             raise ValueError(f"{name} must be symmetric, Γ(i, j) = Γ(j, i)")
     return np.ascontiguousarray(k)
-
-
-def check_output_times(t_eval: object, name: str = "t_eval") -> np.ndarray:
-    """Output times [s]: a 1-D array of >= 1 finite values >= 0, strictly increasing, with a
-    last time > 0."""
-    t = np.atleast_1d(np.asarray(t_eval, dtype=float))
-    if t.ndim != 1 or t.size == 0:
-        raise ValueError(f"{name} must be a 1-D array of output times")
-    if not np.all(np.isfinite(t)):
-        raise ValueError(f"{name} must be finite")
-    if t[0] < 0:
-        raise ValueError(f"{name} must be >= 0 (time since the start), got {t[0]:g}")
-    if t[-1] <= 0:
-        raise ValueError(f"{name}: the end time t_end must be > 0, got {t[-1]:g}")
-    if t.size > 1 and np.any(np.diff(t) <= 0):
-        raise ValueError(f"{name} must be strictly increasing (monotone output times)")
-    return t
-
-
-def initial_distribution(
-    size_count: int, n0: float | None = None, n_init: object = None
-) -> np.ndarray:
-    """n(A, 0) [1/m³] for A = 1..N: monodisperse n(1) = n0, or the given ``n_init``.
-
-    Exactly one of ``n0`` (> 0) and ``n_init`` (length N, finite, >= 0, not all zero) is used;
-    ``n_init`` wins when both are given.
-    """
-    if n_init is not None:
-        a = np.asarray(n_init, dtype=float)
-        if a.shape != (size_count,):
-            raise ValueError(f"n_init must have shape ({size_count},), got {a.shape}")
-        if not np.all(np.isfinite(a)) or np.any(a < 0) or not np.any(a > 0):
-            raise ValueError("n_init must be finite, >= 0 and not all zero [1/m^3]")
-        return a.copy()
-    if n0 is None:
-        raise ValueError("give n0 (monodisperse start) or n_init")
-    x = positive("n0", n0, "1/m^3")
-    a = np.zeros(size_count)
-    a[0] = x
-    return a
 
 
 # ---------------------------------------------------------------------------------------------
@@ -152,12 +108,12 @@ def jacobian_reference(kernel: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
-class PBESystem:
+class PBESystem(ScaledSystem):
     """Eq. (11) in scaled variables, ready for an ODE integrator.
 
     State y (length ``n_states``): u = n/n_s for sizes 1..N, then for ``"drop"`` the lost
     primaries L/n_s, for ``"retain"`` the overflow number n_>/n_s and its primaries m_>/n_s.
-    Scaled time s = t/``time_scale``.
+    Scaled time s = t/``time_scale`` (:class:`~smolagg.pbe.system.ScaledSystem`).
 
     Parameters
     ----------
@@ -174,44 +130,33 @@ class PBESystem:
     scaled_kernel: np.ndarray = field(init=False, repr=False)
     sizes: np.ndarray = field(init=False, repr=False)
 
+    dense_jacobian = True
+
     def __post_init__(self) -> None:
         k = check_kernel_matrix(self.kernel)
         choice("truncation", self.truncation, TRUNCATIONS)
         n_init = initial_distribution(k.shape[0], n_init=self.n_init)
-        sizes = np.arange(1, k.shape[0] + 1, dtype=float)
-        n_scale = float(sizes @ n_init)
         p = n_init / n_init.sum()
-        rate = float(p @ k @ p)
-        if not rate > 0:
-            rate = float(k.max()) if k.max() > 0 else 1.0
+        self._set_scaling(np.arange(1.0, k.shape[0] + 1), n_init, p @ k @ p, k.max())
         object.__setattr__(self, "kernel", k)
-        object.__setattr__(self, "n_init", n_init)
-        object.__setattr__(self, "n_scale", n_scale)
-        object.__setattr__(self, "rate_scale", rate)
-        object.__setattr__(self, "scaled_kernel", np.ascontiguousarray(k / rate))
-        object.__setattr__(self, "sizes", sizes)
-
-    # --- layout -----------------------------------------------------------------------------
-    @property
-    def size_count(self) -> int:
-        """N, the largest resolved size."""
-        return self.kernel.shape[0]
+        object.__setattr__(self, "scaled_kernel", np.ascontiguousarray(k / self.rate_scale))
 
     @property
-    def n_states(self) -> int:
-        """Length of the state vector: N + 1 (drop) or N + 2 (retain)."""
-        return self.size_count + (1 if self.truncation == "drop" else 2)
+    def extra_states(self) -> int:  # type: ignore[override]
+        """1 (drop: the lost primaries) or 2 (retain: overflow number and primaries)."""
+        return 1 if self.truncation == "drop" else 2
 
     @property
-    def time_scale(self) -> float:
-        """1/(Γ_s n_s) [s]: one unit of scaled time."""
-        return 1.0 / (self.rate_scale * self.n_scale)
+    def rate_spread(self) -> float:
+        """Γ(N, 1)/Γ(1, 1)."""
+        k = self.kernel
+        return float(k[-1, 0] / k[0, 0]) if k[0, 0] != 0 else np.inf
 
-    def initial_state(self) -> np.ndarray:
-        """Scaled initial state y(0)."""
-        y = np.zeros(self.n_states)
-        y[: self.size_count] = self.n_init / self.n_scale
-        return y
+    @property
+    def loss_phrase(self) -> str:
+        """Where the primaries past N go."""
+        where = "lost past N" if self.truncation == "drop" else "in the overflow bin past N"
+        return f"{where} = {self.size_count}"
 
     # --- the equation -----------------------------------------------------------------------
     def rhs(self, y: np.ndarray, out: np.ndarray) -> None:
@@ -302,58 +247,61 @@ class PBESystem:
             d[n] = -k[n - 1, n - 1] * y[n]
         return d
 
-    # --- diagnostics ------------------------------------------------------------------------
-    def beyond(self, y: np.ndarray) -> np.ndarray:
-        """Primaries beyond N, scaled (lost for drop, in the overflow bin for retain)."""
-        y = np.atleast_2d(y)
-        n = self.size_count
-        return y[:, n] if self.truncation == "drop" else y[:, n + 1]
 
-    def mass_defect(self, y: np.ndarray) -> np.ndarray:
-        """1 − (Σ A u + beyond): the integrator's violation of mass conservation [-]."""
-        y = np.atleast_2d(y)
-        n = self.size_count
-        return 1.0 - (y[:, :n] @ self.sizes + self.beyond(y))
+def solve_pbe(
+    kernel_matrix: object,
+    n0: float | None,
+    t_eval: object,
+    *,
+    method: str = "cvode",
+    truncation: str = "drop",
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
+    n_init: object = None,
+    estimate_error: bool = False,
+    max_steps: int = DEFAULT_MAX_STEPS,
+    max_order: int | None = None,
+) -> PBEResult:
+    """Integrate the discrete Smoluchowski equation, seed Eq. (11), for sizes 1..N.
 
+    Parameters
+    ----------
+    kernel_matrix : Γ_a(i, j) [m³/s], symmetric non-negative (N, N), N >= 2, index 0 ↔ size 1
+        (seed Eq. 12: include the sticking probability Θ)
+    n0 : monomer concentration n(1, 0) [1/m³] of a monodisperse start (ignored if n_init given)
+    t_eval : output times [s], strictly increasing, >= 0, last > 0
+    method : a key of :data:`smolagg.pbe.solvers.METHODS` (default ``"cvode"``)
+    truncation : ``"drop"`` (the paper) or ``"retain"`` (overflow bin), see the module docstring
+    rtol : relative tolerance; atol : absolute tolerance in units of n_s = Σ A n(A, 0)
+    n_init : n(A, 0) [1/m³], length N, instead of the monodisperse start
+    estimate_error : also solve at 10× tighter tolerances and report the difference
+    max_steps : total internal step limit
+    max_order : highest BDF order of the ``cvode`` BDF methods (1 … 5); default: 3 for stiff
+        kernels, Γ(N, 1)/Γ(1, 1) > :data:`smolagg.pbe.system.STIFF_RATE_SPREAD`, else 5
 
-def moments(n: np.ndarray, orders: tuple[int, ...] = (0, 1, 2)) -> np.ndarray:
-    """Moments M_k = Σ_A A^k n(A) [1/m³] of a discrete distribution (..., N) for sizes 1..N."""
-    n = np.asarray(n, dtype=float)
-    sizes = np.arange(1, n.shape[-1] + 1, dtype=float)
-    return np.stack([n @ sizes**p for p in orders], axis=-1)
+    Returns
+    -------
+    PBEResult
+        Issues :class:`~smolagg.pbe.result.GelationWarning` when the primaries beyond N pass
+        1 % and :class:`~smolagg.pbe.result.AccuracyWarning` when the integrator stops early.
 
-
-def constant_kernel_solution(sizes: np.ndarray, tau: object, n0: float = 1.0) -> np.ndarray:
-    """Exact n(A, t) [1/m³] of Eq. (11) with Γ = K, monodisperse start, τ = K n0 t:
-    n(A)/n0 = (τ/2)^{A−1} / (1 + τ/2)^{A+1}. ``tau`` (…, 1) broadcasts against ``sizes``."""
-    a = np.asarray(sizes, dtype=float)
-    h = 0.5 * np.asarray(tau, dtype=float)
-    return n0 * np.exp(xlogy(a - 1.0, h) - (a + 1.0) * np.log1p(h))
-
-
-def additive_kernel_solution(sizes: np.ndarray, tau: float, n0: float = 1.0) -> np.ndarray:
-    """Exact n(A, t) [1/m³] for Γ = b (i + j), monodisperse start, τ = b n0 t:
-    n(A)/n0 = e^{−τ} (A T)^{A−1} e^{−A T} / A!, T = 1 − e^{−τ}."""
-    a = np.asarray(sizes, dtype=float)
-    big_t = -math.expm1(-tau)
-    logn = -tau + xlogy(a - 1, a * big_t) - a * big_t - gammaln(a + 1)
-    return n0 * np.exp(logn)
-
-
-def product_kernel_solution(sizes: np.ndarray, tau: float, n0: float = 1.0) -> np.ndarray:
-    """Exact n(A, t) [1/m³] for Γ = b i j, monodisperse start, τ = b n0 t < 1 (pre-gelation):
-    n(A)/n0 = (A τ)^{A−1} e^{−A τ} / (A · A!)."""
-    if not 0 <= tau < 1:
-        raise ValueError(f"tau must be in [0, 1) (before gelation), got {tau!r}")
-    a = np.asarray(sizes, dtype=float)
-    if tau == 0:
-        return n0 * (a == 1).astype(float)
-    logn = (a - 1) * np.log(a * tau) - a * tau - np.log(a) - gammaln(a + 1)
-    return n0 * np.exp(logn)
-
-
-def bdf_order_limit(gamma_n1: float, gamma_11: float) -> int:
-    """Default highest BDF order for a kernel with Γ(N, 1) = ``gamma_n1`` and Γ(1, 1) =
-    ``gamma_11`` [m³/s]: 3 if their ratio exceeds :data:`STIFF_RATE_SPREAD`, else 5."""
-    spread = abs(gamma_n1 / gamma_11) if gamma_11 != 0 else math.inf
-    return 3 if not spread <= STIFF_RATE_SPREAD else 5
+    Any consistent units work, e.g. nondimensional n0 = 1, K = 1, t = τ.
+    """
+    kernel = check_kernel_matrix(kernel_matrix)
+    n_start = initial_distribution(kernel.shape[0], n0=n0, n_init=n_init)
+    t = check_output_times(t_eval)
+    rtol, atol = check_solver_options(method, rtol, atol, max_steps, max_order)
+    t0 = time.perf_counter()
+    system = PBESystem(kernel, n_start, truncation)
+    setup = time.perf_counter() - t0
+    return integrate(
+        system,
+        t,
+        method,
+        rtol,
+        atol,
+        max_steps,
+        max_order=max_order,
+        estimate_error=estimate_error,
+        setup_time=setup,
+    )

@@ -3,19 +3,19 @@
 import numpy as np
 import pytest
 
-from smolagg import _pbe_kernels as kern
-from smolagg.pbe import (
-    PBESystem,
+from smolagg.pbe import numba_kernels as kern
+from smolagg.pbe.analytic import (
     additive_kernel_solution,
-    check_kernel_matrix,
-    check_output_times,
     constant_kernel_solution,
-    gain_reference,
-    initial_distribution,
-    jacobian_reference,
-    moments,
     product_kernel_solution,
 )
+from smolagg.pbe.discrete import (
+    PBESystem,
+    check_kernel_matrix,
+    gain_reference,
+    jacobian_reference,
+)
+from smolagg.pbe.system import check_output_times, initial_distribution, moments
 
 RNG = np.random.default_rng(7)
 

@@ -1,19 +1,19 @@
-"""Fast discrete solver: low-rank kernels, FFT right-hand side, matrix-free implicit steps."""
+"""Low-rank discrete solver: low-rank kernels, FFT right-hand side, matrix-free implicit steps."""
 
 import numpy as np
 import pytest
 import scipy.linalg as sl
 
-from smolagg.fastpbe import (
+from smolagg.pbe.analytic import constant_kernel_solution
+from smolagg.pbe.discrete import PBESystem, jacobian_reference, solve_pbe
+from smolagg.pbe.lowrank import (
     FastPBESystem,
-    LowerSolver,
-    NewtonSolver,
     default_max_order,
     low_rank_kernel,
     solve_fast,
 )
-from smolagg.pbe import GelationWarning, PBESystem, constant_kernel_solution, jacobian_reference
-from smolagg.solvers import solve_pbe
+from smolagg.pbe.newton import LowerSolver, NewtonSolver
+from smolagg.pbe.result import GelationWarning
 
 N0 = 1.6126e11  # [1/m³]
 

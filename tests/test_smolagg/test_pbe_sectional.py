@@ -1,18 +1,14 @@
 """Fixed-pivot sectional solver: discrete equivalence, Golovin, large agglomerates."""
 
+from itertools import pairwise
+
 import numpy as np
 import pytest
 
-from smolagg.pbe import constant_kernel_solution
-from smolagg.sectional import (
-    cell_edges,
-    discretize_density,
-    geometric_grid,
-    golovin_solution,
-    hybrid_grid,
-    solve_sectional,
-)
-from smolagg.solvers import solve_pbe
+from smolagg.pbe.analytic import constant_kernel_solution, golovin_solution
+from smolagg.pbe.discrete import solve_pbe
+from smolagg.pbe.grids import cell_edges, discretize_density, geometric_grid, hybrid_grid
+from smolagg.pbe.sectional import solve_sectional
 
 
 def additive(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -33,19 +29,24 @@ def gyration(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return 11 * 3.3555e-10 * ((rg(u) + rg(v)) / 2) ** 3
 
 
-def test_integer_pivots_reproduce_the_discrete_equation() -> None:
+SCHEMES = ["cell-average", "fixed-pivot"]
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_integer_pivots_reproduce_the_discrete_equation(scheme: str) -> None:
     x = np.arange(1.0, 41.0)
     t = [0.0, 0.2, 0.6]
-    sec = solve_sectional(additive, x, t, n0=1.0, rtol=1e-11, atol=1e-16)
+    sec = solve_sectional(additive, x, t, n0=1.0, rtol=1e-11, atol=1e-16, scheme=scheme)
     dis = solve_pbe(additive(x[:, None], x[None, :]), 1.0, t, rtol=1e-11, atol=1e-16)
     np.testing.assert_allclose(sec.number, dis.n, rtol=0, atol=1e-12)
     np.testing.assert_allclose(sec.truncation_loss, dis.truncation_loss, atol=1e-12)
 
 
+@pytest.mark.parametrize("scheme", SCHEMES)
 @pytest.mark.parametrize("tau", [1.0, 3.0])
-def test_golovin_exponential_start(tau: float) -> None:
+def test_golovin_exponential_start(tau: float, scheme: str) -> None:
     x = geometric_grid(1e6, 241, x_min=1e-3)  # ratio 2^(1/8) over 9 decades
-    res = solve_sectional(additive, x, [0.0, tau], density=lambda v: np.exp(-v))
+    res = solve_sectional(additive, x, [0.0, tau], density=lambda v: np.exp(-v), scheme=scheme)
     exact = golovin_solution(x, tau) * x  # dN/d ln v
     got = res.per_log_size()[-1]
     err = np.abs(got / np.where(exact > 0, exact, 1.0) - 1.0)
@@ -60,11 +61,12 @@ def test_golovin_exponential_start(tau: float) -> None:
     assert res.moments[-1, 2] / (2 * np.exp(2 * tau)) == pytest.approx(1.0, abs=0.08)
 
 
-def test_billion_primary_agglomerates_constant_kernel() -> None:
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_billion_primary_agglomerates_constant_kernel(scheme: str) -> None:
     x = hybrid_grid(1e10, ratio=2 ** (1 / 8), discrete_up_to=16)  # ≈ 270 pivots
     assert 200 <= x.size <= 300
     tau = 1e8  # mean agglomerate ≈ τ/2 = 5e7 primaries
-    res = solve_sectional(constant, x, [0.0, tau], n0=1.0)
+    res = solve_sectional(constant, x, [0.0, tau], n0=1.0, scheme=scheme)
     exact = constant_kernel_solution(x, tau) * x  # A n(A) ≈ dN/d ln A for smooth n(A)
     got = res.per_log_size()[-1]
     err = np.abs(got / np.where(exact > 0, exact, 1.0) - 1.0)
@@ -79,7 +81,7 @@ def test_agrees_with_discrete_solver_on_the_gyration_kernel() -> None:
     t = [0.0, 1e-3, 2e-3]
     dis = solve_pbe(gyration(*np.meshgrid(np.arange(1.0, 401), np.arange(1.0, 401))), n0, t)
     x = hybrid_grid(400, ratio=2**0.125, discrete_up_to=24)
-    sec = solve_sectional(gyration, x, t, n0=n0)
+    sec = solve_sectional(gyration, x, t, n0=n0, scheme="fixed-pivot")
     # at the integer pivots the distributions agree; beyond, compare per unit log size
     np.testing.assert_allclose(sec.number[:, :24] / n0, dis.n[:, :24] / n0, rtol=0, atol=2e-4)
     a = np.arange(1.0, 401)
@@ -87,6 +89,24 @@ def test_agrees_with_discrete_solver_on_the_gyration_kernel() -> None:
     got = sec.per_log_size()[-1, 24:]
     big = ref > 1e-4 * n0
     assert np.max(np.abs(got[big] / ref[big] - 1.0)) <= 0.1
+
+
+def test_cell_average_agrees_with_discrete_solver_in_bins_of_integers() -> None:
+    # a cell of the geometric part holds several integer sizes, so compare what is well
+    # defined: the primaries in bins whose edges fall between integers. On this steep tail
+    # (homogeneity 1.8) the ratio 2^(1/8) gave 23 % in the last bin (fixed pivot: 80 %),
+    # 2^(1/16) gives 3.7 % (fixed pivot: 21 %)
+    n0 = 1.6126e11
+    t = [0.0, 1e-3, 2e-3]
+    dis = solve_pbe(gyration(*np.meshgrid(np.arange(1.0, 401), np.arange(1.0, 401))), n0, t)
+    x = hybrid_grid(400, ratio=2 ** (1 / 16), discrete_up_to=24)
+    sec = solve_sectional(gyration, x, t, n0=n0)
+    np.testing.assert_allclose(sec.number[:, :24] / n0, dis.n[:, :24] / n0, rtol=0, atol=2e-4)
+    bins = np.array([24.5, 40.5, 60.5, 100.5, 150.5, 250.5])
+    a = np.arange(1.0, 401)
+    ref = np.array([np.sum((a * dis.n[-1])[(a > lo) & (a < hi)]) for lo, hi in pairwise(bins)])
+    got = sec.bin_mass(bins)[-1]
+    assert np.max(np.abs(got / ref - 1.0)) <= 0.05
 
 
 def test_outputs_on_any_grid_and_discretisation() -> None:

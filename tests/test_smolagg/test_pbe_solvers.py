@@ -6,14 +6,14 @@ import warnings
 import numpy as np
 import pytest
 
-from smolagg.pbe import (
-    AccuracyWarning,
-    GelationWarning,
+from smolagg.pbe.analytic import (
     additive_kernel_solution,
     constant_kernel_solution,
     product_kernel_solution,
 )
-from smolagg.solvers import METHODS, PBEResult, solve_pbe
+from smolagg.pbe.discrete import PBESystem, solve_pbe
+from smolagg.pbe.result import AccuracyWarning, GelationWarning, PBEResult
+from smolagg.pbe.solvers import METHODS
 
 N0_PAPER = 1.6126e11  # [1/m³]
 GAMMA0_PAPER = 11.0 * 3.3555e-10  # [m³/s]
@@ -38,8 +38,7 @@ def test_registry_has_the_required_methods() -> None:
 
 
 def test_cvode_limits_the_bdf_order_for_stiff_kernels_only() -> None:
-    from smolagg.pbe import PBESystem
-    from smolagg.solvers import CVODESolver
+    from smolagg.pbe.cvode import CVODESolver
 
     def order(kernel: np.ndarray) -> int:
         start = np.r_[1.0, np.zeros(kernel.shape[0] - 1)]
