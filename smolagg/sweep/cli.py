@@ -45,7 +45,7 @@ def build_parser(prog: str = "python -m smolagg.sweep") -> argparse.ArgumentPars
         "serially or on Dask; results go to a parquet dataset that a rerun resumes.",
     )
     p.add_argument("sweep_file", type=Path, help="sweep file (TOML, SI units)")
-    p.add_argument("--out", type=Path, help="sweep directory (default output/sweep-<name>)")
+    p.add_argument("--out", type=Path, help="sweep directory (default output/<name>)")
     p.add_argument(
         "--workers",
         type=_count,
@@ -67,15 +67,36 @@ def build_parser(prog: str = "python -m smolagg.sweep") -> argparse.ArgumentPars
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code (2 for bad input)."""
     args = build_parser().parse_args(argv)
-    logging.basicConfig(
-        level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s"
-    )
+    _configure_logging(args.verbose)
     try:
         return _run(args)
+    except KeyboardInterrupt:
+        sys.stderr.write("smolagg sweep: interrupted; run the same command again to resume\n")
+        return 130
     except (ValueError, OSError, TimeoutError) as exc:
         msg = " ".join(str(exc).split()) or type(exc).__name__
         sys.stderr.write(f"smolagg sweep: error: {msg}\n")
         return 2
+
+
+class _QuietDask(logging.Filter):
+    """Keep Dask's cluster chatter (workers starting, closing, retiring) off the terminal."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not record.name.startswith("distributed") or record.levelno >= logging.ERROR
+
+
+def _configure_logging(verbose: bool) -> None:
+    level = logging.INFO if verbose else logging.WARNING
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setLevel(level)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    if not verbose:
+        handler.addFilter(_QuietDask())
+    root = logging.getLogger()
+    if not root.handlers:  # leave a host application's logging alone
+        root.addHandler(handler)
+        root.setLevel(level)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -91,7 +112,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.report_only and args.restart:
         raise ValueError("--report-only and --restart exclude each other")
     spec = SweepSpec.from_toml(args.sweep_file)
-    out = args.out if args.out is not None else Path("output") / f"sweep-{spec.name}"
+    out = args.out if args.out is not None else Path("output") / spec.name
     store = SweepStore(out)
     if not args.report_only:
         run = run_sweep(
@@ -105,11 +126,15 @@ def _run(args: argparse.Namespace) -> int:
             source=args.sweep_file,
         )
         rate = len(run.computed_ids) / run.wall_time if run.wall_time > 0 else float("nan")
-        print(
-            f"{spec.name}: {len(run.computed_ids)} points computed, {len(run.skipped_ids)} "
-            f"already done, {run.n_failed} failed; {run.n_tasks} tasks of {run.batch_size} "
-            f"points on {run.executor}; {rate:.1f} points/s -> {out}"
-        )
+        if not run.computed_ids:
+            print(f"{spec.name}: all {run.n_points} points already done -> {out}")
+        else:
+            print(
+                f"{spec.name}: {len(run.computed_ids)} points computed, "
+                f"{len(run.skipped_ids)} already done, {run.n_failed} failed; {run.n_tasks} "
+                f"tasks of {run.batch_size} points on {run.executor}; {rate:.1f} points/s "
+                f"-> {out}"
+            )
     elif store.manifest().get("fingerprint") != spec.fingerprint():
         raise ValueError(f"{out} holds no results of this sweep file")
     if not args.no_report:

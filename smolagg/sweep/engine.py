@@ -156,27 +156,28 @@ def run_sweep(
     )
     computed: list[int] = []
     n_failed = 0
-    bar = tqdm(
-        total=len(design),
-        initial=len(done),
-        unit="pt",
-        desc=f"sweep {spec.name}",
-        disable=not progress,
-        file=sys.stderr,
-        smoothing=0.05,
-        dynamic_ncols=True,
-    )
     start = time.perf_counter()
-    with bar, _executor(spec, workers, scheduler) as (submit_all, executor):
+    with _executor(spec, workers, scheduler) as (submit_all, executor):
+        bar = tqdm(
+            total=len(design),
+            initial=len(done),
+            unit="pt",
+            desc=f"sweep {spec.name}",
+            disable=not progress,
+            file=sys.stderr,
+            smoothing=0.05,
+            dynamic_ncols=True,
+        )
         startup = time.perf_counter() - start
         start = time.perf_counter()
-        for frame in submit_all(batches):
-            store.write_part(frame)
-            computed.extend(frame["point_id"].tolist())
-            n_failed += int((frame["status"] != "ok").sum())
-            bar.update(len(frame))
-            if n_failed:
-                bar.set_postfix(failed=n_failed)
+        with bar:
+            for frame in submit_all(batches):
+                store.write_part(frame)
+                computed.extend(frame["point_id"].tolist())
+                n_failed += int((frame["status"] != "ok").sum())
+                bar.update(len(frame))
+                if n_failed:
+                    bar.set_postfix(failed=n_failed)
         wall = time.perf_counter() - start
     return SweepRun(
         root=store.root,

@@ -65,7 +65,7 @@ def plot_distributions(results: pd.DataFrame, columns: list[str], path: Path) ->
             ax.hist(x, bins=min(40, max(5, int(np.sqrt(x.size)))), color="C0", alpha=0.75)
             q05, q50, q95 = np.quantile(x, (0.05, 0.5, 0.95))
             ax.axvline(q50, color="k", lw=1.2, label=f"median {q50:.3g}")
-            ax.axvspan(q05, q95, color="C1", alpha=0.15, label="5–95 %")
+            ax.axvspan(q05, q95, color="C1", alpha=0.15, label="5–95 %", zorder=0)
             ax.legend(fontsize=7)
         ax.set_xlabel(col)
         ax.set_ylabel("points")
