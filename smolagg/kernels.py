@@ -424,6 +424,13 @@ class ZWWOptions:
         (⟨|w_r|⟩₀ = (2/π)^{1/2} R (ε/15ν)^{1/2}, R = 2r_p). When given, a pair's model
         ⟨|w_r|⟩ is multiplied by c(St̄) = table(St̄)/model_monomer(St̄) at St̄ = (St_i St_j)^{1/2},
         which keeps the model's bidisperse structure and matches the measured monomer values.
+    collision_radius_factor : k [-], default 1 (the paper): an agglomerate (A ≥ 2) enters the
+        collision radius R = R_c(i) + R_c(j) with R_c = k R_g(A) instead of R_g(A) (Eq. 13);
+        its response time keeps R_g. Fractal agglomerates reach further than their gyration
+        sphere (the outer radius of a fractal is ((D_f + 2)/D_f)^{1/2} R_g); the DNS-DEM
+        calibration (``docs/validation.md``) fits k to the measured Γ(i, j).
+    kernel_scale : c [-], default 1: Γ multiplied by c for every pair, the monomer-level
+        calibration of g11⟨|w_r|⟩ against a measured Γ(1, 1).
     """
 
     accel_factor: float = 1.0
@@ -432,9 +439,13 @@ class ZWWOptions:
     gamma_times_psi: bool = True
     g11_table: tuple[tuple[float, ...], tuple[float, ...]] | None = None
     velocity_table: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    collision_radius_factor: float = 1.0
+    kernel_scale: float = 1.0
 
     def __post_init__(self) -> None:
         non_negative("accel_factor", self.accel_factor)
+        in_closed_interval("collision_radius_factor", self.collision_radius_factor, 0.5, 3.0)
+        in_closed_interval("kernel_scale", self.kernel_scale, 0.1, 10.0)
         choice("g11_model", self.g11_model, G11_MODELS)
         choice("g12_mode", self.g12_mode, ("normalised", "raw"))
         if self.g11_model == "tabulated" and self.g11_table is None:
@@ -536,9 +547,17 @@ class ZWWKernel(Kernel):
         a, b = np.broadcast_arrays(a, b)
         return self._pairs(*self._per_size(a), *self._per_size(b))
 
-    def _per_size(self, size):
-        """(R_g, τ_A, St_A, g11 or None if it depends on the pair's R)."""
+    def collision_sphere_radius(self, size) -> np.ndarray:
+        """R_c(A) [m]: r_p for A = 1, k R_g(A) for A ≥ 2 (``collision_radius_factor``)."""
         r = self.structure.radius(size)
+        k = self.options.collision_radius_factor
+        if k == 1.0:
+            return r
+        return np.where(np.asarray(size) >= 2, k * r, r)
+
+    def _per_size(self, size):
+        """(R_c, τ_A, St_A, g11 or None if it depends on the pair's R)."""
+        r = self.collision_sphere_radius(size)
         tau = self.structure.response_time(size)
         st = tau / self.turbulence.kolmogorov_time
         pair_dependent = self.options.g11_model.startswith("reade-collins")
@@ -551,7 +570,7 @@ class ZWWKernel(Kernel):
         g11 = self._g11(st_i, r) if g_i is None else g_i
         g22 = self._g11(st_j, r) if g_j is None else g_j
         g12 = rdf_bidisperse(g11, g22, psi, self.options.g12_mode)
-        gamma = zww_kernel_from_parts(r, w, g12)
+        gamma = self.options.kernel_scale * zww_kernel_from_parts(r, w, g12)
         return {
             "collision_radius": r,
             "tau_i": tau_i,
@@ -581,7 +600,7 @@ class ZWWKernel(Kernel):
             from smolagg._kernels_numba import zww_matrix
 
             gamma_0 = kk_time_scale_ratio(t.u_rms, t.kolmogorov_velocity)
-            return zww_matrix(
+            m = zww_matrix(
                 per[0],
                 per[1],
                 np.asarray(per[3], dtype=float),
@@ -592,6 +611,7 @@ class ZWWKernel(Kernel):
                 t.dissipation_rate / (15.0 * t.kinematic_viscosity),
                 o.g12_mode == "normalised",
             )
+            return m if o.kernel_scale == 1.0 else o.kernel_scale * m
         col = [None if x is None else x[:, None] for x in per]
         row = [None if x is None else x[None, :] for x in per]
         m = self._pairs(*col, *row)["kernel"]
@@ -609,6 +629,8 @@ class ZWWKernel(Kernel):
             "gamma_times_psi": o.gamma_times_psi,
             "g11_table": o.g11_table,
             "velocity_table": o.velocity_table,
+            "collision_radius_factor": o.collision_radius_factor,
+            "kernel_scale": o.kernel_scale,
         }
 
     def with_options(self, **changes: Any) -> ZWWKernel:

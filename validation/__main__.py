@@ -3,6 +3,7 @@
     python -m validation [report] [--out DIR] [--fast] [CASE ...]   # report.md + report.html
     python -m validation cases                                        # list the cases
     python -m validation refresh [SCENE ...] [--list]                 # (re)run reference scenes
+    python -m validation calibrate                                    # refit the kernel calibration
 
 Exit code 0 when every required check passes, 1 when one fails, 2 on bad input.
 """
@@ -63,6 +64,10 @@ def main(argv: list[str] | None = None) -> int:
         from validation.refresh import main as refresh_main
 
         return refresh_main(args[1:])
+    if args and args[0] == "calibrate":
+        from validation.calibration import main as calibrate_main
+
+        return calibrate_main(args[1:])
     if args and args[0] == "report":
         args = args[1:]
     return _report(args)

@@ -14,6 +14,12 @@ from smolagg.design import kappa_from_number
 from smolagg.distribution import PAPER_THRESHOLD, fit_kappa
 from validation.reference import ReferenceRun
 
+#: Start of the comparison window [T0]. The DNS-DEM releases its particles at the fluid
+#: velocity; their relative velocities need about τ_p (1.8 T0 at St_k = 5.8) to build up (Γ/Γ0
+#: is half its plateau in the first unit of time), while the PBE's kernel is stationary from
+#: t = 0. κ errors are taken over t ≥ T_TRANSIENT; the first output time is reported apart.
+T_TRANSIENT = 2.0
+
 
 def distribution_metrics(
     times: np.ndarray, n_over_n0: np.ndarray, threshold: float = PAPER_THRESHOLD

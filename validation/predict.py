@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from smolagg.calibration import load_kernel_calibration
 from smolagg.design import effective_kernel_ratio
 from smolagg.inference import infer_theta
 from smolagg.kernels import ZWWKernel
@@ -55,8 +56,15 @@ class KernelChoice:
         )
 
 
-#: The kernels the validation compares, by name.
-KERNELS: dict[str, KernelChoice] = {"a-priori": KernelChoice()}
+def calibrated_kernel() -> KernelChoice:
+    """The shipped DNS-DEM calibration (``smolagg/data/kernel_calibration.json``)."""
+    cal = load_kernel_calibration()
+    return KernelChoice(cal.name, options=tuple(sorted(cal.options.items())))
+
+
+#: The kernels the validation compares, by name: the paper's a-priori ZWW kernel and the
+#: DNS-DEM calibration of its monomer level and agglomerate collision radius.
+KERNELS: dict[str, KernelChoice] = {"a-priori": KernelChoice(), "calibrated": calibrated_kernel()}
 
 
 @dataclass(frozen=True)

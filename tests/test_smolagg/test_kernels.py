@@ -240,3 +240,47 @@ def test_bad_options_and_low_reynolds_number():
     k = ZWWKernel(low, AgglomerateModel(R_P, 80.0, MU))
     with pytest.raises(ValueError, match="Re_lambda > ~21"):
         k(1, 1)
+
+
+def test_calibration_options_scale_and_widen_the_collision_spheres():
+    sc = Scene.paper()
+    base = ZWWKernel.for_scene(sc)
+    m0 = base.matrix(12)
+    # a uniform scale multiplies every pair, compiled and reference paths alike
+    scaled = ZWWKernel.for_scene(sc, kernel_scale=1.25)
+    np.testing.assert_allclose(scaled.matrix(12), 1.25 * m0, rtol=1e-14)
+    np.testing.assert_allclose(scaled.matrix(12, compiled=False), 1.25 * m0, rtol=1e-12)
+    # k widens agglomerates only: Γ(1, 1) and the response times are unchanged
+    wide = ZWWKernel.for_scene(sc, collision_radius_factor=1.3)
+    mw = wide.matrix(12)
+    assert mw[0, 0] == m0[0, 0]
+    assert np.all(mw[1:, :] > m0[1:, :])
+    np.testing.assert_allclose(wide.matrix(12, compiled=False), mw, rtol=1e-12)
+    p = wide.parts(np.array([1, 2, 5]), np.array([1, 3, 5]))
+    rg = base.structure.radius(np.array([1, 2, 3, 5]))
+    np.testing.assert_allclose(
+        p["collision_radius"], [2 * rg[0], 1.3 * (rg[1] + rg[2]), 2.6 * rg[3]], rtol=1e-14
+    )
+    np.testing.assert_allclose(p["tau_i"], base.parts(np.array([1, 2, 5]), 1)["tau_i"])
+    for name, bad in (("collision_radius_factor", 0.2), ("kernel_scale", 50.0)):
+        with pytest.raises(ValueError, match=name):
+            ZWWOptions(**{name: bad})
+
+
+def test_shipped_kernel_calibration(tmp_path):
+    from smolagg.calibration import load_kernel_calibration
+
+    cal = load_kernel_calibration()
+    assert cal.name == "dnsdem-128"
+    assert set(cal.options) == {"kernel_scale", "collision_radius_factor"}
+    assert 1.0 < cal.options["collision_radius_factor"] < 1.6
+    sc = Scene.paper(St_k=5.8)
+    k = ZWWKernel.for_scene(sc, **cal.options_for(sc))
+    assert k(1, 1) == pytest.approx(cal.options["kernel_scale"] * ZWWKernel.for_scene(sc)(1, 1))
+    with pytest.raises(ValueError, match="covers St_k"):
+        cal.options_for(Scene.paper(St_k=23))
+    for text in ("", "{", '{"name": "x"}', "[1, 2]"):
+        bad = tmp_path / "cal.json"
+        bad.write_text(text, encoding="utf-8")
+        with pytest.raises(ValueError, match="not a readable kernel calibration"):
+            load_kernel_calibration(bad)

@@ -1,7 +1,7 @@
 """Error against run time: what smolagg's milliseconds buy against the DNS-DEM's half hour.
 
 For every reference run and every smolagg configuration (kernel × source of Θ × truncation
-size N), the prediction's largest relative κ error over 0 < t ≤ 20 (Eq. 14 fit and κ from
+size N), the prediction's largest relative κ error over 2 ≤ t ≤ 20 (Eq. 14 fit and κ from
 M0), the error of the agglomerated fraction at t = 20, the error of the mean Γ/Γ0 over
 t = 1–20, and the run time of the prediction (kernel matrix, solve and estimators), beside the
 DNS-DEM run's wall time.
@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from validation.case import CaseResult, Check, markdown_table, new_figure
-from validation.metrics import dns_metrics, max_abs_relative_error
+from validation.metrics import T_TRANSIENT, dns_metrics, max_abs_relative_error
 from validation.predict import KERNELS, predict, theta_sources
 from validation.reference import paper_runs, smolagg_scene
 
@@ -38,7 +38,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
         d = dns_metrics(r)
         d = d[d["t_T0"] <= 20.0]
         t = d["t_T0"].to_numpy()
-        late = t > 0
+        late = t >= T_TRANSIENT
         scene = smolagg_scene(r)
         g_dns = float(np.nanmean(d["gamma_over_gamma0"][t > 1]))
         for kname in settings.kernels:
@@ -77,7 +77,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
     for row in best.itertuples():
         checks.append(
             Check(
-                f"best κ-fit error over t ≤ 20, {row.run} "
+                f"best κ-fit error over 2 ≤ t ≤ 20, {row.run} "
                 f"({row.kernel}, {row.theta_source}, N = {row.N})",
                 row.err_kappa_fit,
                 0.0,
@@ -113,7 +113,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
         frame["dnsdem_s"].min(), 1.0, " DNS-DEM wall times", fontsize=7, rotation=90, va="bottom"
     )
     ax.set_xlabel("run time [s] (o: N = 50, □: N = 200)")
-    ax.set_ylabel("max κ error over t ≤ 20 [%]")
+    ax.set_ylabel("max κ error over 2 ≤ t ≤ 20 [%]")
     ax.legend(fontsize=6)
     text = (
         f"Slowest smolagg prediction against the fastest DNS-DEM run: {speed:.3g}× faster.\n\n"

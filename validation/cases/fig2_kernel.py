@@ -16,7 +16,7 @@ import pandas as pd
 from smolagg.fractal import fit_fractal_structure
 from validation.case import CaseResult, Check, markdown_table, new_figure
 from validation.metrics import kernel_mean
-from validation.predict import predict, theta_sources
+from validation.predict import KERNELS, predict, theta_sources
 from validation.reference import paper_runs, smolagg_scene
 
 TITLE = "Fig. 2: collision kernel Γ/Γ0(t) and agglomerate structure at St_k = 5.8"
@@ -51,14 +51,16 @@ def run(settings: Settings = Settings()) -> CaseResult:
         row = {"run": r.label, "Ad": r.adhesion, "gamma_over_gamma0_t1_20": mean}
         k = r.kernel
         t_out = np.arange(0.0, r.t_end + 0.5)
-        theta = theta_sources(r)["eq21-apriori"]
-        p = predict(smolagg_scene(r), theta, t_out)
-        # smolagg's Γ_eff at the bin centres, against the DNS bins
-        pred = np.interp(k["time"], t_out, p.metrics["gamma_over_gamma0"])
         late = k["time"] > 1.0
-        row["smolagg_t1_20"] = float(np.mean(pred[late]))
-        row["smolagg_error"] = row["smolagg_t1_20"] / mean - 1.0
-        series.append((r, k, pred))
+        preds = {}
+        for kname, kernel in KERNELS.items():
+            theta = theta_sources(r, kernel)["eq21-measured"]
+            p = predict(smolagg_scene(r), theta, t_out, kernel=kernel)
+            # smolagg's Γ_eff at the bin centres, against the DNS bins
+            preds[kname] = np.interp(k["time"], t_out, p.metrics["gamma_over_gamma0"])
+            row[f"{kname}_t1_20"] = float(np.mean(preds[kname][late]))
+            row[f"{kname}_error"] = row[f"{kname}_t1_20"] / mean - 1.0
+        series.append((r, k, preds))
         if r.adhesion <= WEAK_ADHESION:
             checks.append(
                 Check(
@@ -68,16 +70,17 @@ def run(settings: Settings = Settings()) -> CaseResult:
                     settings.tolerance,
                 )
             )
-        checks.append(
-            Check(
-                f"smolagg Γ_eff/Γ0 t = 1–20 vs DNS-DEM (Ad = {r.adhesion:g})",
-                row["smolagg_t1_20"],
-                mean,
-                settings.tolerance,
-                required=False,
-                note="default a-priori ZWW kernel",
+        for kname in KERNELS:
+            checks.append(
+                Check(
+                    f"smolagg Γ_eff/Γ0 t = 1–20 vs DNS-DEM (Ad = {r.adhesion:g}, {kname} kernel)",
+                    row[f"{kname}_t1_20"],
+                    mean,
+                    settings.tolerance,
+                    required=kname == "calibrated",
+                    note="Θ of Eq. (21) with the measured ⟨v_cn⟩",
+                )
             )
-        )
         try:
             ff = fractal_fit(r, settings.fit_time, settings.fit_sizes)
         except ValueError:
@@ -102,7 +105,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
         rows.append(row)
     frame = pd.DataFrame(rows)
     fig, (ax,) = new_figure(width=6.0)
-    for i, (r, k, pred) in enumerate(series):
+    for i, (r, k, preds) in enumerate(series):
         c = f"C{i}"
         ax.plot(
             k["time"],
@@ -112,7 +115,8 @@ def run(settings: Settings = Settings()) -> CaseResult:
             ms=4,
             label=f"DNS-DEM Ad = {r.adhesion:g}",
         )
-        ax.plot(k["time"], pred, "-", color=c, label=f"smolagg Ad = {r.adhesion:g}")
+        for (kname, pred), ls in zip(preds.items(), ("--", "-"), strict=False):
+            ax.plot(k["time"], pred, ls, color=c, label=f"smolagg {kname}, Ad = {r.adhesion:g}")
     ax.axhline(PAPER_WEAK_KERNEL, color="k", ls=":", label="paper, weak adhesion")
     ax.set_xlabel("t [T0]")
     ax.set_ylabel("Γ/Γ0")

@@ -14,8 +14,8 @@ import numpy as np
 import pandas as pd
 
 from validation.case import CaseResult, Check, markdown_table, new_figure
-from validation.metrics import dns_metrics, max_abs_relative_error
-from validation.predict import THETA_SOURCES, predict, theta_sources
+from validation.metrics import T_TRANSIENT, dns_metrics, max_abs_relative_error
+from validation.predict import KERNELS, THETA_SOURCES, predict, theta_sources
 from validation.reference import paper_runs, smolagg_scene
 
 TITLE = "Fig. 5(a): κ(t) of DNS-DEM against the PBE, per source of Θ"
@@ -28,6 +28,7 @@ class Settings:
     t_max: float = 20.0
     tolerance: float = 0.10
     sources: tuple[str, ...] = THETA_SOURCES
+    kernels: tuple[str, ...] = tuple(KERNELS)
     fast: bool = False
 
 
@@ -38,54 +39,66 @@ def run(settings: Settings = Settings()) -> CaseResult:
         d = dns_metrics(r)
         d = d[d["t_T0"] <= settings.t_max]
         t = d["t_T0"].to_numpy()
-        thetas = theta_sources(r)
         scene = smolagg_scene(r)
-        for src in settings.sources:
-            th = thetas[src]
-            p = predict(scene, th, t)
-            m = p.metrics
-            late = t > 0
-            row = {
-                "run": r.label,
-                "Ad": r.adhesion,
-                "theta_source": src,
-                "theta": th,
-                "max_err_kappa_fit": max_abs_relative_error(
-                    m["kappa_fit"][late], d["kappa_fit"][late]
-                ),
-                "max_err_kappa_m0": max_abs_relative_error(
-                    m["kappa_m0"][late], d["kappa_m0"][late]
-                ),
-                "max_err_kappa_fit_t15": max_abs_relative_error(
-                    m["kappa_fit"][late & (t <= 15)], d["kappa_fit"][late & (t <= 15)]
-                ),
-                "agglomerated_t20_dns": float(d["in_agglomerates"].iloc[-1]),
-                "agglomerated_t20_pbe": float(m["in_agglomerates"].iloc[-1]),
-                "smolagg_ms": 1e3 * p.run_time,
-            }
-            rows.append(row)
-            if src == "eq21-apriori":
+        for kname in settings.kernels:
+            kernel = KERNELS[kname]
+            thetas = theta_sources(r, kernel)
+            for src in settings.sources:
+                th = thetas[src]
+                p = predict(scene, th, t, kernel=kernel)
+                m = p.metrics
+                late = t >= T_TRANSIENT
+                early = late & (t <= 15)
+                row = {
+                    "run": r.label,
+                    "Ad": r.adhesion,
+                    "kernel": kname,
+                    "theta_source": src,
+                    "theta": th,
+                    "max_err_kappa_fit": max_abs_relative_error(
+                        m["kappa_fit"][late], d["kappa_fit"][late]
+                    ),
+                    "max_err_kappa_m0": max_abs_relative_error(
+                        m["kappa_m0"][late], d["kappa_m0"][late]
+                    ),
+                    "max_err_kappa_fit_t15": max_abs_relative_error(
+                        m["kappa_fit"][early], d["kappa_fit"][early]
+                    ),
+                    "agglomerated_t20_dns": float(d["in_agglomerates"].iloc[-1]),
+                    "agglomerated_t20_pbe": float(m["in_agglomerates"].iloc[-1]),
+                    "smolagg_ms": 1e3 * p.run_time,
+                }
+                rows.append(row)
+                if src not in ("eq21-apriori", "eq21-measured"):
+                    continue
+                required = kname == "calibrated" and th >= 0.999
                 checks.append(
                     Check(
-                        f"κ fit within 10 % for t ≤ 20, Ad = {r.adhesion:g} "
-                        f"(Θ = {th:.3g}, Eq. 21 a-priori)",
+                        f"κ fit within 10 % for 2 ≤ t ≤ 20, Ad = {r.adhesion:g}, {kname} kernel, "
+                        f"Θ = {th:.3g} ({src})",
                         row["max_err_kappa_fit"],
                         0.0,
                         settings.tolerance,
                         kind="at-most",
-                        required=False,
-                        note="the default design call",
+                        required=required,
+                        note="the default design call"
+                        if kname == "a-priori" and src == "eq21-apriori"
+                        else "",
                     )
                 )
-        curves.append((r, d, thetas))
+        curves.append((r, d))
     frame = pd.DataFrame(rows)
     # the best a constant Θ can do, with the default kernel: the gap that the kernel leaves
-    for r, _, _ in curves:
-        sub = frame[(frame["run"] == r.label) & (frame["theta_source"] == "eq16")]
+    for r, _ in curves:
+        sub = frame[
+            (frame["run"] == r.label)
+            & (frame["theta_source"] == "eq16")
+            & (frame["kernel"] == "a-priori")
+        ]
         if len(sub):
             checks.append(
                 Check(
-                    f"κ from M0 within 15 % for t ≤ 20 with Θ of Eq. (16), Ad = {r.adhesion:g}",
+                    f"κ from M0 within 15 % for 2 ≤ t ≤ 20 with Θ of Eq. (16), Ad = {r.adhesion:g}",
                     float(sub["max_err_kappa_m0"].iloc[0]),
                     0.0,
                     0.15,
@@ -98,14 +111,15 @@ def run(settings: Settings = Settings()) -> CaseResult:
     scene = smolagg_scene(curves[0][0])
     for est, ax in zip(("kappa_fit", "kappa_m0"), axes, strict=True):
         for th in PAPER_THETAS:
-            m = predict(scene, th, t_dense).metrics
+            m = predict(scene, th, t_dense, kernel=KERNELS["calibrated"]).metrics
             ax.plot(t_dense, m[est], "-", color=str(0.8 - 0.7 * th), lw=1, label=f"PBE Θ = {th:g}")
-        for i, (r, d, _) in enumerate(curves):
+        for i, (r, d) in enumerate(curves):
             ax.plot(
                 d["t_T0"], d[est], "o", color=f"C{i}", ms=4, label=f"DNS-DEM Ad = {r.adhesion:g}"
             )
         ax.set_xlabel("t [T0]")
         ax.set_ylabel("κ (Eq. 14 fit)" if est == "kappa_fit" else "κ from M0")
+        ax.set_title("PBE: calibrated kernel", fontsize=9)
         ax.legend(fontsize=6)
     text = markdown_table(frame)
     return CaseResult("fig5a_kappa", TITLE, checks, {"fig5a": frame}, {"kappa": fig}, text)

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from validation.case import CaseResult, Check, markdown_table, new_figure
-from validation.predict import KernelChoice
+from validation.predict import KERNELS
 from validation.reference import BOX_LENGTH, ReferenceRun, paper_runs, smolagg_scene
 
 TITLE = "Γ(i, j) by agglomerate sizes: DNS-DEM against the ZWW gyration-radius kernel"
@@ -59,9 +59,12 @@ def run(settings: Settings = Settings()) -> CaseResult:
     for r in runs:
         f = measured_kernel(r, settings.max_size, settings.t_from)
         scene = smolagg_scene(r)
-        g = KernelChoice().kernel(scene).matrix(settings.max_size) / scene.saffman_turner_kernel
-        f["zww"] = [g[i - 1, j - 1] for i, j in zip(f["i"], f["j"], strict=True)]
+        g0 = scene.saffman_turner_kernel
+        for kname, col in (("a-priori", "zww"), ("calibrated", "calibrated")):
+            g = KERNELS[kname].kernel(scene).matrix(settings.max_size) / g0
+            f[col] = [g[i - 1, j - 1] for i, j in zip(f["i"], f["j"], strict=True)]
         f["zww_over_dns"] = f["zww"] / f["dns"]
+        f["calibrated_over_dns"] = f["calibrated"] / f["dns"]
         f.insert(0, "run", r.label)
         f = f[f["collisions"] >= settings.min_collisions]
         frames.append(f)
@@ -76,6 +79,29 @@ def run(settings: Settings = Settings()) -> CaseResult:
                     required=False,
                 )
             )
+            checks.append(
+                Check(
+                    f"Γ({row.i},{row.j})/Γ0 calibrated vs DNS-DEM, Ad = {r.adhesion:g}",
+                    row.calibrated,
+                    row.dns,
+                    0.15,
+                    required=False,
+                    note="calibrated on this run" if r.adhesion >= 50 else "out of sample",
+                )
+            )
+        w = f["collisions"].to_numpy()
+        rms = float(np.sqrt(np.sum(w * np.log(f["calibrated_over_dns"]) ** 2) / np.sum(w)))
+        checks.append(
+            Check(
+                f"calibrated Γ(i, j): collision-weighted rms log error, Ad = {r.adhesion:g}",
+                rms,
+                0.0,
+                0.10,
+                kind="at-most",
+                required=r.adhesion >= 50,
+                note="the calibration run" if r.adhesion >= 50 else "out of sample",
+            )
+        )
     frame = pd.concat(frames, ignore_index=True)
     fig, (ax,) = new_figure(width=6.0)
     for k, (name, sub) in enumerate(frame.groupby("run", sort=False)):
@@ -83,6 +109,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
         x = np.arange(len(sub)) + 0.2 * k
         ax.semilogy(x, sub["dns"], "o", color=f"C{k}", label=f"DNS-DEM {name}")
         ax.semilogy(x, sub["zww"], "_", ms=14, mew=2, color=f"C{k}", label=f"ZWW {name}")
+        ax.semilogy(x, sub["calibrated"], "x", color=f"C{k}", label=f"calibrated {name}")
         ax.set_xticks(np.arange(len(sub)), lab, fontsize=7)
     ax.set_xlabel("(i, j)")
     ax.set_ylabel("Γ(i, j)/Γ0")

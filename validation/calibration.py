@@ -1,0 +1,155 @@
+"""Kernel calibration from the DNS-DEM's measured Γ(i, j): the ``dnsdem-128`` option of smolagg.
+
+The ZWW kernel with gyration-radius spheres (Eqs. 13, 15) is fitted to the collision kernel
+by agglomerate sizes measured in a hit-and-stick-limit run (Ad = 64: every collision sticks,
+so there are no rebound re-collisions), with two parameters: a uniform factor c on Γ (the
+monomer level, g11⟨|w_r|⟩) and the collision-radius factor k of agglomerates (R_c = k R_g for
+A ≥ 2). Least squares in ln Γ weighted by the collision counts (the Poisson variance of ln C is
+1/C). The result ships as ``smolagg/data/kernel_calibration.json`` with its provenance;
+``python -m validation calibrate`` rewrites it, and the tests refit it from the committed data.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from smolagg.calibration import CALIBRATION_FILE
+from smolagg.kernels import ZWWKernel
+from validation.cases.kernel_by_size import measured_kernel
+from validation.reference import ReferenceRun, load_run, smolagg_scene
+
+CALIBRATION_RUNS = ("dem_paper128_St5.8_Ad64",)
+NAME = "dnsdem-128"
+
+
+@dataclass(frozen=True)
+class CalibrationFit:
+    kernel_scale: float
+    collision_radius_factor: float
+    kernel_scale_std: float
+    collision_radius_factor_std: float
+    rms_log_residual: float
+    pairs: list[dict]
+
+
+def model_ratio(run: ReferenceRun, i, j, scale: float, factor: float) -> np.ndarray:
+    """Γ(i, j)/Γ0 of the ZWW kernel with (c, k) for the run's scene."""
+    scene = smolagg_scene(run)
+    k = ZWWKernel.for_scene(scene, kernel_scale=scale, collision_radius_factor=factor)
+    n = int(max(np.max(i), np.max(j)))
+    m = k.matrix(n) / scene.saffman_turner_kernel
+    return m[np.asarray(i) - 1, np.asarray(j) - 1]
+
+
+def fit_calibration(
+    runs: list[ReferenceRun], max_size: int = 4, min_collisions: int = 30, t_from: float = 1.0
+) -> CalibrationFit:
+    data = []
+    for r in runs:
+        f = measured_kernel(r, max_size, t_from)
+        f = f[f["collisions"] >= min_collisions]
+        data.append((r, f))
+
+    def residuals(x):
+        out = []
+        for r, f in data:
+            model = model_ratio(r, f["i"], f["j"], x[0], x[1])
+            out.append(np.sqrt(f["collisions"]) * (np.log(model) - np.log(f["dns"])))
+        return np.concatenate(out)
+
+    sol = least_squares(residuals, [1.0, 1.0], bounds=([0.1, 0.5], [10.0, 3.0]))
+    res = sol.fun
+    dof = max(res.size - 2, 1)
+    cov = np.linalg.inv(sol.jac.T @ sol.jac) * float(res @ res) / dof
+    weights = np.concatenate([f["collisions"].to_numpy() for _, f in data])
+    rms = float(np.sqrt(np.sum(res**2) / np.sum(weights)))
+    pairs = [
+        {
+            "run": r.name,
+            "i": int(a),
+            "j": int(b),
+            "collisions": int(c),
+            "gamma_over_gamma0": float(g),
+        }
+        for r, f in data
+        for a, b, c, g in zip(f["i"], f["j"], f["collisions"], f["dns"], strict=True)
+    ]
+    return CalibrationFit(
+        float(sol.x[0]),
+        float(sol.x[1]),
+        float(np.sqrt(cov[0, 0])),
+        float(np.sqrt(cov[1, 1])),
+        rms,
+        pairs,
+    )
+
+
+def _git_commit() -> str:
+    out = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"],
+        capture_output=True,
+        text=True,
+        check=False,
+        cwd=Path(__file__).parent,
+    )
+    return out.stdout.strip() or "unknown"
+
+
+def calibration_record(fit: CalibrationFit, runs: list[ReferenceRun]) -> dict:
+    scene = smolagg_scene(runs[0])
+    return {
+        "name": NAME,
+        "description": (
+            "ZWW kernel with gyration-radius spheres calibrated to the collision kernel by "
+            "agglomerate sizes of smolagg's embedded DNS-DEM (128³, 40 000 particles, "
+            "hit-and-stick limit); valid near the calibration's St_k and Re_λ"
+        ),
+        "options": {
+            "kernel_scale": round(fit.kernel_scale, 6),
+            "collision_radius_factor": round(fit.collision_radius_factor, 6),
+        },
+        "uncertainty": {
+            "kernel_scale": round(fit.kernel_scale_std, 6),
+            "collision_radius_factor": round(fit.collision_radius_factor_std, 6),
+            "rms_log_residual": round(fit.rms_log_residual, 6),
+        },
+        "valid": {
+            "stokes": [round(0.9 * scene.stokes, 4), round(1.1 * scene.stokes, 4)],
+            "re_lambda": [
+                round(0.9 * scene.turbulence.re_lambda, 3),
+                round(1.1 * scene.turbulence.re_lambda, 3),
+            ],
+        },
+        "provenance": {
+            "runs": [
+                {
+                    "name": r.name,
+                    "code_version": r.metadata.get("code_version"),
+                    "seed": r.metadata.get("seed"),
+                }
+                for r in runs
+            ],
+            "fitted_at_commit": _git_commit(),
+            "command": "python -m validation calibrate",
+            "pairs": fit.pairs,
+        },
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    runs = [load_run(n) for n in CALIBRATION_RUNS]
+    fit = fit_calibration(runs)
+    rec = calibration_record(fit, runs)
+    CALIBRATION_FILE.parent.mkdir(parents=True, exist_ok=True)
+    CALIBRATION_FILE.write_text(
+        json.dumps(rec, indent=1, ensure_ascii=False) + "\n", encoding="utf-8"
+    )
+    print(json.dumps(rec["options"]), json.dumps(rec["uncertainty"]))
+    print(f"written {CALIBRATION_FILE}")
+    return 0
