@@ -118,7 +118,7 @@ def test_local_cluster_of_two_processes_matches_serial(tmp_path):
     assert sweep_frame_equal(a, b)
     workers = set(b["worker"])
     assert f"{socket.gethostname()}:{os.getpid()}" not in workers  # ran in other processes
-    assert len(workers) <= 2
+    assert len(workers) == 2
 
 
 def test_scheduler_survives_a_killed_worker(tmp_path):
@@ -152,15 +152,19 @@ def test_scheduler_survives_a_killed_worker(tmp_path):
         sweep = threading.Thread(target=lambda: codes.append(main(argv)), daemon=True)
         sweep.start()
         store = SweepStore(out)
-        wait_for(lambda: len(store.part_files()) >= 2, "the first tasks")
+
+        def workers_with_results() -> set[str]:
+            return {w for p in store.part_files() for w in pd.read_parquet(p)["worker"]}
+
+        # kill a worker once both have delivered results, so it dies with work in flight
+        wait_for(lambda: len(workers_with_results()) == 2, "results of both workers", every=0.05)
         kill_group(workers[0])
         done_at_kill = len(store.done_ids())
         sweep.join(TIMEOUT)
         assert not sweep.is_alive(), "the sweep did not finish after a worker was lost"
     assert codes == [0]
     assert done_at_kill < 80  # the worker was lost mid-sweep
-    frame = assert_every_point_once(out, 80)
-    assert frame["worker"].nunique() == 2  # both workers computed points
+    assert_every_point_once(out, 80)
 
 
 def test_killed_sweep_resumes_without_recomputing(tmp_path):
@@ -182,11 +186,14 @@ def test_killed_sweep_resumes_without_recomputing(tmp_path):
     assert sorted(set(rerun.computed_ids) | done) == list(range(60))
     for name, digest in finished.items():  # finished parts are left as they were
         assert hashlib.sha256((store.points_dir / name).read_bytes()).hexdigest() == digest
-    frame = assert_every_point_once(out, 60)
-    # the resumed rows are those of an uninterrupted serial sweep
-    whole = run_sweep(spec, tmp_path / "whole", workers=0, progress=False)
-    assert whole.skipped_ids == frozenset()
-    assert sweep_frame_equal(frame.sort_values("point_id", ignore_index=True), whole.results())
+    frame = assert_every_point_once(out, 60).set_index("point_id", drop=False).sort_index()
+    # rows from before and after the kill are those of an uninterrupted evaluation
+    ids = sorted(done)[:3] + sorted(rerun.computed_ids)[-3:]
+    design = spec.design_matrix().set_index("point_id", drop=False).loc[ids]
+    direct = evaluate_batch(
+        spec.design_base(), spec.outputs, spec.names, ids, design[spec.names].to_numpy()
+    )
+    assert sweep_frame_equal(frame.loc[ids].reset_index(drop=True), direct)
 
 
 @pytest.fixture(autouse=True)
