@@ -178,6 +178,8 @@ class DesignInputs:
 
         if not isinstance(self.scene, Scene):
             raise ValueError("scene must be a smolagg.params.Scene")
+        for problem in plausibility(self.scene, errors_only=True):
+            raise ValueError(problem)
         choice("solver", self.solver, SOLVERS)
         top = FAST_SIZE_MAX if self.solver in ("auto", "fast") else DISCRETE_SIZE_MAX
         if self.solver == "discrete":
@@ -233,8 +235,6 @@ class DesignInputs:
         if not all(isinstance(d, str) for d in self.defaults_used):
             raise ValueError("defaults_used must be a tuple of strings")
         object.__setattr__(self, "defaults_used", tuple(self.defaults_used))
-        for problem in plausibility(self.scene, errors_only=True):
-            raise ValueError(problem)
 
     @property
     def output_snapshots(self) -> tuple[float, ...]:

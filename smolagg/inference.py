@@ -15,12 +15,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+import pandas as pd
 from scipy.interpolate import PchipInterpolator
 from scipy.optimize import brentq, least_squares
 
-from smolagg._checks import positive
+from smolagg._checks import choice, positive
 from smolagg.distribution import PAPER_THRESHOLD, fit_kappa_series
 from smolagg.solvers import DEFAULT_ATOL, solve_pbe
 
@@ -272,4 +275,234 @@ def infer_theta(
         fit_rms=float(np.sqrt(np.mean((kk - model) ** 2))),
         theta_max=th_max,
         reference=ref,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# From a size-distribution table to Θ, with a bootstrap uncertainty
+#: Time units of a size-distribution table's ``time`` column.
+TABLE_TIME_UNITS = ("auto", "s", "T0")
+
+
+def read_size_distribution(path: str | Path, time_unit: str = "auto") -> tuple[pd.DataFrame, str]:
+    """Read a size-distribution table (CSV or parquet) with columns ``time``, ``size`` and
+    ``count`` (agglomerates of that size in the sample), one row per (time, size).
+
+    ``time_unit``: ``"s"``, ``"T0"`` (the paper's time unit, dnsdem's output) or ``"auto"``:
+    T0 when the table sits in a dnsdem run folder (a ``metadata.json`` beside it), else s.
+    Returns the table with ``t_s`` [s] added and the unit used.
+    """
+    from smolagg.io import read_table
+    from smolagg.units import PAPER_UNITS
+
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"size-distribution table not found: {p}")
+    choice("time_unit", time_unit, TABLE_TIME_UNITS)
+    try:
+        frame = read_table(p)
+    except ValueError:
+        raise
+    except Exception as exc:  # parser errors of a damaged file
+        raise ValueError(f"{p}: not a readable table ({type(exc).__name__})") from None
+    need = {"time", "size", "count"}
+    missing = sorted(need - set(frame.columns))
+    if missing:
+        raise ValueError(
+            f"{p}: the table needs columns time, size, count; missing {', '.join(missing)}"
+        )
+    try:
+        t = frame["time"].to_numpy(dtype=float)
+        a = frame["size"].to_numpy(dtype=float)
+        c = frame["count"].to_numpy(dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{p}: time, size and count must be numbers") from None
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(a)) and np.all(np.isfinite(c))):
+        raise ValueError(f"{p}: time, size and count must be finite")
+    if np.any(t < 0) or np.any(a < 1) or np.any(a != np.round(a)):
+        raise ValueError(f"{p}: times must be >= 0 and sizes whole numbers >= 1")
+    if np.any(c < 0) or np.any(c != np.round(c)):
+        raise ValueError(f"{p}: counts must be whole numbers >= 0")
+    unit = time_unit
+    if unit == "auto":
+        unit = "T0" if (p.parent / "metadata.json").is_file() else "s"
+    scale = PAPER_UNITS.time if unit == "T0" else 1.0
+    out = pd.DataFrame({"time": t, "t_s": t * scale, "size": a.astype(int), "count": c})
+    return out, unit
+
+
+def _kappa_of_counts(sizes: np.ndarray, counts: np.ndarray, threshold: float) -> float:
+    from smolagg.distribution import fit_kappa
+
+    primaries = float(sizes @ counts)
+    dense = np.zeros(int(sizes.max()))
+    np.add.at(dense, sizes - 1, counts / primaries)
+    return fit_kappa(dense, threshold=threshold).kappa
+
+
+@dataclass(frozen=True)
+class TableInference:
+    """Θ from a size-distribution table, with its bootstrap uncertainty.
+
+    Attributes
+    ----------
+    t : snapshot times used [s]; kappa, kappa_std : κ(t) (Eq. 14 fit at the paper's 0.3 %
+        cut) and its bootstrap 1σ
+    theta : Θ of Eq. (16), the time average of the instantaneous Θ(t) [-]
+    theta_std, theta_interval : bootstrap 1σ and (16 %, 84 %) percentiles of Θ
+    theta_fit, theta_fit_std : one least-squares Θ for the whole series (weights 1/σ_κ) and
+        its bootstrap 1σ
+    theta_t : instantaneous Θ(t_k)
+    n_bootstrap, uncertainty : resamples and how the uncertainty was obtained
+    primaries : primaries in the sample (at the first snapshot)
+    time_unit : unit of the table's time column
+    inference : the :class:`ThetaInference` of the data
+    """
+
+    t: np.ndarray
+    kappa: np.ndarray
+    kappa_std: np.ndarray
+    theta: float
+    theta_std: float
+    theta_interval: tuple[float, float]
+    theta_fit: float
+    theta_fit_std: float
+    theta_t: np.ndarray
+    n_bootstrap: int
+    uncertainty: str
+    primaries: int
+    time_unit: str
+    inference: ThetaInference
+
+    def summary(self) -> str:
+        """One paragraph for the terminal."""
+        lo, hi = self.theta_interval
+        return (
+            f"Theta = {self.theta:.4g} +/- {self.theta_std:.2g} (Eq. 16 time average; 68 % "
+            f"interval {lo:.4g} - {hi:.4g}); least-squares Theta = {self.theta_fit:.4g} +/- "
+            f"{self.theta_fit_std:.2g}; {self.t.size} snapshots up to t = {self.t[-1]:.4g} s, "
+            f"{self.primaries} primaries; uncertainty: {self.uncertainty}"
+        )
+
+    def frame(self) -> pd.DataFrame:
+        """κ(t) and Θ(t) as a DataFrame (units in the names)."""
+        return pd.DataFrame(
+            {
+                "t_s": self.t,
+                "kappa": self.kappa,
+                "kappa_std": self.kappa_std,
+                "theta_t": self.theta_t,
+            }
+        )
+
+
+def _scene_for_table(path: Path):
+    """The design inputs of a dnsdem run folder's ``scene.toml`` (its [scene] St_k and Ad on
+    the paper preset), else None."""
+    import tomllib
+
+    from smolagg.design import DesignInputs
+
+    f = path.parent / "scene.toml"
+    if not f.is_file():
+        return None
+    try:
+        data = tomllib.loads(f.read_text(encoding="utf-8"))
+        sc = data["scene"]
+        return DesignInputs.paper(St_k=float(sc["St_k"]), Ad=float(sc["Ad"]))
+    except (KeyError, TypeError, ValueError, tomllib.TOMLDecodeError):
+        return None
+
+
+def infer_from_table(
+    path: str | Path,
+    inputs: Any = None,
+    *,
+    time_unit: str = "auto",
+    t_max: float | None = None,
+    sizes: int = 50,
+    n_bootstrap: int = 200,
+    seed: int = 0,
+    threshold: float = PAPER_THRESHOLD,
+    theta_max: float = 1.0,
+    progress: bool = False,
+) -> TableInference:
+    """Θ (seed Eq. 16) from a size-distribution table: κ(t) by the Eq. (14) fit, inverted
+    against κ(t; Θ = 1) of the PBE with the kernel of ``inputs`` (a
+    :class:`~smolagg.design.DesignInputs`; default: the scene of the dnsdem run folder, else
+    the paper's).
+
+    Uncertainty: a bootstrap over the sample. Each resample draws, at every snapshot
+    independently, as many agglomerates as the snapshot holds from its observed size
+    histogram (multinomial), refits κ(t) and re-infers Θ against the same reference;
+    ``theta_std`` is the standard deviation of the resampled Θ, ``kappa_std`` that of κ.
+    Snapshots of one run share particles, so this counting-statistics bootstrap is a lower
+    bound when snapshots are closely spaced in time.
+    """
+    from tqdm.auto import tqdm
+
+    from smolagg._checks import integer
+    from smolagg.design import DesignInputs
+
+    p = Path(path)
+    data, unit = read_size_distribution(p, time_unit)
+    if inputs is None:
+        inputs = _scene_for_table(p) or DesignInputs()
+    if not isinstance(inputs, DesignInputs):
+        raise ValueError("inputs must be a smolagg.design.DesignInputs")
+    n_size = integer("sizes", sizes, 2, 2000)
+    boots = integer("n_bootstrap", n_bootstrap, 10, 100_000)
+    thr = positive("threshold", threshold)
+    tm = None if t_max is None else positive("t_max", t_max, "s")
+    rng = np.random.default_rng(integer("seed", seed, 0))
+    snaps = []
+    for t_s, group in data.groupby("t_s"):
+        if t_s <= 0 or (tm is not None and t_s > tm * (1 + 1e-12)):
+            continue
+        g = group[group["count"] > 0]
+        if g.empty:
+            continue
+        snaps.append((float(t_s), g["size"].to_numpy(int), g["count"].to_numpy(float)))
+    if len(snaps) < 2:
+        raise ValueError(f"{p}: need >= 2 snapshots with t > 0 (and t <= t_max) to infer Theta")
+    t = np.array([s[0] for s in snaps])
+    kappa = np.array([_kappa_of_counts(a, c, thr) for _, a, c in snaps])
+    if np.any(~np.isfinite(kappa)):
+        raise ValueError(f"{p}: kappa could not be fitted at every snapshot")
+    kernel = inputs.kernel().matrix(n_size)
+    n0 = inputs.scene.number_density
+    ref = kappa_reference(kernel, n0, theta_max * t[-1], threshold=thr)
+    samples = np.empty((boots, t.size))
+    bar = tqdm(total=2 * boots, disable=not progress, desc="bootstrap")
+    for b in range(boots):
+        for k, (_, a, c) in enumerate(snaps):
+            draw = rng.multinomial(int(c.sum()), c / c.sum()).astype(float)
+            samples[b, k] = _kappa_of_counts(a, draw, thr)
+        bar.update(1)
+    kstd = np.std(samples, axis=0, ddof=1)
+    kstd = np.where(kstd > 0, kstd, 1e-6 * np.maximum(kappa, 1e-3))  # all-equal resamples
+    main = infer_theta(t, kappa, kappa_std=kstd, reference=ref, theta_max=theta_max)
+    th_mean = np.empty(boots)
+    th_fit = np.empty(boots)
+    for b in range(boots):
+        r = infer_theta(t, samples[b], kappa_std=kstd, reference=ref, theta_max=theta_max)
+        th_mean[b], th_fit[b] = r.theta_mean, r.theta_fit
+        bar.update(1)
+    bar.close()
+    first = snaps[0]
+    return TableInference(
+        t=t,
+        kappa=kappa,
+        kappa_std=kstd,
+        theta=main.theta_mean,
+        theta_std=float(np.std(th_mean, ddof=1)),
+        theta_interval=(float(np.percentile(th_mean, 16)), float(np.percentile(th_mean, 84))),
+        theta_fit=main.theta_fit,
+        theta_fit_std=float(np.std(th_fit, ddof=1)),
+        theta_t=main.theta_t,
+        n_bootstrap=boots,
+        uncertainty=f"bootstrap of the agglomerate counts per snapshot ({boots} resamples)",
+        primaries=int(first[1] @ first[2]),
+        time_unit=unit,
+        inference=main,
     )

@@ -92,7 +92,7 @@ def load_arrays(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]
         raise ValueError(f"no such file: {p}")
     try:
         if suffix == ".npz":
-            with np.load(p, allow_pickle=False) as data:
+            with open(p, "rb") as fh, np.load(fh, allow_pickle=False) as data:
                 if "__metadata__" not in data.files:
                     raise ValueError("no metadata")
                 meta = json.loads(str(data["__metadata__"]))
