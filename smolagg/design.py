@@ -750,7 +750,7 @@ def design_call(inputs: DesignInputs | None = None, *, progress: bool = False) -
         solver_notes=tuple(solver_notes),
     )
     for c in caveats:
-        if c.startswith("gelation"):
+        if c.startswith(("gelation", "truncation")):
             warnings.warn(c, GelationWarning, stacklevel=2)
     return result
 
@@ -760,13 +760,21 @@ def _caveats(inputs: DesignInputs, sol: DesignSolution, ts: pd.DataFrame) -> tup
     loss = float(sol.truncation_loss[-1])
     if loss > inputs.loss_tolerance:
         lt = "" if sol.loss_time is None else f" at t = {format_time(sol.loss_time)}"
-        out.append(
-            f"gelation: the truncation loss passed 1 %{lt} and is {100 * loss:.1f} % at t_end "
-            f"with sizes up to {sol.largest_size:.3g} primaries (tolerance "
-            f"{100 * inputs.loss_tolerance:g} %); those primaries are in agglomerates larger "
-            "than any resolved size (the kernel gels), so the fraction in agglomerates is a "
-            "lower bound and the sizes and kappa describe the finite agglomerates only"
+        head = (
+            f"the truncation loss passed 1 %{lt} and is {100 * loss:.1f} % at t_end with sizes "
+            f"up to {sol.largest_size:.3g} primaries (tolerance {100 * inputs.loss_tolerance:g} %)"
         )
+        if sol.largest_size >= GROWN_SIZE_RANGE:
+            out.append(
+                f"gelation: {head}; those primaries are in agglomerates larger than any resolved "
+                "size (the kernel gels), so the fraction in agglomerates is a lower bound and "
+                "the sizes and kappa describe the finite agglomerates only"
+            )
+        else:
+            out.append(
+                f"truncation: {head}: N is too small or the kernel gels; solver='auto' grows "
+                "the size range"
+            )
     if not sol.success:
         out.append(f"the integrator stopped early ({sol.message}): later rows are NaN")
     defect = float(np.nanmax(np.abs(sol.mass_defect)))
@@ -805,11 +813,14 @@ def _solve(inputs, kernel, theta, n0, g0, times, bar) -> tuple[DesignSolution, l
     if inputs.solver == "auto" and loss > inputs.loss_tolerance and inputs.truncation == "drop":
         bar.set_postfix_str("growing the size range")
         grown = _solve_sectional(inputs, kernel, theta, n0, g0, times)
+        f_before = 1.0 - sol.n[-1, 0] / n0
+        f_after = 1.0 - grown.n[-1, 0] / n0
         msg = (
             f"truncation loss {100 * loss:.1f} % at t_end with sizes up to "
             f"{sol.largest_size:.3g} > tolerance {100 * inputs.loss_tolerance:g} %: re-solved "
             f"with sizes up to {grown.largest_size:.3g} primaries (sectional solver); loss now "
-            f"{100 * float(grown.truncation_loss[-1]):.1f} %"
+            f"{100 * float(grown.truncation_loss[-1]):.1f} %, fraction in agglomerates at t_end "
+            f"{100 * f_before:.2f} % before and {100 * f_after:.2f} % now"
         )
         if grown.loss_time is not None and sol.loss_time is not None:
             msg += (
@@ -899,6 +910,16 @@ def _solve_sectional(inputs, kernel, theta, n0, g0, times) -> DesignSolution:
     def gamma_a(u, w):
         return theta * kernel(u, w)
 
+    import inspect
+
+    # the fixed-pivot scheme: on this grid its integration is smooth through gelation (the
+    # cell-average scheme needed rtol 1e-10 for a 1e-4 error estimate on a gelling scene)
+    extra = (
+        {"scheme": "fixed-pivot"}
+        if "scheme" in inspect.signature(solve_sectional).parameters
+        else {}
+    )
+
     def run(rtol, atol):
         return _gathered(
             solve_sectional,
@@ -909,6 +930,7 @@ def _solve_sectional(inputs, kernel, theta, n0, g0, times) -> DesignSolution:
             method=inputs.method,
             rtol=rtol,
             atol=atol,
+            **extra,
         )
 
     res, msgs = run(inputs.rtol, inputs.atol)

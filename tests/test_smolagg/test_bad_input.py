@@ -280,8 +280,10 @@ def _damaged(kind: str, tmp_path, table) -> str:
 
 
 def _scene(**particles) -> Scene:
+    import dataclasses
+
     base = Scene.paper()
-    return base.with_(**particles)
+    return base.with_(particles=dataclasses.replace(base.particles, **particles))
 
 
 #: (id, call, words the ValueError must hold)

@@ -12,10 +12,13 @@ from smolagg.design import (
     design_call,
     effective_kernel_ratio,
     kappa_from_number,
+    plot_distributions,
+    plot_kappa,
     summary_markdown,
 )
 from smolagg.distribution import exponential_distribution
 from smolagg.kernels import ZWWKernel
+from smolagg.params import Scene, plausibility
 from smolagg.pbe import GelationWarning
 from smolagg.units import PAPER_UNITS
 
@@ -178,3 +181,147 @@ def test_cli_run(tmp_path, capsys):
     assert "Theta" in capsys.readouterr().out
     assert main(["run", "--out", str(tmp_path), "--scene", str(tmp_path / "none.toml")]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+# --- SI end to end, the solver choice, sense checks and defaults ---------------------------
+ENGINEER = """
+[fluid]
+density = 1.2
+dynamic_viscosity = 1.8e-5
+[particles]
+radius = 5e-6
+density = 2500.0
+surface_energy = 0.05
+[turbulence]
+dissipation_rate = 1.0
+re_lambda = 100.0
+[scene]
+number_density = 1.6e11
+[run]
+sizes = 12
+n_times = 11
+estimate_error = false
+"""
+
+
+def test_scene_file_times_in_seconds_with_units_and_snapshots_over_t_end(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(ENGINEER + 't_end = "30 ms"\n')
+    inp = DesignInputs.from_toml(f)
+    assert inp.t_end == pytest.approx(0.03, rel=1e-15)
+    assert inp.output_snapshots == (0.0075, 0.015, 0.0225, 0.03)
+    r = design_call(inp)
+    ts = r.timeseries
+    assert "t_T0" not in ts  # T0 only for the paper's scene
+    for t in ts.t_s:
+        assert repr(float(t)) == repr(float(f"{t:.12g}"))  # no 3.0000000000000004e-05
+    assert np.isnan(ts.beta.iloc[0]) and np.all(np.isfinite(ts.beta.iloc[1:]))
+    assert sorted(r.distributions.t_s.unique()) == list(inp.output_snapshots)
+    assert "at t = 30 ms" in r.headline()
+    text = summary_markdown(r)
+    assert "| t [s] |" in text and "t [T0]" not in text
+    assert "particles.youngs_modulus = 1e+08 Pa" in text  # defaults are listed
+    assert "number_density" not in " ".join(inp.defaults_used)
+
+
+def test_cli_t_end_units(tmp_path):
+    class Args:
+        scene = None
+        St = Ad = sizes = theta = v_cn = method = solver = None
+        t_end = "10ms"
+
+    assert DesignInputs.from_cli(Args).t_end == pytest.approx(0.01)
+    Args.t_end = "20T0"
+    assert DesignInputs.from_cli(Args).t_end == pytest.approx(20 * T0)
+    Args.t_end = "0.5"
+    inp = DesignInputs.from_cli(Args)
+    assert inp.t_end == 0.5 and inp.output_snapshots[-1] == 0.5  # plain numbers are seconds
+
+
+def test_scene_file_method_is_not_overridden_by_the_cli_default(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(ENGINEER + 'method = "bdf"\n')
+
+    class Args:
+        scene = f
+        St = Ad = sizes = theta = v_cn = method = solver = t_end = None
+
+    assert DesignInputs.from_cli(Args).method == "bdf"
+
+
+def test_auto_grows_the_size_range_and_carries_the_gelation_caveat():
+    inp = DesignInputs.paper(
+        sizes=10, t_end=400 * T0, n_times=21, snapshot_times=(400 * T0,), estimate_error=False
+    )
+    with pytest.warns(GelationWarning):
+        r = design_call(inp)
+    assert r.pbe.solver.startswith("sectional") and r.pbe.largest_size >= 1e6
+    assert any("re-solved with sizes up to" in n for n in r.solver_notes)
+    assert r.caveats[0].startswith("gelation") and "CAVEAT: gelation" in r.headline()
+    assert np.max(np.abs(r.timeseries.mass_defect)) < 1e-8  # the bookkeeping stays exact
+    forced = dataclasses.replace(inp, solver="discrete")
+    with pytest.warns(GelationWarning):
+        d = design_call(forced)
+    assert d.pbe.solver == "discrete" and not d.solver_notes
+    # the grown range resolves more of the sweeping agglomerates: more primaries captured
+    f_grown = r.timeseries.fraction_in_agglomerates.iloc[-1]
+    assert f_grown >= d.timeseries.fraction_in_agglomerates.iloc[-1]
+
+
+def test_auto_growth_removes_a_truncation_loss_that_is_not_gelation():
+    inp = DesignInputs.paper(sizes=3, n_times=21, estimate_error=False)
+    with pytest.warns(GelationWarning):
+        forced = design_call(dataclasses.replace(inp, solver="discrete"))
+    assert forced.pbe.truncation_loss[-1] > inp.loss_tolerance  # N = 3 is far too small
+    assert forced.caveats[0].startswith("truncation")
+    r = design_call(inp)
+    assert r.pbe.truncation_loss[-1] < inp.loss_tolerance and not r.caveats
+    assert r.solver_notes and "sectional" in r.pbe.solver
+    full = design_call(DesignInputs.paper(n_times=21, estimate_error=False))
+    np.testing.assert_allclose(  # the grown solve agrees with the discrete N = 50 answer
+        r.timeseries.fraction_in_agglomerates,
+        full.timeseries.fraction_in_agglomerates,
+        atol=2e-3,
+    )
+
+
+def test_sense_checks_warn_in_the_result_and_refuse_unit_slips():
+    base = Scene.paper()
+    light = base.with_(particles=dataclasses.replace(base.particles, density=2.0))
+    r = design_call(DesignInputs(scene=light, n_times=5, sizes=10, estimate_error=False))
+    assert any("density = 2 kg/m^3" in w for w in r.warnings)
+    assert "Warning: density = 2 kg/m^3" in summary_markdown(r)
+    with pytest.raises(ValueError, match="radius"):
+        DesignInputs(scene=Scene.paper().with_(radius=5.0))
+    assert plausibility(Scene.paper()) == []
+
+
+def test_plots_return_figures_and_leave_the_backend_alone(paper_result, tmp_path):
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    before = matplotlib.get_backend()
+    for fig in (plot_distributions(paper_result), plot_kappa(paper_result)):
+        assert isinstance(fig, Figure) and fig.axes
+    paper_result.write(tmp_path / "o")
+    assert matplotlib.get_backend() == before
+
+
+def test_output_folder_is_replaced_whole_with_column_units(paper_result, tmp_path):
+    import json
+
+    out = tmp_path / "o"
+    paper_result.write(out, plots=False)
+    assert (out / "timeseries.csv").exists()
+    paper_result.write(out, table_format="parquet", plots=False)
+    assert not (out / "timeseries.csv").exists()  # no file of the earlier run is left
+    meta = json.loads((out / "columns.json").read_text())
+    assert set(meta["timeseries"]) == set(paper_result.timeseries.columns)
+    assert meta["timeseries"]["t_s"]["unit"] == "s"
+    assert meta["timeseries"]["truncation_flux_per_m3_s"]["unit"] == "1/(m^3 s)"
+    assert not list(tmp_path.glob(".*"))  # no temporary folder or lock left behind
+
+
+def test_progress_bar(capsys):
+    design_call(DesignInputs.paper(sizes=5, n_times=5, estimate_error=False), progress=True)
+    assert "design call" in capsys.readouterr().err
