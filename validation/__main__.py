@@ -4,6 +4,7 @@
     python -m validation cases                                        # list the cases
     python -m validation refresh [SCENE ...] [--list]                 # (re)run reference scenes
     python -m validation calibrate                                    # refit the kernel calibration
+    python -m validation ship                                         # region + errors for smolagg
 
 Exit code 0 when every required check passes, 1 when one fails, 2 on bad input.
 """
@@ -68,6 +69,10 @@ def main(argv: list[str] | None = None) -> int:
         from validation.calibration import main as calibrate_main
 
         return calibrate_main(args[1:])
+    if args and args[0] == "ship":
+        from validation.ship import main as ship_main
+
+        return ship_main(args[1:])
     if args and args[0] == "report":
         args = args[1:]
     return _report(args)

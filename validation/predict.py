@@ -159,3 +159,31 @@ def eq16_theta(
             scene.number_density,
         )
     return float(inf.theta_mean)
+
+
+def prediction_errors(
+    run: ReferenceRun, kernel_name: str, theta_source: str, sizes: int = PAPER_SIZES
+) -> dict:
+    """smolagg against one run: the largest relative κ errors (Eq. 14 fit, from M0) over
+    T_TRANSIENT ≤ t ≤ t_end, the agglomerated fraction's error at t_end, the mean Γ/Γ0 error
+    over t > 1, and the prediction's run time [s]."""
+    from validation.metrics import T_TRANSIENT, dns_metrics, max_abs_relative_error
+
+    d = dns_metrics(run)
+    t = d["t_T0"].to_numpy()
+    kernel = KERNELS[kernel_name]
+    theta = theta_sources(run, kernel, sizes)[theta_source]
+    p = predict(smolagg_scene(run), theta, t, sizes=sizes, kernel=kernel)
+    m = p.metrics
+    win = t >= T_TRANSIENT
+    g_dns = float(np.nanmean(d["gamma_over_gamma0"][t > 1]))
+    return {
+        "theta": theta,
+        "err_kappa_fit": max_abs_relative_error(m["kappa_fit"][win], d["kappa_fit"][win]),
+        "err_kappa_m0": max_abs_relative_error(m["kappa_m0"][win], d["kappa_m0"][win]),
+        "err_agglomerated_end": float(
+            m["in_agglomerates"].iloc[-1] / d["in_agglomerates"].iloc[-1] - 1.0
+        ),
+        "err_gamma": float(np.mean(m["gamma_over_gamma0"][t > 1]) / g_dns - 1.0),
+        "smolagg_s": p.run_time,
+    }

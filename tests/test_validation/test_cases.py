@@ -114,3 +114,51 @@ def test_calibration_fit_recovers_known_factors(monkeypatch):
     fit = cal.fit_calibration([run])
     assert fit.kernel_scale == pytest.approx(1.2, rel=1e-6)
     assert fit.collision_radius_factor == pytest.approx(1.4, rel=1e-6)
+
+
+def test_shipped_validation_summary_is_current():
+    """smolagg's validated region and errors match a recomputation from the committed data."""
+    from smolagg.validity import validation_summary
+    from validation.ship import summary
+
+    shipped, fresh = validation_summary(), summary()
+    assert shipped["region"] == fresh["region"]
+    assert len(shipped["errors"]) == len(fresh["errors"])
+    for a, b in zip(shipped["errors"], fresh["errors"], strict=True):
+        assert a["run"] == b["run"] and a["kernel"] == b["kernel"]
+        assert a["err_kappa_fit"] == pytest.approx(b["err_kappa_fit"], abs=1e-5)
+
+
+def test_reference_matrix_scenes_are_valid_and_refresh_cli(tmp_path, capsys):
+    import json
+
+    from validation.matrix import SCENES
+    from validation.refresh import import_run, is_complete
+    from validation.refresh import main as refresh
+
+    assert len(SCENES) >= 20
+    for s in SCENES.values():
+        cfg = s.config()
+        assert cfg.scene.name == s.name and cfg.numerics.interpolate_every == 20
+        if s.name.endswith("ghost"):
+            assert cfg.physics.contact == "ghost" and not cfg.physics.lubrication
+    assert SCENES["paper128_St5.8_Ad13"].config().physics.stiffness_scale == 1 / 32
+    assert refresh(["--list", "--data", str(tmp_path)]) == 0
+    assert "missing" in capsys.readouterr().out
+    for bad in (["no_such_scene"], [], ["--threads", "0", "paper128_St5.8_Ad13"]):
+        with pytest.raises(SystemExit) as e:
+            refresh(bad)
+        assert e.value.code == 2
+    # a finished run folder is imported whole, an unfinished one refused
+    out = tmp_path / "out"
+    out.mkdir()
+    meta = {"time": 20.0, "scene": {"scene": {"t_end": 20.0}}}
+    (out / "metadata.json").write_text(json.dumps(meta))
+    (out / "kernel.parquet").write_bytes(b"x")
+    scene = SCENES["paper128_St5.8_ghost"]
+    dest = import_run(scene, out, tmp_path / "data", {"commit": "abc", "threads": 1})
+    assert is_complete(dest) and (dest / "run.json").exists() and (dest / "scene.toml").exists()
+    meta["time"] = 3.0
+    (out / "metadata.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="not complete"):
+        import_run(scene, out, tmp_path / "data", {})

@@ -1,0 +1,136 @@
+"""Where smolagg is validated against its DNS-DEM, and the model error measured there.
+
+``smolagg/data/validation_summary.json`` is written by the validation (``python -m validation
+ship``) from the committed DNS-DEM runs: the region they span (St_k, Ad_n, Re_λ, φ and the
+dimensionless time n0Γ0·t) and, per run and per prediction configuration (kernel, source of
+Θ), the largest κ error over the comparison window and the error of the agglomerated
+fraction at the end. :func:`model_error` places a scene in that region: inside, it returns the
+errors measured at the nearest validated run (in log Ad_n, then St_k); outside, it says
+"extrapolated" and which range is left.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+from smolagg.params import Scene
+
+SUMMARY_FILE = Path(__file__).resolve().parent / "data" / "validation_summary.json"
+#: Relative margin around the validated St_k, Re_λ and φ ranges.
+MARGIN = 0.10
+#: Ad_n above which Θ = 1 (Eq. 21): all such scenes are one validated regime.
+SATURATED_AD_N = 50.0
+
+
+@dataclass(frozen=True)
+class ModelErrorEstimate:
+    """The validated model error for a scene, or why there is none.
+
+    Attributes
+    ----------
+    inside : whether the scene lies in the validated region
+    reasons : for an extrapolation, each range the scene leaves (empty inside)
+    kernel, theta_source : the prediction configuration the errors belong to
+    kappa_error : largest relative κ error (Eq. 14 fit) measured at the nearest run [-]
+    kappa_m0_error : the same for κ from M0 [-]
+    agglomerated_error : relative error of the agglomerated fraction at the run's end [-]
+    basis : the run the errors come from
+    """
+
+    inside: bool
+    reasons: tuple[str, ...]
+    kernel: str
+    theta_source: str
+    kappa_error: float
+    kappa_m0_error: float
+    agglomerated_error: float
+    basis: str
+
+    def describe(self) -> str:
+        if not self.inside:
+            return "extrapolated: " + "; ".join(self.reasons)
+        return (
+            f"validated: κ within {self.kappa_error:.0%} (Eq. 14 fit) and {self.kappa_m0_error:.0%}"
+            f" (from M0), agglomerated fraction within {abs(self.agglomerated_error):.0%} "
+            f"({self.kernel} kernel, Θ {self.theta_source}; {self.basis})"
+        )
+
+
+@lru_cache(maxsize=4)
+def _load(path: str) -> dict:
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{path}: not a readable validation summary ({exc})") from exc
+
+
+def validation_summary(path: str | Path = SUMMARY_FILE) -> dict:
+    """The shipped summary (region, runs, errors)."""
+    return _load(str(path))
+
+
+def model_error(
+    scene: Scene,
+    t_end: float,
+    adhesion_normal: float,
+    *,
+    kernel: str = "a-priori",
+    theta_source: str = "eq21-apriori",
+    path: str | Path = SUMMARY_FILE,
+) -> ModelErrorEstimate:
+    """The validated model error of a prediction for ``scene`` up to ``t_end`` [s] with the
+    scene's Ad_n [-] (Eq. 20) — on the a-priori ⟨v_cn⟩ for ``theta_source="eq21-apriori"``,
+    on a measured one for ``"eq21-measured"`` — for the given kernel (``"a-priori"`` or
+    ``"calibrated"``)."""
+    s = validation_summary(path)
+    reg = s["region"]
+    st, re_l, phi = scene.stokes, scene.turbulence.re_lambda, scene.volume_fraction
+    tau = scene.number_density * scene.saffman_turner_kernel * float(t_end)
+    reasons = []
+
+    def outside(name: str, value: float, lo: float, hi: float, margin: float = MARGIN) -> None:
+        if not (lo * (1 - margin) <= value <= hi * (1 + margin)):
+            reasons.append(f"{name} = {value:.3g} outside the validated [{lo:.3g}, {hi:.3g}]")
+
+    outside("St_k", st, *reg["stokes"])
+    outside("Re_lambda", re_l, *reg["re_lambda"])
+    if phi > reg["volume_fraction"][1] * (1 + MARGIN):
+        reasons.append(f"φ = {phi:.2g} above the validated {reg['volume_fraction'][1]:.2g}")
+    if tau > reg["n0_gamma0_t"][1] * (1 + MARGIN):
+        reasons.append(f"n0Γ0·t = {tau:.3g} beyond the validated {reg['n0_gamma0_t'][1]:.3g}")
+    # Ad_n in the convention of the Θ source: on the a-priori or on a measured ⟨v_cn⟩
+    key = (
+        "adhesion_normal_measured" if theta_source == "eq21-measured" else "adhesion_normal_apriori"
+    )
+    ad_n = float(adhesion_normal)
+    sat = min(ad_n, SATURATED_AD_N)
+    lo, hi = reg[key]
+    if not (lo * (1 - MARGIN) <= sat <= min(hi, SATURATED_AD_N) * (1 + MARGIN)):
+        reasons.append(f"Ad_n = {ad_n:.3g} outside the validated [{lo:.3g}, {hi:.3g}]")
+    rows = [e for e in s["errors"] if e["kernel"] == kernel and e["theta_source"] == theta_source]
+    if not rows:
+        known = sorted({(e["kernel"], e["theta_source"]) for e in s["errors"]})
+        raise ValueError(f"no validation for kernel {kernel!r}, Θ {theta_source!r}; known: {known}")
+    nan = math.nan
+    if reasons:
+        return ModelErrorEstimate(False, tuple(reasons), kernel, theta_source, nan, nan, nan, "")
+
+    def distance(e: dict) -> tuple[float, float]:
+        run_ad = min(e[key], SATURATED_AD_N)
+        return (abs(math.log(run_ad / sat)), abs(math.log(e["stokes"] / st)))
+
+    best = min(rows, key=distance)
+    return ModelErrorEstimate(
+        True,
+        (),
+        kernel,
+        theta_source,
+        float(best["err_kappa_fit"]),
+        float(best["err_kappa_m0"]),
+        float(best["err_agglomerated_end"]),
+        f"nearest run {best['run']} (St_k = {best['stokes']:.3g}, Ad_n = {best[key]:.3g})",
+    )

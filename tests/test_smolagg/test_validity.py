@@ -1,0 +1,53 @@
+"""The validated region and the model error that a design call reports."""
+
+import json
+import math
+
+import pytest
+
+from smolagg.params import Scene
+from smolagg.sticking import adhesion_normal
+from smolagg.validity import model_error, validation_summary
+
+T20 = 20 * 1e-4  # t = 20 T0 [s]
+
+
+def test_paper_scene_is_inside_and_gets_the_nearest_runs_error():
+    summary = validation_summary()
+    for ad, run in ((1.3, "dem_paper128_St5.8_Ad1.3"), (64.0, "dem_paper128_St5.8_Ad64")):
+        scene = Scene.paper(St_k=5.8, Ad=ad)
+        est = model_error(scene, T20, float(adhesion_normal(scene)))
+        assert est.inside, est.reasons
+        (row,) = [
+            e
+            for e in summary["errors"]
+            if e["kernel"] == "a-priori" and e["theta_source"] == "eq21-apriori" and e["run"] == run
+        ]
+        assert est.kappa_error == row["err_kappa_fit"] and run in est.basis
+        assert est.describe().startswith("validated")
+    strong = model_error(Scene.paper(St_k=5.8, Ad=256), T20, 3000.0, kernel="calibrated")
+    assert strong.inside and "Ad64" in strong.basis  # saturated: the Θ = 1 run
+
+
+def test_outside_the_region_is_extrapolated_with_reasons():
+    scene = Scene.paper(St_k=23, Ad=64)
+    est = model_error(scene, 10 * T20, 100.0)
+    assert not est.inside
+    text = est.describe()
+    assert text.startswith("extrapolated") and "St_k" in text and "n0Γ0·t" in text
+    assert math.isnan(est.kappa_error)
+    weak = model_error(Scene.paper(St_k=5.8, Ad=0.013), T20, 0.1)
+    assert not weak.inside and "Ad_n" in weak.describe()
+
+
+def test_unknown_configuration_and_bad_file(tmp_path):
+    scene = Scene.paper()
+    with pytest.raises(ValueError, match="no validation for kernel"):
+        model_error(scene, T20, 100.0, kernel="bogus")
+    bad = tmp_path / "s.json"
+    bad.write_text("{", encoding="utf-8")
+    with pytest.raises(ValueError, match="not a readable validation summary"):
+        model_error(scene, T20, 100.0, path=bad)
+    good = tmp_path / "g.json"
+    good.write_text(json.dumps(validation_summary()), encoding="utf-8")
+    assert model_error(scene, T20, 100.0, path=good).inside

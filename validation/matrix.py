@@ -1,0 +1,75 @@
+"""The reference matrix: every DNS-DEM scene the validation asks for, by folder name.
+
+Each entry is a dnsdem preset (the paper's 128³ scene at St_k, Ad) with per-table overrides.
+The numerical choices follow the committed runs (``dnsdem/data/dem_README.md``): u, ω and ∇u
+interpolated once per fluid step, and for Ad ≥ 13 the reduced stiffness λ = 1/32 with
+dt_C = 6.25e-5 (it keeps the collision parameter B and the head-on outcome, and lengthens a
+contact 4×). Ghost scenes count overlaps without contact forces or lubrication.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from dnsdem.config import SceneConfig, preset
+
+REDUCED_STIFFNESS = {"stiffness_scale": 1.0 / 32.0}
+REDUCED_DT = {"dt_collision": 6.25e-5}
+
+
+@dataclass(frozen=True)
+class ReferenceScene:
+    """A folder ``dnsdem/data/dem_<name>`` made by the preset with overrides."""
+
+    name: str
+    preset: str
+    overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
+    purpose: str = ""
+
+    def config(self, threads: int = 1) -> SceneConfig:
+        sections: dict[str, dict[str, Any]] = {k: dict(v) for k, v in self.overrides.items()}
+        sections.setdefault("scene", {})["name"] = self.name
+        sections.setdefault("fluid", {})["threads"] = threads
+        sections.setdefault("numerics", {}).setdefault("interpolate_every", 20)
+        return preset(self.preset, **sections)
+
+    @property
+    def folder(self) -> str:
+        return f"dem_{self.name}"
+
+
+def _adhesive(st: float, ad: float, purpose: str, **extra: dict[str, Any]) -> ReferenceScene:
+    over: dict[str, dict[str, Any]] = {k: dict(v) for k, v in extra.items()}
+    if ad >= 13:
+        over.setdefault("physics", {}).update(REDUCED_STIFFNESS)
+        over.setdefault("numerics", {}).update(REDUCED_DT)
+    name = f"paper128_St{st:g}_Ad{ad:g}"
+    if "scene" in over and "seed" in over["scene"]:
+        name += f"_seed{over['scene']['seed']}"
+    return ReferenceScene(name, f"paper-St{st:g}-Ad{ad:g}", over, purpose)
+
+
+def _ghost(st: float) -> ReferenceScene:
+    return ReferenceScene(
+        f"paper128_St{st:g}_ghost",
+        f"paper-St{st:g}-Ad1.3",
+        {"physics": {"contact": "ghost", "lubrication": False}},
+        "kernel ingredients: g(2r_p), ⟨|w_r|⟩, Γ/Γ0 without contact forces",
+    )
+
+
+def _build() -> dict[str, ReferenceScene]:
+    scenes = [_adhesive(5.8, ad, "Fig. 5(a)") for ad in (0.013, 1.3, 13, 64, 128, 256)]
+    scenes += [_adhesive(st, ad, "Figs. 5(b), 6") for st in (2.9, 12, 23) for ad in (1.3, 13, 64)]
+    scenes.append(_adhesive(0.72, 64, "Fig. 3, strong adhesion at low inertia"))
+    scenes += [_ghost(st) for st in (0.72, 2.9, 5.8, 12, 23)]
+    scenes += [_adhesive(5.8, 13, "seed ensemble", scene={"seed": s}) for s in (2, 3)]
+    return {s.name: s for s in scenes}
+
+
+SCENES: dict[str, ReferenceScene] = _build()
+
+
+def scene_names() -> list[str]:
+    return list(SCENES)

@@ -1,0 +1,142 @@
+"""``python -m validation refresh``: (re)generate the committed DNS-DEM reference data.
+
+    python -m validation refresh --list                 # the matrix and what is committed
+    python -m validation refresh SCENE [SCENE ...]      # run (or resume) and commit-ready copy
+    python -m validation refresh --all                  # every scene not committed yet
+
+Each scene runs ``python -m dnsdem.dem run`` in ``--work DIR/<scene>`` (a killed run resumes
+from its checkpoint there), one scene at a time. A finished run's tables, ``scene.toml`` and
+``metadata.json`` are copied to ``dnsdem/data/dem_<scene>/`` with ``run.json``: the command,
+the commit, the wall time, the thread count and the date. Bad input: one line, exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from validation.matrix import SCENES, ReferenceScene
+from validation.reference import DATA_DIR
+
+TABLES = (
+    "collisions.parquet",
+    "kernel.parquet",
+    "size_distribution.parquet",
+    "agglomerates.parquet",
+    "pair_statistics.parquet",
+    "metadata.json",
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        sys.stderr.write(f"validation refresh: error: {message}\n")
+        raise SystemExit(2)
+
+
+def _commit() -> str:
+    out = subprocess.run(
+        ["git", "rev-parse", "HEAD"],
+        capture_output=True,
+        text=True,
+        check=False,
+        cwd=Path(__file__).parent,
+    )
+    return out.stdout.strip() or "unknown"
+
+
+def is_complete(folder: Path) -> bool:
+    """A run folder whose metadata reached the scene's end time."""
+    meta = folder / "metadata.json"
+    if not meta.exists():
+        return False
+    try:
+        m = json.loads(meta.read_text(encoding="utf-8"))
+        return float(m["time"]) >= float(m["scene"]["scene"]["t_end"]) - 1e-9
+    except (ValueError, KeyError, TypeError):
+        return False
+
+
+def import_run(scene: ReferenceScene, out: Path, data_dir: Path, record: dict) -> Path:
+    """Copy a finished run's tables into ``data_dir/dem_<name>`` with ``run.json``."""
+    if not is_complete(out):
+        raise ValueError(f"{out}: the run is not complete (no final metadata.json)")
+    dest = data_dir / scene.folder
+    tmp = data_dir / f".{scene.folder}.partial"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    for name in TABLES:
+        if (out / name).exists():
+            shutil.copy2(out / name, tmp / name)
+    (tmp / "scene.toml").write_text(scene.config(record.get("threads", 1)).to_toml())
+    (tmp / "run.json").write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+    shutil.rmtree(dest, ignore_errors=True)
+    tmp.rename(dest)
+    return dest
+
+
+def run_scene(
+    scene: ReferenceScene, work: Path, data_dir: Path, threads: int, progress: bool
+) -> Path:
+    folder = work / scene.name
+    folder.mkdir(parents=True, exist_ok=True)
+    toml = folder / "scene.toml"
+    toml.write_text(scene.config(threads).to_toml())
+    out = folder / "out"
+    cmd = [sys.executable, "-m", "dnsdem.dem", "run", str(toml), "--output", str(out)]
+    if not progress:
+        cmd.append("--no-progress")
+    start = time.time()
+    rc = subprocess.run(cmd, check=False).returncode
+    wall = time.time() - start
+    if rc != 0:
+        raise RuntimeError(f"{scene.name}: dnsdem exited with code {rc} (rerun resumes)")
+    record = {
+        "scene": scene.name,
+        "preset": scene.preset,
+        "purpose": scene.purpose,
+        "command": " ".join(["python", "-m", "dnsdem.dem", "run", "scene.toml"]),
+        "commit": _commit(),
+        "wall_time_s": round(wall, 1),
+        "threads": threads,
+        "cores": os.cpu_count(),
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+    }
+    return import_run(scene, out, data_dir, record)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = _Parser(prog="python -m validation refresh", description=__doc__.splitlines()[0])
+    p.add_argument("scenes", nargs="*", help="scene names (see --list)")
+    p.add_argument("--list", action="store_true", help="list the matrix and its status")
+    p.add_argument("--all", action="store_true", help="every scene not committed yet")
+    p.add_argument("--threads", type=int, default=1, help="FFTW/numba threads (default 1)")
+    p.add_argument("--work", type=Path, default=Path("output/refresh"), help="run folders")
+    p.add_argument("--data", type=Path, default=DATA_DIR, help="committed data folder")
+    p.add_argument("--no-progress", action="store_true")
+    a = p.parse_args(argv)
+    if a.threads < 1:
+        p.error(f"--threads must be >= 1, got {a.threads}")
+    if a.list:
+        for s in SCENES.values():
+            state = "committed" if is_complete(a.data / s.folder) else "missing"
+            print(f"{s.name:34s} {state:10s} {s.purpose}")
+        return 0
+    unknown = [n for n in a.scenes if n not in SCENES]
+    if unknown:
+        p.error(f"unknown scene(s): {', '.join(unknown)} (see --list)")
+    names = a.scenes or (
+        [n for n, s in SCENES.items() if not is_complete(a.data / s.folder)] if a.all else []
+    )
+    if not names:
+        p.error("name at least one scene, or --all, or --list")
+    for n in names:
+        dest = run_scene(SCENES[n], a.work, a.data, a.threads, not a.no_progress)
+        print(f"{n}: committed to {dest}")
+    return 0
