@@ -6,6 +6,7 @@ validation, with its provenance: the runs, the fitted pairs Γ(i, j), the commit
 
     cal = load_kernel_calibration()
     kernel = ZWWKernel.for_scene(scene, **cal.options_for(scene))
+    v_cn = cal.mean_normal_velocity(scene)   # ⟨v_cn⟩ for Ad_n, Eq. (20)
 
 ``options_for`` refuses a scene outside the calibration's St_k and Re_λ range (ValueError),
 since the fitted factors describe the turbulence and inertia they were measured at.
@@ -33,6 +34,7 @@ class KernelCalibration:
     stokes_range: tuple[float, float]
     re_lambda_range: tuple[float, float]
     provenance: dict[str, Any]
+    collision_velocity_factor: float = 1.0
 
     def covers(self, scene: Scene) -> bool:
         st, re = scene.stokes, scene.turbulence.re_lambda
@@ -52,6 +54,14 @@ class KernelCalibration:
             )
         return dict(self.options)
 
+    def mean_normal_velocity(self, scene: Scene) -> float:
+        """⟨v_cn⟩ [m/s] for Ad_n (Eq. 20): the a-priori Rayleigh estimate times the measured
+        ratio ``collision_velocity_factor``; ValueError outside the calibrated range."""
+        from smolagg.sticking import mean_normal_collision_velocity
+
+        self.options_for(scene)
+        return self.collision_velocity_factor * mean_normal_collision_velocity(scene)
+
 
 def load_kernel_calibration(path: str | Path = CALIBRATION_FILE) -> KernelCalibration:
     """Read a calibration file (default: the shipped one)."""
@@ -65,6 +75,7 @@ def load_kernel_calibration(path: str | Path = CALIBRATION_FILE) -> KernelCalibr
             stokes_range=tuple(float(x) for x in data["valid"]["stokes"]),
             re_lambda_range=tuple(float(x) for x in data["valid"]["re_lambda"]),
             provenance=dict(data.get("provenance", {})),
+            collision_velocity_factor=float(data.get("collision_velocity_factor", 1.0)),
         )
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ValueError(f"{p}: not a readable kernel calibration ({exc})") from exc

@@ -18,8 +18,10 @@ Ad_n needs the mean normal collision velocity ⟨v_cn⟩. Pass a measured value 
 relative-velocity model: collisions sample the radial relative velocity w at contact with
 weight |w| (the flux), so for a zero-mean Gaussian w of variance σ² the normal impact speed is
 Rayleigh-distributed, p(v) = (v/σ²) exp(−v²/2σ²), with mean ⟨v_cn⟩ = σ(π/2)^{1/2} =
-(π/2)⟨|w_r|⟩. It ignores lubrication, which slows the final approach, so it is an upper
-estimate to be validated against dnsdem's per-collision statistics.
+(π/2)⟨|w_r|⟩. The validation against the DNS-DEM (``docs/validation.md``) finds it 2.35× too
+low at St_k = 5.8: the impact speeds of inertial particles are heavy-tailed, not Rayleigh. Eq.
+(21) was fitted on measured means, so a measured ⟨v_cn⟩ — or the DNS-DEM calibration's
+(:meth:`smolagg.calibration.KernelCalibration.mean_normal_velocity`) — is the better input.
 """
 
 from __future__ import annotations

@@ -25,6 +25,8 @@ from validation.cases.kernel_by_size import measured_kernel
 from validation.reference import ReferenceRun, load_run, smolagg_scene
 
 CALIBRATION_RUNS = ("dem_paper128_St5.8_Ad64",)
+#: Runs whose measured ⟨v_cn⟩ calibrates the a-priori estimate (every adhesive 128³ run).
+VELOCITY_RUNS = ("dem_paper128_St5.8_Ad1.3", "dem_paper128_St5.8_Ad64")
 NAME = "dnsdem-128"
 
 
@@ -90,6 +92,21 @@ def fit_calibration(
     )
 
 
+def collision_velocity_factor(runs: list[ReferenceRun]) -> float:
+    """Collision-count weighted mean of measured ⟨v_cn⟩ / a-priori (π/2)⟨|w_r|⟩ [-]."""
+    from smolagg.sticking import mean_normal_collision_velocity
+    from validation.predict import measured_mean_normal_velocity
+
+    w = np.array([float(r.summary["collisions"]) for r in runs])
+    ratio = np.array(
+        [
+            measured_mean_normal_velocity(r) / mean_normal_collision_velocity(smolagg_scene(r))
+            for r in runs
+        ]
+    )
+    return float(w @ ratio / w.sum())
+
+
 def _git_commit() -> str:
     out = subprocess.run(
         ["git", "rev-parse", "--short", "HEAD"],
@@ -101,19 +118,23 @@ def _git_commit() -> str:
     return out.stdout.strip() or "unknown"
 
 
-def calibration_record(fit: CalibrationFit, runs: list[ReferenceRun]) -> dict:
+def calibration_record(
+    fit: CalibrationFit, runs: list[ReferenceRun], velocity_factor: float
+) -> dict:
     scene = smolagg_scene(runs[0])
     return {
         "name": NAME,
         "description": (
             "ZWW kernel with gyration-radius spheres calibrated to the collision kernel by "
             "agglomerate sizes of smolagg's embedded DNS-DEM (128³, 40 000 particles, "
-            "hit-and-stick limit); valid near the calibration's St_k and Re_λ"
+            "hit-and-stick limit), and the ratio of the measured mean impact speed to the a-priori "
+            "(π/2)⟨|w_r|⟩; valid near the calibration's St_k and Re_λ"
         ),
         "options": {
             "kernel_scale": round(fit.kernel_scale, 6),
             "collision_radius_factor": round(fit.collision_radius_factor, 6),
         },
+        "collision_velocity_factor": round(velocity_factor, 6),
         "uncertainty": {
             "kernel_scale": round(fit.kernel_scale_std, 6),
             "collision_radius_factor": round(fit.collision_radius_factor_std, 6),
@@ -145,11 +166,12 @@ def calibration_record(fit: CalibrationFit, runs: list[ReferenceRun]) -> dict:
 def main(argv: list[str] | None = None) -> int:
     runs = [load_run(n) for n in CALIBRATION_RUNS]
     fit = fit_calibration(runs)
-    rec = calibration_record(fit, runs)
+    factor = collision_velocity_factor([load_run(n) for n in VELOCITY_RUNS])
+    rec = calibration_record(fit, runs, factor)
     CALIBRATION_FILE.parent.mkdir(parents=True, exist_ok=True)
     CALIBRATION_FILE.write_text(
         json.dumps(rec, indent=1, ensure_ascii=False) + "\n", encoding="utf-8"
     )
-    print(json.dumps(rec["options"]), json.dumps(rec["uncertainty"]))
+    print(json.dumps(rec["options"]), factor, json.dumps(rec["uncertainty"]))
     print(f"written {CALIBRATION_FILE}")
     return 0

@@ -63,8 +63,15 @@ def is_complete(folder: Path) -> bool:
         return False
 
 
-def import_run(scene: ReferenceScene, out: Path, data_dir: Path, record: dict) -> Path:
-    """Copy a finished run's tables into ``data_dir/dem_<name>`` with ``run.json``."""
+def import_run(
+    scene: ReferenceScene,
+    out: Path,
+    data_dir: Path,
+    record: dict,
+    scene_toml: Path | None = None,
+) -> Path:
+    """Copy a finished run's tables into ``data_dir/dem_<name>`` with ``run.json`` and the
+    scene file that ran (``scene_toml``; default: the matrix's scene)."""
     if not is_complete(out):
         raise ValueError(f"{out}: the run is not complete (no final metadata.json)")
     dest = data_dir / scene.folder
@@ -74,7 +81,10 @@ def import_run(scene: ReferenceScene, out: Path, data_dir: Path, record: dict) -
     for name in TABLES:
         if (out / name).exists():
             shutil.copy2(out / name, tmp / name)
-    (tmp / "scene.toml").write_text(scene.config(record.get("threads", 1)).to_toml())
+    if scene_toml is not None:
+        shutil.copy2(scene_toml, tmp / "scene.toml")
+    else:
+        (tmp / "scene.toml").write_text(scene.config(record.get("threads", 1)).to_toml())
     (tmp / "run.json").write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
     shutil.rmtree(dest, ignore_errors=True)
     tmp.rename(dest)
@@ -108,7 +118,7 @@ def run_scene(
         "cores": os.cpu_count(),
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
     }
-    return import_run(scene, out, data_dir, record)
+    return import_run(scene, out, data_dir, record, toml)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -279,6 +279,17 @@ def test_shipped_kernel_calibration(tmp_path):
     assert k(1, 1) == pytest.approx(cal.options["kernel_scale"] * ZWWKernel.for_scene(sc)(1, 1))
     with pytest.raises(ValueError, match="covers St_k"):
         cal.options_for(Scene.paper(St_k=23))
+    # ⟨v_cn⟩: the a-priori Rayleigh mean times the measured ratio (2.03 m/s measured)
+    from smolagg.sticking import mean_normal_collision_velocity, scene_sticking
+
+    v = cal.mean_normal_velocity(sc)
+    assert v == pytest.approx(cal.collision_velocity_factor * mean_normal_collision_velocity(sc))
+    assert 1.9 < v < 2.2
+    weak = Scene.paper(St_k=5.8, Ad=1.3)
+    theta = scene_sticking(weak, mean_normal_velocity=cal.mean_normal_velocity(weak)).theta
+    assert 0.03 < theta < 0.05
+    with pytest.raises(ValueError, match="covers St_k"):
+        cal.mean_normal_velocity(Scene.paper(St_k=23))
     for text in ("", "{", '{"name": "x"}', "[1, 2]"):
         bad = tmp_path / "cal.json"
         bad.write_text(text, encoding="utf-8")

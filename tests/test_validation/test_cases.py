@@ -92,6 +92,10 @@ def test_shipped_calibration_refits_from_the_committed_data():
         cal.options["collision_radius_factor"], abs=2e-6
     )
     assert fit.rms_log_residual < 0.1
+    from validation.calibration import VELOCITY_RUNS, collision_velocity_factor
+
+    factor = collision_velocity_factor([load_run(n) for n in VELOCITY_RUNS])
+    assert factor == pytest.approx(cal.collision_velocity_factor, abs=2e-6)
 
 
 def test_calibration_fit_recovers_known_factors(monkeypatch):
