@@ -19,7 +19,9 @@ ORDER = (
     "fig5a_kappa",
     "fig6_theta",
     "sec3e_collision_velocity",
+    "kernel_ingredients",
     "kernel_by_size",
+    "breakage",
     "error_vs_runtime",
 )
 
