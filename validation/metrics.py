@@ -10,8 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from smolagg.design import kappa_from_number
-from smolagg.distribution import PAPER_THRESHOLD, fit_kappa
+from smolagg.distribution import PAPER_THRESHOLD, fit_kappa, kappa_from_number
 from validation.reference import ReferenceRun
 
 #: Start of the comparison window [T0]. The DNS-DEM releases its particles at the fluid
