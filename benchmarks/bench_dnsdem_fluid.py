@@ -1,4 +1,4 @@
-"""dnsdem fluid step against its FFT floor (issue 5, ``make bench``).
+"""dnsdem fluid step against its FFT floor (``make bench``).
 
 For N = 64 and 128 and 1 and 2 threads, times in one run and with the same plans:
 

@@ -2,7 +2,7 @@
 adhesive DEM particles, in the seed paper's nondimensional units. Produces smolagg's reference
 data.
 
-Fluid API (issue 5)
+Fluid API
 -------------------
 ``dnsdem.fft.make_plan(N, threads, backend)``
     FFT plan and field layout (:class:`dnsdem.fft.SpectralPlan`; pyfftw, scipy, numpy).

@@ -1,5 +1,6 @@
 """Regularised δ kernels: interpolation of grid fields to particles and spreading of particle
-forces back to the grid (``dnsdem-models.md`` §2; seed Sec. II.A.1, the f_P term of Eq. 1b).
+forces back to the grid (``docs/dnsdem-models.md``, coupling; seed Sec. II.A.1, the f_P term
+of Eq. 1b).
 
 The kernel is a tensor product δ_h(x) = h^{-3} φ(x/h) φ(y/h) φ(z/h) with h = Δx, on the nodes
 x_j = j h of a triply periodic box of N nodes per side (node indices wrap).
@@ -29,6 +30,7 @@ import numba
 import numpy as np
 
 from smolagg._checks import choice, positive
+from smolagg._jit import JIT
 
 __all__ = [
     "KERNELS",
@@ -50,8 +52,6 @@ __all__ = [
 
 #: Kernel name → (integer code used by the compiled loops, support in nodes per axis).
 KERNELS: dict[str, tuple[int, int]] = {"roma3": (0, 3), "peskin4": (1, 4)}
-
-_JIT = {"cache": True, "nogil": True, "fastmath": False}
 
 
 @numba.extending.register_jitable
@@ -168,7 +168,7 @@ def interpolate_chunk(field, pos, order, start, stop, h, code, support, out, gra
                 grad[p, 3 * c + 2] = gz
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _gradient(field, pos, order, h, code, support, grad):  # pragma: no cover - compiled
     out = np.empty((pos.shape[0], field.shape[0]))
     interpolate_chunk(field, pos, order, 0, order.shape[0], h, code, support, out, grad, True)
@@ -251,7 +251,7 @@ def interpolate_ordered(field, pos, order, h, code, support, out) -> None:
         _interpolate_one(field, pos, order[k], h, code, support, out, ix, iy, iz, wx, wy, wz)
 
 
-@numba.njit(parallel=True, **_JIT)
+@numba.njit(parallel=True, **JIT)
 def _interpolate(field, pos, h, code, support, out):  # pragma: no cover - compiled
     for p in numba.prange(pos.shape[0]):
         ix = np.empty(4, np.int64)
@@ -263,7 +263,7 @@ def _interpolate(field, pos, h, code, support, out):  # pragma: no cover - compi
         _interpolate_one(field, pos, p, h, code, support, out, ix, iy, iz, wx, wy, wz)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _spread(forces, pos, order, h, code, support, out):  # pragma: no cover - compiled
     nc = out.shape[0]
     n = out.shape[1]

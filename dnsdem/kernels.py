@@ -17,10 +17,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-_JIT = {"cache": True, "nogil": True, "fastmath": False}
+from smolagg._jit import JIT
 
 
-@nb.njit(parallel=True, **_JIT)
+@nb.njit(parallel=True, **JIT)
 def velocity_vorticity_spectra(uh, kx, ky, kz, out6):  # pragma: no cover - compiled
     """out6[0:3] = û and out6[3:6] = ω̂ = i k × û (inputs of the 6 inverse FFTs)."""
     nx, ny, nz = uh.shape[1], uh.shape[2], uh.shape[3]
@@ -41,7 +41,7 @@ def velocity_vorticity_spectra(uh, kx, ky, kz, out6):  # pragma: no cover - comp
                 out6[5, i, j, m] = 1j * (a * v - b * u)
 
 
-@nb.njit(parallel=True, **_JIT)
+@nb.njit(parallel=True, **JIT)
 def cross_product(f6, out3, partial):  # pragma: no cover - compiled
     """out3 = u × ω in physical space from f6 = (u, ω); partial[i, 1] = max_x-plane Σ|u_i|.
 
@@ -68,7 +68,7 @@ def cross_product(f6, out3, partial):  # pragma: no cover - compiled
         partial[i, 1] = umax
 
 
-@nb.njit(parallel=True, **_JIT)
+@nb.njit(parallel=True, **JIT)
 def cross_product_force(f6, fp, out3, partial):  # pragma: no cover - compiled
     """out3 = u × ω + f_P; partial[i, 0] = Σ_plane u·f_P (power), partial[i, 1] = max Σ|u_i|."""
     nx, ny, nz = f6.shape[1], f6.shape[2], f6.shape[3]
@@ -97,7 +97,7 @@ def cross_product_force(f6, fp, out3, partial):  # pragma: no cover - compiled
         partial[i, 1] = umax
 
 
-@nb.njit(parallel=True, **_JIT)
+@nb.njit(parallel=True, **JIT)
 def ab2_update(
     uh,
     nl,
@@ -219,7 +219,7 @@ def ab2_update(
         partial[i, 2] = ens
 
 
-@nb.njit(parallel=True, **_JIT)
+@nb.njit(parallel=True, **JIT)
 def projected_rhs(
     uh, nl, kx, ky, kz, keep_x, keep_y, keep_z, k2max, scale, A, kf2, nu, out
 ):  # pragma: no cover - compiled
@@ -251,7 +251,7 @@ def projected_rhs(
                 out[2, i, j, m] = n2 + f * uh[2, i, j, m]
 
 
-@nb.njit(parallel=True, **_JIT)
+@nb.njit(parallel=True, **JIT)
 def spectral_energies(uh, kx, ky, kz, wz, kf2, partial):  # pragma: no cover - compiled
     """partial[i] = (q, q_f, Σ k²|û|²/2) of the k_x plane i (Parseval-weighted)."""
     nx, ny, nz = uh.shape[1], uh.shape[2], uh.shape[3]

@@ -1,8 +1,8 @@
 """Plain numpy twins of the fused kernels: the naive, allocate-everything pseudospectral step.
 
 Used by the tests (each numba kernel against its twin) and by the benchmark as the
-``numpy.fft`` baseline. Same equations as :mod:`dnsdem.timestepping` (dnsdem-models §1.1–1.5),
-written as directly as possible; wavenumber grids are built here from N alone.
+``numpy.fft`` baseline. Same equations as :mod:`dnsdem.timestepping` (``docs/dnsdem-models.md``,
+fluid phase), written as directly as possible; wavenumber grids are built here from N alone.
 """
 
 from __future__ import annotations

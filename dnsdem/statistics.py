@@ -1,8 +1,8 @@
 """Turbulence diagnostics of seed Eq. (2) and Table I, and their time averages.
 
-dnsdem-models §1.7: the shell spectrum E(k) = Σ_{k−½ ≤ |k'| < k+½} |û_{k'}|²/2 (Parseval
-weights of the real FFT), q = Σ E(k), ε = 2ν Σ k² E(k) (evaluated mode by mode with the exact
-|k|², which is seed Eq. (2) without the shell-binning error), and
+``docs/dnsdem-models.md``, fluid phase: the shell spectrum E(k) = Σ_{k−½ ≤ |k'| < k+½} |û_{k'}|²/2
+(Parseval weights of the real FFT), q = Σ E(k), ε = 2ν Σ k² E(k) (evaluated mode by mode with the
+exact |k|², which is seed Eq. (2) without the shell-binning error), and
 
     u′ = (2q/3)^{1/2},  λ = (15νu′²/ε)^{1/2},  Re_λ = u′λ/ν = q(20/(3νε))^{1/2},
     η = (ν³/ε)^{1/4},   τ_k = (ν/ε)^{1/2},      T_e = u′²/ε,

@@ -1,4 +1,7 @@
-"""numba on-disk caching that cannot go stale across modules.
+"""numba settings of both packages, and on-disk caching that cannot go stale across modules.
+
+:data:`JIT` holds the compile options every module-level kernel of ``smolagg`` and ``dnsdem`` uses
+(``fastmath`` off, so validation numbers are reproducible; ``cache`` on; ``nogil``).
 
 numba's ``cache=True`` checks only the source file of the function it compiled. A kernel that
 inlines formulas from another module (``dnsdem`` kernels compile ``smolagg.jkr``; the
@@ -6,7 +9,9 @@ inlines formulas from another module (``dnsdem`` kernels compile ``smolagg.jkr``
 old formula after that module is edited. This locator gives every cached function of the
 ``smolagg`` and ``dnsdem`` packages one source stamp, a hash of all their modules, so an edit of
 any of them recompiles every kernel. (With ``NUMBA_CACHE_DIR`` set, numba's own locator, with its
-per-file stamp, applies.)
+per-file stamp, applies; kernels built by closure factories then capture :func:`cache_key`, the
+same stamp as an integer, which numba hashes into the cache index of a closure, so they too are
+recompiled after an edit of any module they inline.)
 """
 
 from __future__ import annotations
@@ -16,6 +21,9 @@ import hashlib
 from pathlib import Path
 
 from numba.core import caching
+
+#: Compile options of every cached kernel (``numba.njit(**JIT)``; add ``parallel=True`` where used).
+JIT: dict[str, bool] = {"cache": True, "nogil": True, "fastmath": False}
 
 PACKAGE_DIRS = tuple(
     (Path(__file__).resolve().parent.parent / name) for name in ("smolagg", "dnsdem")
@@ -31,6 +39,11 @@ def package_source_stamp(dirs: tuple[Path, ...] = PACKAGE_DIRS) -> str:
             h.update(str(path.relative_to(d.parent)).encode())
             h.update(path.read_bytes())
     return h.hexdigest()
+
+
+def cache_key() -> int:
+    """:func:`package_source_stamp` as a 56-bit integer, for the closures of kernel factories."""
+    return int(package_source_stamp()[:14], 16)
 
 
 def _in_packages(py_file: str) -> bool:

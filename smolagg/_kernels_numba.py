@@ -8,13 +8,14 @@ import math
 import numba
 import numpy as np
 
+from smolagg._jit import JIT
 from smolagg.kernels import RHO12_AT_ONE, accelerative_core, rho12_core
 
-_accel = numba.njit(cache=True)(accelerative_core)
-_rho12 = numba.njit(cache=True)(rho12_core)
+_accel = numba.njit(**JIT)(accelerative_core)
+_rho12 = numba.njit(**JIT)(rho12_core)
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def zww_matrix(
     radius, tau, g11, eddy_time, gamma_0, gamma_times_psi, accel_scale, shear_rate_sq, normalised
 ):
@@ -44,7 +45,7 @@ def zww_matrix(
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def table_lookup(log_table, log_st_grid, log_re_grid, i, j, log_st, log_re):
     """Bilinear interpolation of ``log_table`` (N, N, nS, nR) in (log St, log Re_λ) at sizes
     (i, j) (1-based); returns exp of the interpolated value. Points must lie inside the grid."""

@@ -56,6 +56,7 @@ from numba import njit
 
 from smolagg import jkr
 from smolagg._checks import choice, non_negative, positive
+from smolagg._jit import JIT
 from smolagg.params import Particles
 
 __all__ = [
@@ -114,7 +115,7 @@ def critical_collision_parameter_undamped(break_rule: str = "jkr") -> float:
 
 # --------------------------------------------------------------------------------------------
 # Compiled kernel
-@njit(cache=True)
+@njit(**JIT)
 def _rhs(d, w, ba, kb2, s_guess):
     # Seed Eq. (18) as a first-order system; s = â^{1/2} (returned for the next warm start).
     x = d if d > -1.0 else -1.0
@@ -125,7 +126,7 @@ def _rhs(d, w, ba, kb2, s_guess):
     return w, dw, damp * w * w, s
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _dp_step(d, w, ev, h, k1d, k1w, k1e, a0, ba, kb2):
     # One Dormand–Prince step from (δ̂, δ̂′, viscous energy); a0 is the warm-start s = â^{1/2}.
     # Returns the new state, the FSAL derivative, s at the new state and the error terms.
@@ -163,13 +164,13 @@ def _dp_step(d, w, ev, h, k1d, k1w, k1e, a0, ba, kb2):
     return dn, wn, en, k7d, k7w, k7e, an, errd, errw
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _potential(a, kb2):
     # U(δ̂) = 2·6^{1/3}B² ∫_0^δ̂ (â³ − â^{3/2}) dδ̂′ = (KB²/4)·V/(F_C δ_C).
     return 0.25 * kb2 * jkr.elastic_energy_ratio(a)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _land_on_event(d, w, ev, h, k1d, k1w, k1e, a0, ba, kb2, which, d_break, g0, g1):
     # Regula falsi (Illinois) on the step length so that one RK step lands on g = 0, where
     # g = δ̂′ (which = 0, the compression peak), g = δ̂ − δ̂_b (which = 1, the break) or
@@ -205,7 +206,7 @@ def _land_on_event(d, w, ev, h, k1d, k1w, k1e, a0, ba, kb2, which, d_break, g0, 
     return best
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _integrate(b, alpha, d_break, a_break, rtol, max_steps):
     """One head-on collision; returns (stuck, e, t_contact, d_max, viscous, adhesive,
     t_decide, n_steps, status, energy_error)."""
@@ -324,7 +325,7 @@ def _integrate(b, alpha, d_break, a_break, rtol, max_steps):
     return stuck, e, t_contact, d_max, viscous, adhesive, t_decide, n, status, energy_error
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _integrate_many(b, alpha, d_break, a_break, rtol, max_steps, out_f, out_i):
     # out_f[:, k]: e, t_contact, d_max, viscous, adhesive, t_decide, energy_error
     # out_i[:, k]: stuck, n_steps, status
@@ -342,7 +343,7 @@ def _integrate_many(b, alpha, d_break, a_break, rtol, max_steps, out_f, out_i):
         out_f[k, 6] = r[9]
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _critical_b(alpha, d_break, a_break, b_undamped, rtol, xtol, max_steps):
     # Bisection in log B on the outcome: stick iff B > B_c. B_c(α) <= B_c(0) since damping
     # only removes energy, so B_c(0)(1 + 1e-9) sticks; the lower end is found by halving.
@@ -364,7 +365,7 @@ def _critical_b(alpha, d_break, a_break, b_undamped, rtol, xtol, max_steps):
     return math.sqrt(lo * hi)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _critical_b_many(alpha, d_break, a_break, b_undamped, rtol, xtol, max_steps, out):
     for k in range(alpha.size):
         out[k] = _critical_b(alpha[k], d_break, a_break, b_undamped, rtol, xtol, max_steps)
@@ -589,7 +590,7 @@ def critical_collision_parameter(
     in log B on the integrated outcome until the bracket is within ``xtol`` (relative). The
     integration tolerance ``rtol`` must be finer than ``xtol``: near B_c the outcome turns on
     the last few parts in 1/rtol of the energy. Values for ``"jkr"``: 0.7670 (α = 0), 0.5020
-    (0.1), 0.2739 (0.3), 0.0485 (1), as in ``dnsdem-models.md`` §7.
+    (0.1), 0.2739 (0.3), 0.0485 (1), as in ``docs/dnsdem-models.md`` (head-on collisions).
 
     Parameters
     ----------

@@ -9,7 +9,7 @@ DEM, and :mod:`smolagg.collision` for the head-on integrator, so the two cannot 
 The functions without branches or :mod:`math` calls (:data:`ARRAY_FUNCTIONS`: pair properties,
 JKR scales, η_N and B) also take numpy arrays.
 
-Conventions (``dnsdem-models.md`` §4.1–4.3):
+Conventions (``docs/dnsdem-models.md``, contact mechanics):
 
 * overlap δ > 0 in compression; the contact radius ratio â = a/a_0;
 * the elastic force P = 4F_C(â³ − â^{3/2}) is **positive when repulsive**;
@@ -53,6 +53,7 @@ __all__ = [
     "effective_modulus",
     "elastic_energy_ratio",
     "equilibrium_contact_radius",
+    "hertz_contact_time",
     "hysteresis_loss_ratio",
     "jkr_normal_force",
     "normal_damping_coefficient",
@@ -62,6 +63,8 @@ __all__ = [
     "pull_off_force",
     "reduced_mass",
     "reduced_radius",
+    "sphere_mass",
+    "sphere_moment_of_inertia",
 ]
 
 _CBRT6 = 6.0 ** (1.0 / 3.0)
@@ -95,15 +98,31 @@ ARRAY_FUNCTIONS = (
     "effective_modulus",
     "pull_off_force",
     "equilibrium_contact_radius",
+    "hertz_contact_time",
     "critical_overlap",
     "normal_damping_coefficient",
     "collision_parameter",
     "collision_parameter_identical",
+    "sphere_mass",
+    "sphere_moment_of_inertia",
+    "hertz_contact_time",
 )
 
 
 # --------------------------------------------------------------------------------------------
-# Pair properties
+# Particle and pair properties
+@register_jitable
+def sphere_mass(density: float, radius: float) -> float:
+    """m = (4/3)πρ_p r_p³ [kg] of a sphere of density ρ_p [kg/m³] and radius r_p [m]."""
+    return 4.0 / 3.0 * math.pi * density * radius**3
+
+
+@register_jitable
+def sphere_moment_of_inertia(mass: float, radius: float) -> float:
+    """I = (2/5) m r_p² [kg m²] of a solid sphere of mass m [kg] and radius r_p [m]."""
+    return 0.4 * mass * radius**2
+
+
 @register_jitable
 def reduced_radius(radius_i: float, radius_j: float) -> float:
     """R_ij = r_i r_j/(r_i + r_j) [m], from the radii [m]. Seed Eq. (6a) text."""
@@ -114,7 +133,8 @@ def reduced_radius(radius_i: float, radius_j: float) -> float:
 def reduced_mass(mass_i: float, mass_j: float) -> float:
     """m_ij = m_i m_j/(m_i + m_j) [kg], from the masses [kg].
 
-    Seed Eq. (6a) text, where "(m_i + m_j)^{-1}" is a misprint (``dnsdem-models.md`` §0.4).
+    Seed Eq. (6a) text, where "(m_i + m_j)^{-1}" is a misprint (``docs/dnsdem-models.md``,
+    contact mechanics).
     """
     return mass_i * mass_j / (mass_i + mass_j)
 
@@ -185,7 +205,7 @@ def _deflated_slope(t: float) -> float:
 @register_jitable
 def _t_upper_bound(excess: float) -> float:
     # Upper bounds of the root t* of 2t²(t² + 4s_c t + 6s_c²) = Δ: the quadratic and the quartic
-    # term alone, and the spec's s0 = 1 + (max(D,0)/2)^{1/4} (dnsdem-models §4.2).
+    # term alone, and the start s0 = 1 + (max(D,0)/2)^{1/4}, which lies above the root.
     d = excess - _S_BREAK
     t_spec = 1.0 + math.sqrt(math.sqrt(max(d, 0.0) / 2.0)) - _S_BREAK
     t_quad = math.sqrt(excess / (12.0 * _S_BREAK * _S_BREAK))
@@ -221,7 +241,7 @@ def contact_radius_ratio(overlap_ratio: float) -> float:
     """â = a/a_0 on the stable JKR branch for a given δ/δ_C ∈ [−1, ∞) [-]. Inverse of Eq. (7).
 
     With s = â^{1/2} and D = (δ/δ_C)/6^{1/3}, the root of g(s) = 2s⁴ − (4/3)s − D on
-    s ≥ s_c = 6^{-1/3} is found by Newton's method from above (``dnsdem-models.md`` §4.2). The
+    s ≥ s_c = 6^{-1/3} is found by Newton's method from above (``docs/dnsdem-models.md``). The
     iteration runs in the deflated variable t = s − s_c, using the exact identity
     g(s_c + t) = 2t²(t² + 4s_c t + 6s_c²) − Δ with Δ = D + s_c ≥ 0, so that the double root
     at the break point δ = −δ_C (where g′(s_c) = 0) costs no accuracy: δ = −δ_C returns
@@ -409,3 +429,17 @@ def collision_parameter_identical(
     stiffness = effective_modulus / (density * v2)
     adhesion = surface_energy / (density * v2 * radius)
     return B_PREFACTOR * stiffness ** (-1.0 / 3.0) * adhesion ** (5.0 / 6.0)
+
+
+@register_jitable
+def hertz_contact_time(
+    normal_velocity: float, reduced_mass: float, reduced_radius: float, effective_modulus: float
+) -> float:
+    """Hertz (non-adhesive, undamped) contact duration t_c = 2.87(m_ij²/(R_ij E_ij² v))^{1/5} [s].
+
+    v [m/s] impact speed (> 0), m_ij [kg], R_ij [m], E_ij [Pa]. The DEM uses it to check that a
+    collision is resolved by enough collision steps (``docs/dnsdem-models.md``, time steps).
+    """
+    m = reduced_mass
+    e = effective_modulus
+    return 2.87 * (m * m / (reduced_radius * e * e * normal_velocity)) ** 0.2

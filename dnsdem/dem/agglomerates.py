@@ -1,8 +1,8 @@
 """Agglomerates as connected components of the contact graph (seed Sec. III.A;
-``dnsdem-models.md`` §6).
+``docs/dnsdem-models.md``, agglomerates).
 
-* components: :func:`scipy.sparse.csgraph.connected_components` on the pairs in contact;
-  A = component size; n(A) = count/V, n0 = N/V, P(A) = A n(A)/n0.
+* components: :func:`dnsdem.dem.components.component_labels` (union-find) on the pairs in
+  contact; A = component size; n(A) = count/V, n0 = N/V, P(A) = A n(A)/n0.
 * gyration radius (A ≥ 3): R_g = (Σ|X_i − X̄|²/A)^{1/2} of the centres after periodic unwrapping
   (breadth-first search over the contact bonds, adding minimum-image bond vectors); R_g(2) =
   √1.6 r_p and R_g(1) = r_p (seed).
@@ -17,9 +17,8 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
+from dnsdem.dem.components import component_labels
 from smolagg.distribution import KappaFit, fit_kappa
 from smolagg.fractal import FractalFit, fit_fractal_structure
 
@@ -30,15 +29,6 @@ __all__ = [
     "snapshot",
     "unwrap_component",
 ]
-
-
-def component_labels(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """Component label (0 … n_components − 1) of each of n particles, given bonds (i, j)."""
-    i = np.asarray(i, dtype=np.int64)
-    j = np.asarray(j, dtype=np.int64)
-    g = coo_matrix((np.ones(i.size, dtype=np.int8), (i, j)), shape=(n, n))
-    _, labels = connected_components(g, directed=False)
-    return labels.astype(np.int64)
 
 
 def unwrap_component(

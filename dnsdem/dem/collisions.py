@@ -1,5 +1,5 @@
 """Collision event log and collision statistics (seed Sec. III.A, Eqs. 9, 20;
-``dnsdem-models.md`` §6).
+``docs/dnsdem-models.md``, collision statistics).
 
 A collision is a contact-formation event between two primary particles (δ crossing to ≥ 0 for a
 pair without an active contact), including particles already in other agglomerates. Each is
@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from dnsdem.dem.agglomerates import component_labels
-from dnsdem.dem.integrator import EventBatch
+from dnsdem.dem.components import component_labels, find, link
+from dnsdem.dem.events import EVENT_FORMED, EventBatch
 from smolagg._checks import positive
 
 __all__ = [
@@ -55,29 +55,6 @@ def collision_kernel(
     return 0.5 * (e[1:] + e[:-1]), gamma
 
 
-class _UnionFind:
-    def __init__(self, sizes: np.ndarray) -> None:
-        self.parent = np.arange(sizes.size)
-        self.size = sizes.astype(np.int64).copy()
-
-    def find(self, a: int) -> int:
-        root = a
-        while self.parent[root] != root:
-            root = self.parent[root]
-        while self.parent[a] != root:
-            self.parent[a], a = root, self.parent[a]
-        return int(root)
-
-    def union(self, a: int, b: int) -> None:
-        ra, rb = self.find(a), self.find(b)
-        if ra == rb:
-            return
-        if self.size[ra] < self.size[rb]:
-            ra, rb = rb, ra
-        self.parent[rb] = ra
-        self.size[ra] += self.size[rb]
-
-
 @dataclass
 class CollisionLog:
     """Accumulates the contact events of a run.
@@ -97,14 +74,16 @@ class CollisionLog:
         start of that step (for the agglomerate sizes before each collision)."""
         if len(batch) == 0:
             return
-        formed = batch.kind == 1
+        formed = batch.kind == EVENT_FORMED
         if np.any(formed):
+            # agglomerates at the step start, merged collision by collision (sizes at the roots)
             labels = component_labels(self.n_particles, bonds_i, bonds_j)
-            uf = _UnionFind(np.bincount(labels, minlength=labels.max() + 1))
+            size = np.bincount(labels)
+            parent = np.arange(size.size)
         for k in range(len(batch)):
-            if batch.kind[k] == 1:
+            if batch.kind[k] == EVENT_FORMED:
                 i, j = int(batch.i[k]), int(batch.j[k])
-                ri, rj = uf.find(int(labels[i])), uf.find(int(labels[j]))
+                ri, rj = find(parent, int(labels[i])), find(parent, int(labels[j]))
                 self._form.append(
                     (
                         int(batch.event_id[k]),
@@ -112,12 +91,13 @@ class CollisionLog:
                         i,
                         j,
                         float(batch.normal_velocity[k]),
-                        int(uf.size[ri]),
-                        int(uf.size[rj]),
+                        int(size[ri]),
+                        int(size[rj]),
                         ri == rj,
                     )
                 )
-                uf.union(ri, rj)
+                if ri != rj:
+                    size[link(parent, ri, rj)] = size[ri] + size[rj]
             else:
                 self._break.append((int(batch.event_id[k]), float(batch.time[k])))
 

@@ -1,4 +1,4 @@
-"""Fluid forces and torques on a point particle (seed Eqs. 4, 5; ``dnsdem-models.md`` §3.2–3.3).
+"""Fluid forces and torques on a point particle (seed Eqs. 4, 5; ``docs/dnsdem-models.md``).
 
 * Stokes drag with the Di Felice crowding factor (seed Eqs. 4a, 5):
   F_drag = −3πμd_p(v − u)f, f = (1 − φ)^{1−ζ}, ζ = 3.7 − 0.65 exp[−(1.5 − log Re_p)²/2],
@@ -29,8 +29,10 @@ __all__ = [
     "crowding_factor",
     "di_felice_exponent",
     "fluid_forces",
+    "linear_drag_coefficient",
     "mei_coefficient",
     "particle_fluid_force",
+    "rotational_drag_coefficient",
 ]
 
 (P_RADIUS, P_MU, P_NU, P_RHO_F, P_PHI, P_LOG10) = range(6)
@@ -114,6 +116,18 @@ def particle_fluid_force(p, saffman, magnus, v, w, uo, q, force, torque):
     force[q, 1] += fy
     force[q, 2] += fz
     return f
+
+
+@numba.extending.register_jitable
+def linear_drag_coefficient(p, crowding):
+    """3πμd_p f [M0/T0], the drag per slip velocity (seed Eq. 4a) at crowding factor f [-]."""
+    return 6.0 * math.pi * p[P_MU] * p[P_RADIUS] * crowding
+
+
+@numba.extending.register_jitable
+def rotational_drag_coefficient(p):
+    """πμd_p³ [M0 L0²/T0], the torque per slip rotation rate (seed Eq. 4b)."""
+    return math.pi * p[P_MU] * 8.0 * p[P_RADIUS] ** 3
 
 
 @dataclass(frozen=True)

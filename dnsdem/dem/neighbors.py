@@ -1,4 +1,4 @@
-"""Periodic pair search with cell lists (``dnsdem-models.md`` §5, step 1).
+"""Periodic pair search with cell lists (``docs/dnsdem-models.md``, time stepping).
 
 The list holds every unordered pair (i < j) whose minimum-image centre distance is below a
 search radius r_s = 2r_p + h_cut + 2 v_max dt_F + skin; it is built once per fluid step, and
@@ -20,10 +20,9 @@ import numba
 import numpy as np
 
 from smolagg._checks import positive
+from smolagg._jit import JIT
 
 __all__ = ["brute_force_pairs", "minimum_image", "pair_keys", "pair_list"]
-
-_JIT = {"cache": True, "nogil": True, "fastmath": False}
 
 
 @numba.extending.register_jitable
@@ -46,7 +45,7 @@ _HALF_SHELL = np.array(
 )
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _cell_pairs(x, box, cutoff, m, shell):  # pragma: no cover - compiled
     n = x.shape[0]
     cs = box / m
@@ -106,7 +105,7 @@ def _cell_pairs(x, box, cutoff, m, shell):  # pragma: no cover - compiled
     return keys // n, keys % n
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _all_pairs(x, box, cutoff):  # pragma: no cover - compiled
     n = x.shape[0]
     c2 = cutoff * cutoff

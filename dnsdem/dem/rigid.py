@@ -26,17 +26,35 @@ common centre of mass stays put, then the members' momenta are projected onto on
 motion: V and L of the union (the identities above) are kept, Ω = I⁻¹L. Linear momentum and the
 angular momentum about the new centre of mass are therefore conserved to round-off.
 
-All functions are plain ``math`` code (``register_jitable``): the integrator's rigid kernel
-compiles them, the tests call them directly.
+All laws are plain ``math`` code (``register_jitable``): the rigid fluid-step kernel of this
+module (:func:`make_rigid_step_kernel`) compiles them, the tests call them directly. The bodies
+are the connected components of the bonds (:mod:`dnsdem.dem.components`), rebuilt at every
+fluid step, with their member lists kept in ascending index order, so a run does not depend on
+where it was checkpointed.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numba
+import numpy as np
 
+from dnsdem.dem.components import find, union_bonds
+from dnsdem.dem.contact import PRM_RADIUS
+from dnsdem.dem.contact_laws import open_contact
+from dnsdem.dem.events import (
+    ERR_EXTENT,
+    ERR_OK,
+    ERR_OVERFLOW,
+    EVENT_FORMED,
+    record_event,
+)
 from dnsdem.dem.neighbors import minimum_image
+from dnsdem.dem.particle_step import all_finite, commit_flight, step_opening, step_setup
+from dnsdem.dem.state import H_EVENT
+from smolagg._jit import cache_key
 
 __all__ = [
     "B_EXTENT",
@@ -46,8 +64,11 @@ __all__ = [
     "B_V",
     "B_X",
     "N_BODY",
+    "bodies_from_bonds",
     "body_moments",
     "body_step",
+    "make_rigid_step_kernel",
+    "merge_bodies",
     "rigid_velocities",
     "rotate",
     "solve_inertia",
@@ -267,3 +288,243 @@ def touching_shift(dx, dy, dz, ux, uy, uz, distance, max_rewind):
         g = (distance - r) / r
         return g * dx, g * dy, g * dz
     return distance, 0.0, 0.0
+
+
+# --------------------------------------------------------------------------------------------
+# Bodies as member lists: root = smallest member, nxt links the members in ascending order
+@numba.extending.register_jitable
+def bodies_from_bonds(pi, pj, contact, n, root, nxt, size):
+    """Rigid bodies = connected components of the bonded pairs (``contact != 0``): root[q] =
+    smallest member of q's body, nxt = member lists in ascending index order (−1 ends a list),
+    size at the roots (outputs, int64 (n,))."""
+    parent = np.arange(n)
+    union_bonds(parent, pi, pj, contact)
+    head = np.full(n, -1, np.int64)
+    for q in range(n - 1, -1, -1):
+        r = find(parent, q)
+        nxt[q] = head[r]
+        head[r] = q
+    for q in range(n):
+        size[q] = 0
+    for q in range(n):
+        root[q] = head[find(parent, q)]
+        size[root[q]] += 1
+
+
+@numba.extending.register_jitable
+def merge_bodies(ra, rb, root, nxt, size):
+    """Merge the ascending member lists of the bodies with roots ra != rb; returns the new root."""
+    a, b = ra, rb
+    if a < b:
+        cur, a = a, nxt[a]
+    else:
+        cur, b = b, nxt[b]
+    new = cur
+    while a >= 0 and b >= 0:
+        if a < b:
+            nxt[cur], cur, a = a, a, nxt[a]
+        else:
+            nxt[cur], cur, b = b, b, nxt[b]
+    nxt[cur] = a if a >= 0 else b
+    size[new] = size[ra] + size[rb]
+    q = new
+    while q >= 0:
+        root[q] = new
+        q = nxt[q]
+    return new
+
+
+@numba.extending.register_jitable
+def _gather(r, nxt, buf, start):
+    # members of the body with root r into buf[start:]; returns the end
+    q = r
+    e = start
+    while q >= 0:
+        buf[e] = q
+        e += 1
+        q = nxt[q]
+    return e
+
+
+@numba.extending.register_jitable
+def _bond(k, i, j, xt, vt, box, hist, contact, ev, nev, t, event_id):
+    # bond the overlapping pair k = (i, j) at time t: a formation event with
+    # v_cn = (v_i − v_j)·n; returns (nev, the minimum-image x_j − x_i)
+    dx = minimum_image(xt[j, 0] - xt[i, 0], box)
+    dy = minimum_image(xt[j, 1] - xt[i, 1], box)
+    dz = minimum_image(xt[j, 2] - xt[i, 2], box)
+    r = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if r > 0.0:
+        nx, ny, nz = dx / r, dy / r, dz / r
+    else:
+        nx, ny, nz = 1.0, 0.0, 0.0
+    vcn = (vt[i, 0] - vt[j, 0]) * nx + (vt[i, 1] - vt[j, 1]) * ny + (vt[i, 2] - vt[j, 2]) * nz
+    open_contact(contact, hist, k, t, vcn)
+    hist[k, H_EVENT] = event_id
+    return record_event(ev, nev, t, i, j, EVENT_FORMED, vcn, event_id), dx, dy, dz
+
+
+@numba.extending.register_jitable
+def _move_to_touching(ra, rb, nxt, buf, xt, vt, dx, dy, dz, dist, dt_p):
+    # move the bodies with roots ra, rb apart to touching along the pair (i, j) separation
+    # (dx, dy, dz), split by mass so that their centre of mass stays put
+    ea = _gather(ra, nxt, buf, 0)
+    eb = _gather(rb, nxt, buf, ea)
+    uax, uay, uaz = 0.0, 0.0, 0.0
+    for a in range(ea):
+        uax += vt[buf[a], 0]
+        uay += vt[buf[a], 1]
+        uaz += vt[buf[a], 2]
+    ubx, uby, ubz = 0.0, 0.0, 0.0
+    for a in range(ea, eb):
+        ubx += vt[buf[a], 0]
+        uby += vt[buf[a], 1]
+        ubz += vt[buf[a], 2]
+    na = ea
+    nbm = eb - ea
+    sx, sy, sz = touching_shift(
+        dx, dy, dz, ubx / nbm - uax / na, uby / nbm - uay / na, ubz / nbm - uaz / na, dist, dt_p
+    )
+    fa = nbm / eb
+    fb = na / eb
+    for a in range(ea):
+        q = buf[a]
+        xt[q, 0] -= fa * sx
+        xt[q, 1] -= fa * sy
+        xt[q, 2] -= fa * sz
+    for a in range(ea, eb):
+        q = buf[a]
+        xt[q, 0] += fb * sx
+        xt[q, 1] += fb * sy
+        xt[q, 2] += fb * sz
+
+
+@functools.cache
+def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool):
+    """Compile the fluid-step kernel of the ``"hit-and-stick"`` kind (rigid agglomerates).
+
+    Same arguments and results as :func:`dnsdem.dem.integrator.make_fluid_step_kernel`
+    (``n_sub``, ``flag_gap`` and ``min_steps`` are unused). Per particle step: the step opening
+    of :mod:`dnsdem.dem.particle_step` (fluid force and free flight of every particle); a
+    rigid-body step of every agglomerate (:func:`body_step`; bodies in parallel chunks, each
+    summed over its members in ascending index order), overwriting its members' free flight;
+    then the listed unbonded pairs whose spheres overlap (δ ≥ 0), in pair-list order, bond: a
+    formation event at the end of the step with v_cn = (v_i − v_j)·n, and, for two different
+    bodies, the move to touching (:func:`touching_shift`) and the merge into one rigid body
+    conserving momentum and angular momentum. An overlap inside one body (the second contact
+    of two bodies merged in the same step) only bonds. No dt_C sub-steps, roll-back, contact
+    forces, breaks or lubrication. The run stops with ``ERR_EXTENT`` if an agglomerate's extent
+    reaches half the box.
+    """
+    key = cache_key()
+
+    @numba.njit(nogil=True, fastmath=False, cache=True, parallel=True)
+    def kernel(  # pragma: no cover - compiled
+        state, fluid, pairs, model, steps, next_id, ev, force_avg, counters, n_threads
+    ):
+        x, v, w = state
+        pc, pf, mass, inertia, box = model
+        taylor, buf, inv_m, inv_i, nchunk = step_setup(x, fluid[5], mass, inertia, n_threads)
+        if key < 0:  # never: ties the cached kernel to the package sources
+            return 0, ERR_OK, next_id
+        _uo, ff, fm, xt, vt, wt, _cd, _grad, _xr, _ur = buf
+        pi, pj, contact, hist = pairs
+        dt_p, n_p, t0 = steps[0], steps[1], steps[3]
+        n = x.shape[0]
+        m = pi.shape[0]
+        rel = np.zeros((n, 3))
+        root = np.empty(n, np.int64)
+        nxt = np.empty(n, np.int64)
+        size = np.empty(n, np.int64)
+        bodies_from_bonds(pi, pj, contact, n, root, nxt, size)
+        members = np.empty(n, np.int64)
+        bstart = np.empty(n // 2 + 1, np.int64)
+        bcount = np.empty(n // 2 + 1, np.int64)
+        bprop = np.empty((n // 2 + 1, N_BODY))
+        bbad = np.zeros(n // 2 + 1, np.bool_)
+        mbuf = np.empty(n, np.int64)
+        merged = np.empty(N_BODY)
+        nev = 0
+        err = ERR_OK
+        dist = 2.0 * pc[PRM_RADIUS]
+        half = 0.5 * box
+        cap = ev[0].shape[0]
+        for s in range(n_p):
+            t = t0 + s * dt_p
+            # --- fluid forces; free flight of every particle ------------------------------------
+            fresh = fluid_on and s % fluid[5] == 0
+            for ch in numba.prange(nchunk):
+                step_opening(
+                    ch * n // nchunk, (ch + 1) * n // nchunk, fluid, fluid_on, saffman, magnus,
+                    taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg,
+                )  # fmt: skip
+            # --- agglomerates move as rigid bodies (overwriting their members' free flight) ----
+            nb = 0
+            e = 0
+            for q in range(n):
+                if root[q] == q and size[q] > 1:
+                    bstart[nb] = e
+                    e = _gather(q, nxt, members, e)
+                    bcount[nb] = e - bstart[nb]
+                    nb += 1
+            in_bodies = e
+            nbc = max(1, min(n_threads, nb // 64))
+            for ch in numba.prange(nbc):
+                for bb in range(ch * nb // nbc, (ch + 1) * nb // nbc):
+                    idx = members[bstart[bb] : bstart[bb] + bcount[bb]]
+                    row = bprop[bb]
+                    body_moments(idx, x, v, w, mass, inertia, box, rel, row)
+                    bbad[bb] = not (row[B_EXTENT] < half)
+                    if not bbad[bb]:
+                        body_step(idx, ff, fm, mass, inertia, dt_p, rel, row, xt, vt, wt)
+            for bb in range(nb):
+                if bbad[bb] and math.isfinite(bprop[bb, B_EXTENT]):
+                    err = ERR_EXTENT
+            if err != ERR_OK:
+                break
+            # --- overlaps bond, in pair-list order; two bodies merge ----------------------------
+            for k in range(m):
+                if contact[k] != 0:
+                    continue
+                i = pi[k]
+                j = pj[k]
+                dx = minimum_image(xt[j, 0] - xt[i, 0], box)
+                dy = minimum_image(xt[j, 1] - xt[i, 1], box)
+                dz = minimum_image(xt[j, 2] - xt[i, 2], box)
+                if not (dx * dx + dy * dy + dz * dz <= dist * dist):
+                    continue
+                if nev >= cap:
+                    err = ERR_OVERFLOW
+                    break
+                nev, dx, dy, dz = _bond(
+                    k, i, j, xt, vt, box, hist, contact, ev, nev, t + dt_p, next_id
+                )
+                next_id += 1
+                ra = root[i]
+                rb = root[j]
+                if ra == rb:
+                    continue
+                _move_to_touching(ra, rb, nxt, mbuf, xt, vt, dx, dy, dz, dist, dt_p)
+                # one rigid motion with the members' total momentum and angular momentum
+                rn = merge_bodies(ra, rb, root, nxt, size)
+                en = _gather(rn, nxt, mbuf, 0)
+                idx = mbuf[:en]
+                body_moments(idx, xt, vt, wt, mass, inertia, box, rel, merged)
+                if not (merged[B_EXTENT] < half):
+                    err = ERR_EXTENT
+                    break
+                rigid_velocities(idx, rel, merged, vt, wt)
+            if err != ERR_OK:
+                break
+            # --- commit ------------------------------------------------------------------------
+            for ch in numba.prange(nchunk):
+                for q in range(ch * n // nchunk, (ch + 1) * n // nchunk):
+                    commit_flight(q, buf, x, v, w, box)
+            counters[0] += n
+            counters[1] += n - in_bodies
+            counters[4] += nb
+        if err == ERR_OK:
+            err = all_finite(x, v, w)
+        return nev, err, next_id
+
+    return kernel

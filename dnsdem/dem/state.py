@@ -1,4 +1,4 @@
-"""Structure-of-arrays particle state and per-pair contact history (``dnsdem-models.md`` §4.8).
+"""Structure-of-arrays particle state and per-pair contact history (``docs/dnsdem-models.md``).
 
 * :class:`ParticleState`: positions X (n, 3), velocities v (n, 3), angular velocities Ω (n, 3),
   in the paper's units (length L0, velocity U0).
@@ -25,6 +25,7 @@ from smolagg._checks import non_negative, positive
 __all__ = [
     "HIST_SIZE",
     "H_EVENT",
+    "H_MECHANICS",
     "H_S_HAT",
     "H_THETA_T",
     "H_T_START",
@@ -37,10 +38,13 @@ __all__ = [
     "random_positions",
 ]
 
-#: Columns of :attr:`PairTable.hist`: sliding spring ξ_s (0:3), twisting angle θ_T (3),
-#: rolling spring ξ_R (4:7), warm start s = â^{1/2} (7), contact start time (8), v_cn (9),
-#: collision event id (10; −1 if none).
+#: Columns of :attr:`PairTable.hist`, each owned by one sub-model of
+#: :mod:`dnsdem.dem.contact_laws`: sliding spring ξ_s (0:3), twisting angle θ_T (3), rolling
+#: spring ξ_R (4:7), JKR warm start s = â^{1/2} (7); then the contact's record: start time (8),
+#: v_cn (9), collision event id (10; −1 if none).
 H_XI_S, H_THETA_T, H_XI_R, H_S_HAT, H_T_START, H_VCN, H_EVENT = 0, 3, 4, 7, 8, 9, 10
+#: The sub-models' columns 0 … H_MECHANICS − 1, reset when a contact forms.
+H_MECHANICS = H_T_START
 HIST_SIZE = 11
 
 

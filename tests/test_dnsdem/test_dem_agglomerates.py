@@ -7,7 +7,7 @@ import pytest
 
 from dnsdem.dem import agglomerates as ag
 from dnsdem.dem import collisions as co
-from dnsdem.dem.integrator import EventBatch
+from dnsdem.dem.events import EventBatch
 
 RP = 0.01
 BOX = 1.0
@@ -129,7 +129,7 @@ def test_collision_counting_on_constructed_sequence():
 
 def test_saffman_turner_and_pair_statistics(rng):
     g0 = co.saffman_turner_kernel(0.0105, 0.001, 0.01)
-    assert abs(g0 - 3.36e-5) < 0.01e-5  # dnsdem-models §6
+    assert abs(g0 - 3.36e-5) < 0.01e-5  # Γ0 of the paper's Table I
     # uniform random points: g(R) ≈ 1; w_r of a rigid translation is 0
     n, box = 4000, 1.0
     x = rng.uniform(0, box, (n, 3))

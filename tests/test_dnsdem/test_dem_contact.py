@@ -7,7 +7,10 @@ import numpy as np
 import pytest
 
 from dnsdem.dem import contact as C
+from dnsdem.dem import contact_laws as L
+from dnsdem.dem import events as E
 from dnsdem.dem import state
+from dnsdem.dem.two_body import simulate_pair
 from smolagg import collision, jkr
 from smolagg.params import Scene
 
@@ -40,7 +43,7 @@ def _head_on(m, v, steps_per_tc=2000, offset=0.0):
     x[1] *= (2 * RP + 1e-9) / np.linalg.norm(x[1])
     vel = np.array([[v / 2, 0.0, 0.0], [-v / 2, 0.0, 0.0]])
     dt = m.contact_time(v) / steps_per_tc
-    r = C.simulate_pair(m, x, vel, dt=dt, n_steps=40 * steps_per_tc)
+    r = simulate_pair(m, x, vel, dt=dt, n_steps=40 * steps_per_tc)
     return r, (r.velocity[1, 0] - r.velocity[0, 0]) / v
 
 
@@ -115,7 +118,7 @@ def test_elastic_frictionless_collision_conserves_energy():
 
 @pytest.mark.parametrize(("alpha", "e_hertz"), [(0.1, 0.869), (0.2, 0.754), (0.5, 0.486)])
 def test_hertz_damping_restitution_table(alpha, e_hertz):
-    # dnsdem-models §4.3: e(α) of the Hertz law with η_N = 2α(m_ij a E_ij/3)^{1/2}
+    # e(α) of the Hertz law with η_N = 2α(m_ij a E_ij/3)^{1/2} (docs/dnsdem-models.md)
     _r, e = _head_on(_model(alpha=alpha, kind="elastic"), 0.2)
     assert abs(e - e_hertz) < 0.005
 
@@ -129,7 +132,7 @@ def _call(m, x, v, w, contact, hist, dt=1e-6, t=0.0):
     f = np.zeros((2, 3))
     tq = np.zeros((2, 3))
     d = x[1] - x[0]
-    ev = C.pair_interaction(
+    ev = L.pair_interaction(
         m.kind_code, m.lubrication.enabled, m.pack(), 0, 1, d[0], d[1], d[2],
         v, w, contact, hist, 0, dt, t, f, tq,
     )  # fmt: skip
@@ -148,27 +151,27 @@ def test_jkr_hysteresis_state_machine():
     zero = np.zeros((2, 3))
     contact, hist = _fresh()
     ev, f, _ = _call(m, _pair_at(-0.5 * dc), zero, zero, contact, hist)
-    assert ev == C.EVENT_NONE and contact[0] == 0 and np.all(f == 0)  # approach: no force
+    assert ev == E.EVENT_NONE and contact[0] == 0 and np.all(f == 0)  # approach: no force
     ev, f, _ = _call(m, _pair_at(0.0), zero, zero, contact, hist)
-    assert ev == C.EVENT_FORMED and contact[0] == 1
+    assert ev == E.EVENT_FORMED and contact[0] == 1
     assert abs(f[0, 0] / fc - 8.0 / 9.0) < 1e-12  # attraction toward j (+x): −P n, P = −8/9 F_C
     ev, f, _ = _call(m, _pair_at(-0.5 * dc), zero, zero, contact, hist)
-    assert ev == C.EVENT_NONE and f[0, 0] > 0  # still attractive inside (−δ_C, 0)
+    assert ev == E.EVENT_NONE and f[0, 0] > 0  # still attractive inside (−δ_C, 0)
     p_expected = jkr.jkr_normal_force(-0.5 * dc, dc, fc)
     assert abs(-f[0, 0] - p_expected) < 1e-12 * fc
     ev, f, _ = _call(m, _pair_at(-1.001 * dc), zero, zero, contact, hist)
-    assert ev == C.EVENT_BROKEN and contact[0] == 0 and np.all(f == 0)
+    assert ev == E.EVENT_BROKEN and contact[0] == 0 and np.all(f == 0)
     # hit-and-stick never breaks
     ms = _model(alpha=0.0, kind="hit-and-stick")
     contact, hist = _fresh()
     _call(ms, _pair_at(0.0), zero, zero, contact, hist)
     ev, f, _ = _call(ms, _pair_at(-3.0 * dc), zero, zero, contact, hist)
-    assert ev == C.EVENT_NONE and contact[0] == 1 and f[0, 0] > 0
+    assert ev == E.EVENT_NONE and contact[0] == 1 and f[0, 0] > 0
     # ghost: overlap events, never a force
     mg = _model(alpha=0.2, kind="ghost", lub=True)
     contact, hist = _fresh()
     ev, f, tq = _call(mg, _pair_at(1e-4), np.array([[1.0, 0, 0], [0, 0, 0]]), zero, contact, hist)
-    assert ev == C.EVENT_FORMED and np.all(f == 0) and np.all(tq == 0)
+    assert ev == E.EVENT_FORMED and np.all(f == 0) and np.all(tq == 0)
     assert hist[0, state.H_VCN] == 1.0
 
 
@@ -292,5 +295,107 @@ def test_weakly_adhesive_head_on_with_lubrication(in_contact, sticks):
     m = C.ContactModel.from_scene(Scene.paper(St_k=5.8, Ad=1.3),
                                   lubrication_in_contact=in_contact)  # fmt: skip
     x = np.array([[0.0, 0.0, 0.0], [2 * RP + 1e-3 * RP, 0.0, 0.0]])
-    r = C.simulate_pair(m, x, np.array([[0.15, 0, 0], [-0.15, 0, 0]]), dt=6.25e-6, n_steps=20000)
+    r = simulate_pair(m, x, np.array([[0.15, 0, 0], [-0.15, 0, 0]]), dt=6.25e-6, n_steps=20000)
     assert r.in_contact == sticks
+
+
+# --- each sub-model of the pair law on its own (plain Python calls of the jitable laws) --------
+def _row(s_hat=1.0):
+    h = np.zeros((1, state.HIST_SIZE))
+    h[0, state.H_S_HAT] = s_hat
+    return h
+
+
+def test_normal_submodels_at_the_jkr_special_points():
+    m = _model(alpha=0.3)
+    p, dc, fc = m.pack(), m.critical_overlap, m.pull_off_force
+    for delta, a_hat, force in [
+        (0.0, jkr.A_HAT_TOUCH, -8.0 / 9.0 * fc),
+        (jkr.OVERLAP_RATIO_EQUILIBRIUM * dc, 1.0, 0.0),
+        (-dc, jkr.A_HAT_BREAK, -5.0 / 9.0 * fc),
+    ]:
+        pn, a, ah = L.normal_jkr(p, _row(1.5), 0, delta)
+        assert abs(ah - a_hat) < 1e-12 and abs(a - a_hat * p[C.PRM_A0]) < 1e-15
+        assert abs(pn - force) < 1e-11 * fc
+        eta = L.normal_damping(p, a)
+        assert eta == jkr.normal_damping_coefficient(0.3, m.reduced_mass, a, m.effective_modulus)
+    pe, ae, _ = L.normal_hertz(_model(kind="elastic").pack(), 1e-5)
+    r_red, e_ij = RP / 2, E_STAR / (2 * 0.91)
+    assert abs(ae - math.sqrt(r_red * 1e-5)) < 1e-18
+    assert abs(pe - 4 * e_ij * ae**3 / (3 * r_red)) < 1e-12 * pe
+
+
+def test_sliding_submodel_one_step_and_cap():
+    m = _model(alpha=0.2)
+    p, fc = m.pack(), m.pull_off_force
+    a = p[C.PRM_A0]
+    eta_n = L.normal_damping(p, a)
+    kt = 8.0 * m.normal.effective_shear_modulus * a
+    w = np.zeros((2, 3))
+    h = _row()
+    vs = 1e-3  # i slides along +y against j, normal along x
+    f = L.sliding(p, h, 0, False, a, 0.0, eta_n, 0.0, vs, 0.0, 0.0, 1.0, 0.0, 0.0, w, 0, 1, 1e-5)
+    # a fresh spring: F = −k_T v_s dt − η_T v_s, below F_crit = μ_f·2F_C at P = 0
+    assert abs(f[1] + kt * vs * 1e-5 + eta_n * vs) < 1e-12 * abs(f[1])
+    assert f[0] == 0.0 and f[2] == 0.0 and abs(f[3] - 0.3 * 2.0 * fc) < 1e-15
+    assert abs(h[0, state.H_XI_S + 1] - vs * 1e-5) < 1e-20
+    # far beyond the limit: the force is capped and the spring holds the capped force
+    h = _row()
+    f = L.sliding(p, h, 0, False, a, 0.0, eta_n, 0.0, 10.0, 0.0, 0.0, 1.0, 0.0, 0.0, w, 0, 1, 1e-2)
+    assert abs(abs(f[1]) - f[3]) < 1e-12 * f[3]
+    assert abs(-kt * h[0, state.H_XI_S + 1] - eta_n * 10.0 - f[1]) < 1e-9 * f[3]
+    # a bond that never slips ("hit-and-stick") is not capped
+    h = _row()
+    f = L.sliding(p, h, 0, True, a, 0.0, eta_n, 0.0, 10.0, 0.0, 0.0, 1.0, 0.0, 0.0, w, 0, 1, 1e-2)
+    assert abs(f[1]) > 10 * f[3]
+
+
+def test_rolling_and_twisting_submodels_one_step():
+    m = _model(alpha=0.2)
+    p, fc, r_red = m.pack(), m.pull_off_force, m.reduced_radius
+    a = p[C.PRM_A0]
+    w = np.array([[0.0, 0.0, 2.0], [0.0, 0.0, -2.0]])  # counter-rotation about z, n = +x
+    dt = 1e-6
+    tx, ty, tz, acts = L.rolling(p, _row(), 0, False, 1.0, 1.0, 0.0, 0.0, w, 0, 1, dt)
+    kr = 4.0 * fc
+    eta_r = 0.2 * r_red * math.sqrt(m.reduced_mass * kr / r_red)
+    v_l = -r_red * 4.0  # v_L = −R(Ω_i − Ω_j) × n, its y component
+    assert acts and tx == 0.0 and ty == 0.0
+    assert abs(tz - (kr * v_l * dt + eta_r * v_l)) < 1e-12 * abs(tz)  # τ_i = n × Q
+    assert tz < 0.0  # opposes Ω_i
+    assert (
+        L.rolling(_model(kind="elastic").pack(), _row(), 0, False, 1.0, 1, 0, 0, w, 0, 1, dt)[3]
+        is False
+    )  # no adhesion: no rolling resistance
+    w = np.array([[3.0, 0.0, 0.0], [0.0, 0.0, 0.0]])  # twist about n = +x
+    eta_n = L.normal_damping(p, a)
+    kt = 8.0 * m.normal.effective_shear_modulus * a
+    h = _row()
+    mt = L.twisting(p, h, 0, False, a, 1.0, kt, eta_n, 1.0, 0.0, 0.0, w, 0, 1, dt)
+    assert abs(h[0, state.H_THETA_T] - 3.0 * dt) < 1e-20
+    assert abs(mt + 0.5 * kt * a * a * 3.0 * dt + 0.5 * eta_n * a * a * 3.0) < 1e-12 * abs(mt)
+    cap = L.twisting(p, _row(), 0, False, a, 1e-12, kt, eta_n, 1.0, 0.0, 0.0, w, 0, 1, dt)
+    assert abs(cap + 3.0 * math.pi / 16.0 * a * 1e-12) < 1e-24  # M_crit = (3π/16) a F_crit
+
+
+def test_lubrication_submodel_and_contact_state():
+    m = _model(kind="jkr", lub=True)
+    p = m.pack()
+    fl, acts = L.lubrication(p, False, -5e-5, 0.1)
+    assert acts and abs(fl + 6 * math.pi * 1e-3 * (RP / 2) ** 2 / 5e-5 * 0.1) < 1e-15
+    assert L.lubrication(p, False, -2e-4, 0.1) == (0.0, False)  # beyond h_cut
+    assert L.lubrication(p, True, 1e-5, 0.1) == (0.0, False)  # not during contact by default
+    contact, hist = _fresh()
+    assert L.contact_state(C.KIND_JKR, p, contact, hist, 0, -1e-6, 0.2, 0.5) == (
+        False,
+        E.EVENT_NONE,
+    )
+    assert L.contact_state(C.KIND_JKR, p, contact, hist, 0, 0.0, 0.2, 0.5) == (True, E.EVENT_FORMED)
+    assert hist[0, state.H_T_START] == 0.5 and hist[0, state.H_VCN] == 0.2
+    assert hist[0, state.H_S_HAT] == L.S_TOUCH
+    dc = m.critical_overlap
+    assert L.contact_state(C.KIND_JKR, p, contact, hist, 0, -0.99 * dc, 0.0, 0.6)[1] == 0
+    assert L.contact_state(C.KIND_JKR, p, contact, hist, 0, -1.01 * dc, 0.0, 0.7) == (
+        False,
+        E.EVENT_BROKEN,
+    )

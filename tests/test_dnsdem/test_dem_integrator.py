@@ -8,6 +8,7 @@ import pytest
 
 from dnsdem.dem import contact as C
 from dnsdem.dem import integrator as I
+from dnsdem.dem import soft_kernel
 from dnsdem.dem import state as S
 from dnsdem.dem.fluid_forces import FluidForceModel
 from smolagg import collision
@@ -218,7 +219,7 @@ def test_parallel_pair_halves_conserve_momentum_and_ignore_threads(rng):
     # Not a `numba`-marked test: it is about the compiled threads, and takes minutes uncompiled
     m = _model(gamma=3.0)
     n_pairs = 1200
-    assert n_pairs >= I.PARALLEL_PAIRS
+    assert n_pairs >= soft_kernel.PARALLEL_PAIRS
     box = 2 * math.pi
     centres = S.random_positions(n_pairs, 3 * RP, box, seed=6)
     u = rng.normal(size=(n_pairs, 3))

@@ -32,8 +32,8 @@ _solve = numba.njit(R.solve_inertia)
 _moments = numba.njit(R.body_moments)
 _step = numba.njit(R.body_step)
 _shift = numba.njit(R.touching_shift)
-_bodies = numba.njit(I._bodies_from_bonds)
-_merge = numba.njit(I._merge_bodies)
+_bodies = numba.njit(R.bodies_from_bonds)
+_merge = numba.njit(R.merge_bodies)
 
 
 # --- numpy references ----------------------------------------------------------------------
@@ -349,7 +349,7 @@ def test_rigid_result_does_not_depend_on_the_thread_count(rng):
 
 def test_rigid_kernel_is_its_own_specialisation_and_lubrication_is_rejected():
     a = I.make_fluid_step_kernel(C.KIND_STICK, False, False, False, False)
-    assert a is I.make_rigid_step_kernel(False, False, False)
+    assert a is R.make_rigid_step_kernel(False, False, False)
     assert a is not I.make_fluid_step_kernel(C.KIND_JKR, False, False, False, False)
     lub = C.ContactModel(
         kind="hit-and-stick", radius=RP, density=80.0, normal=C.NormalElastic(1e6, 0.3, 1.0)

@@ -35,7 +35,7 @@ def test_record_is_complete_and_consistent(record):
 
 
 def test_record_matches_table_i_within_5_percent(record):
-    """Issue 5: u′, ε, Re_λ, η, τ_k within 5 % of Table I, with the default forcing target."""
+    """u′, ε, Re_λ, η, τ_k within 5 % of Table I, with the default forcing target."""
     for k in KEYS:
         assert abs(record["relative_deviation"][k]) < 0.05, k
     assert FluidConfig.from_dict(record["config"]) == FluidConfig()

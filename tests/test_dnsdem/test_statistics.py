@@ -20,7 +20,7 @@ from dnsdem.timestepping import FluidSolver
 
 
 def test_table_i_self_consistency():
-    """dnsdem-models §0.3: q = 1.5·0.28², ε = 0.0105, ν = 0.001 give η, τ_k, λ, Re_λ, T_e."""
+    """Table I: q = 1.5·0.28², ε = 0.0105, ν = 0.001 give η, τ_k, λ, Re_λ, T_e."""
     st = FlowStatistics.from_budget(q=1.5 * 0.28**2, eps=0.0105, nu=0.001, kmax=128 / 3)
     assert st.u_rms == pytest.approx(0.28, rel=1e-12)
     assert st.eta == pytest.approx(0.01757, abs=5e-6)

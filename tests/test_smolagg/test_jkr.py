@@ -18,7 +18,7 @@ CBRT6 = 6.0 ** (1.0 / 3.0)
 
 
 # --------------------------------------------------------------------------------------------
-# Special points (dnsdem-models §4.2 table)
+# Special points (docs/dnsdem-models.md, contact mechanics)
 def test_zero_force_at_unit_contact_radius():
     assert jkr.normal_elastic_force_ratio(1.0) == 0.0
     assert jkr.normal_elastic_force(1.0, 3.7) == 0.0
@@ -284,7 +284,21 @@ _SAMPLES = {
     "normal_damping_coefficient": (0.2, 1e-12, 1e-6, 5e7),
     "collision_parameter": (0.3, 1e-12, 5e-6, 5.5e7, 0.4),
     "collision_parameter_identical": (0.3, 1e-5, 80.0, 5.5e7, 0.4),
+    "sphere_mass": (80.0, 1e-5),
+    "sphere_moment_of_inertia": (3e-13, 1e-5),
+    "hertz_contact_time": (0.2, 1.7e-13, 5e-6, 5.5e7),
 }
+
+
+def test_particle_properties_and_hertz_contact_time():
+    m = jkr.sphere_mass(80.0, 1e-5)
+    assert m == pytest.approx(4.0 / 3.0 * math.pi * 80.0 * 1e-15, rel=1e-15)
+    assert jkr.sphere_moment_of_inertia(m, 1e-5) == pytest.approx(0.4 * m * 1e-10, rel=1e-15)
+    # Hertz: t_c = 2.87 (m²/(R E² v))^{1/5}, so t_c ∝ v^{-1/5} and ∝ E^{-2/5}
+    t1 = jkr.hertz_contact_time(0.2, m / 2, 5e-6, 5.5e7)
+    assert jkr.hertz_contact_time(0.2 * 32, m / 2, 5e-6, 5.5e7) == pytest.approx(t1 / 2, rel=1e-14)
+    assert jkr.hertz_contact_time(0.2, m / 2, 5e-6, 5.5e7 * 32) == pytest.approx(t1 / 4, rel=1e-14)
+    assert t1 == pytest.approx(2.87 * ((m / 2) ** 2 / (5e-6 * 5.5e7**2 * 0.2)) ** 0.2, rel=1e-14)
 
 
 def test_array_functions_accept_arrays():

@@ -1,0 +1,152 @@
+"""The opening of every particle step, shared by the soft-contact and the rigid-body kernels.
+
+At the start of each particle step dt_p the fluid velocity and vorticity at the particles are
+interpolated from the frozen field (every ``interp_every`` steps; in between u is extrapolated
+to first order with the gradient of the same interpolant, u(X) = u(X_ref) + ∇u·(X − X_ref), and
+ω is held), the fluid force and torque are evaluated (:func:`dnsdem.dem.fluid_forces.
+particle_fluid_force`), and every particle takes a trial free flight by symplectic Euler
+(v, Ω from the forces at the start, then X). The functions here work on one chunk of particles;
+the kernels call them inside their ``prange`` loops, one chunk per thread, and every particle's
+update is independent of the others, so results do not depend on the thread count.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from dnsdem.dem.events import ERR_NAN, ERR_OK
+from dnsdem.dem.fluid_forces import linear_drag_coefficient, particle_fluid_force
+from dnsdem.dem.neighbors import minimum_image
+from dnsdem.interpolation import interpolate_chunk
+
+__all__ = [
+    "FlightBuffers",
+    "all_finite",
+    "commit_flight",
+    "flight_buffers",
+    "step_opening",
+    "step_setup",
+]
+
+
+@numba.extending.register_jitable
+def flight_buffers(n, taylor):
+    """Work arrays of the step opening for n particles: (uo (n, 6) fluid velocity and vorticity,
+    ff, fm (n, 3) fluid force and torque, xt, vt, wt (n, 3) trial state, cdrag (n,) linear drag
+    coefficient, grad (n, 9) ∇u, x_ref, u_ref (n, 3) where u was last interpolated); the last
+    three are (1, ·) placeholders without Taylor extrapolation."""
+    m = n if taylor else 1
+    return (
+        np.zeros((n, 6)),
+        np.zeros((n, 3)),
+        np.zeros((n, 3)),
+        np.empty((n, 3)),
+        np.empty((n, 3)),
+        np.empty((n, 3)),
+        np.zeros(n),
+        np.zeros((m, 9)),
+        np.zeros((m, 3)),
+        np.zeros((m, 3)),
+    )
+
+
+@numba.extending.register_jitable
+def step_setup(x, interp_every, mass, inertia, n_threads):
+    """What both kernels derive first: (Taylor extrapolation on, :func:`flight_buffers`, 1/m,
+    1/I, number of particle chunks — one per thread, at least 512 particles each)."""
+    n = x.shape[0]
+    taylor = interp_every > 1
+    chunks = max(1, min(n_threads, n // 512))
+    return taylor, flight_buffers(n, taylor), 1.0 / mass, 1.0 / inertia, chunks
+
+
+#: Names of the entries of :func:`flight_buffers`, in order.
+FlightBuffers = ("uo", "ff", "fm", "xt", "vt", "wt", "cdrag", "grad", "x_ref", "u_ref")
+
+
+@numba.extending.register_jitable
+def _fluid_force(q, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf, box):
+    # fluid force ff[q] and torque fm[q] on particle q at the step start (u, ω fresh from the
+    # interpolation, or by the first-order Taylor expansion about X_ref); returns the crowding
+    # factor (1 without fluid)
+    uo, ff, fm, _xt, _vt, _wt, _cd, grad, x_ref, u_ref = buf
+    if taylor and fresh:
+        for c in range(3):
+            x_ref[q, c] = x[q, c]
+            u_ref[q, c] = uo[q, c]
+    elif taylor and fluid_on:
+        ex = minimum_image(x[q, 0] - x_ref[q, 0], box)
+        ey = minimum_image(x[q, 1] - x_ref[q, 1], box)
+        ez = minimum_image(x[q, 2] - x_ref[q, 2], box)
+        for c in range(3):
+            uo[q, c] = (
+                u_ref[q, c]
+                + grad[q, 3 * c] * ex
+                + grad[q, 3 * c + 1] * ey
+                + grad[q, 3 * c + 2] * ez
+            )
+    ff[q, 0] = 0.0
+    ff[q, 1] = 0.0
+    ff[q, 2] = 0.0
+    fm[q, 0] = 0.0
+    fm[q, 1] = 0.0
+    fm[q, 2] = 0.0
+    fcrowd = 1.0
+    if fluid_on:
+        fcrowd = particle_fluid_force(pf, saffman, magnus, v, w, uo, q, ff, fm)
+    return fcrowd
+
+
+@numba.extending.register_jitable
+def step_opening(
+    lo, hi, fluid, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p,
+    inv_m, inv_i, force_avg,
+):  # fmt: skip
+    """The opening of a particle step for the particles ``order[lo:hi]`` (one thread's chunk).
+
+    ``fluid`` = (field, h, kernel code, kernel support, cell order, interp_every) and ``buf``
+    (:func:`flight_buffers`); ``taylor``: u is extrapolated between interpolations; ``fresh``:
+    interpolate u, ω (and ∇u with ``taylor``) at this step; n_p particle steps make the fluid
+    step. Then each particle's fluid force
+    and torque, its linear drag coefficient (for the linearised force of the collision
+    sub-steps) and its trial free flight; the fluid force enters ``force_avg`` divided by the
+    particle steps of the fluid step. Particles are visited in grid-cell order (memory
+    locality); each update is independent of the others.
+    """
+    field, h, kcode, ksup, order, _every = fluid
+    uo, ff, fm, xt, vt, wt, cdrag, grad, _xr, _ur = buf
+    if fresh:
+        interpolate_chunk(field, x, order, lo, hi, h, kcode, ksup, uo, grad, taylor)
+    for k in range(lo, hi):
+        q = order[k]
+        fcrowd = _fluid_force(q, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf, box)
+        if fluid_on:
+            cdrag[q] = linear_drag_coefficient(pf, fcrowd)
+        for c in range(3):
+            force_avg[q, c] += ff[q, c] / n_p
+            vt[q, c] = v[q, c] + dt_p * ff[q, c] * inv_m
+            wt[q, c] = w[q, c] + dt_p * fm[q, c] * inv_i
+            xt[q, c] = x[q, c] + dt_p * vt[q, c]
+
+
+@numba.extending.register_jitable
+def commit_flight(q, buf, x, v, w, box):
+    """Accept particle q's trial step: x (wrapped into the box), v, Ω from ``buf``."""
+    xt, vt, wt = buf[3], buf[4], buf[5]
+    for c in range(3):
+        x[q, c] = xt[q, c] % box
+        v[q, c] = vt[q, c]
+        w[q, c] = wt[q, c]
+
+
+@numba.extending.register_jitable
+def all_finite(x, v, w):
+    """``ERR_OK`` if every position, velocity and angular velocity is finite, else ``ERR_NAN``."""
+    for q in range(x.shape[0]):
+        s = v[q, 0] + v[q, 1] + v[q, 2] + w[q, 0] + w[q, 1] + w[q, 2]
+        if not (math.isfinite(s) and math.isfinite(x[q, 0] + x[q, 1] + x[q, 2])):
+            return ERR_NAN
+    return ERR_OK

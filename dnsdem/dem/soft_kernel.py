@@ -1,0 +1,303 @@
+"""The soft-contact fluid-step kernel (contact kinds ``"jkr"``, ``"elastic"``, ``"ghost"``).
+
+Per particle step dt_p (seed Sec. II.A.3; ``docs/dnsdem-models.md``, time stepping):
+
+1. the step opening of :mod:`dnsdem.dem.particle_step`: fluid force and trial free flight of
+   every particle;
+2. the listed pairs that meet within the step — surface gap below ``flag_gap`` at the start or
+   the end of the trial step, or an active contact — flag both particles;
+3. unflagged particles commit their free flight; the flagged ones are rolled back to the step
+   start and re-integrated with dt_C = dt_p/n_sub sub-steps with the pair law
+   (:func:`dnsdem.dem.contact_laws.pair_interaction`) and the fluid force linearised about the
+   step start: the drag −3πμd_p f(v − u) and the rotational drag follow the sub-step v, Ω, while
+   u, ω, f and the lift forces keep their step-start values (τ_p ≥ 0.2 ≫ dt_p). The sub-steps
+   interpolate nothing and evaluate no fluid force. They run on compact copies of the group's
+   particles and pairs (the same arithmetic in the same order, on arrays that stay in cache).
+
+Ghosts get no forces and no roll-back: overlaps are logged at the particle-step resolution.
+From :data:`PARALLEL_PAIRS` active pairs the sub-steps evaluate the pair law in two fixed halves
+on two threads, the second adding into its own force arrays summed after: the split depends on
+the number of active pairs only, so results do not depend on the thread count.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numba
+import numpy as np
+
+from dnsdem.dem.contact import KIND_GHOST, PRM_EIJ, PRM_MIJ, PRM_R, PRM_RADIUS
+from dnsdem.dem.contact_laws import pair_interaction
+from dnsdem.dem.events import (
+    ERR_COARSE,
+    ERR_NAN,
+    ERR_OK,
+    ERR_OVERFLOW,
+    EVENT_FORMED,
+    EVENT_NONE,
+    record_event,
+)
+from dnsdem.dem.fluid_forces import rotational_drag_coefficient
+from dnsdem.dem.neighbors import minimum_image
+from dnsdem.dem.particle_step import all_finite, commit_flight, step_opening, step_setup
+from dnsdem.dem.state import H_EVENT, H_VCN
+from smolagg import jkr
+from smolagg._jit import cache_key
+
+__all__ = ["PARALLEL_PAIRS", "make_soft_step_kernel"]
+
+#: From this many pairs in contact or lubrication range, the collision sub-steps evaluate the
+#: pair law in two fixed halves in parallel.
+PARALLEL_PAIRS = 1024
+
+_hertz_time = numba.njit(jkr.hertz_contact_time, cache=True)
+
+
+@numba.extending.register_jitable
+def _gather_group(
+    members, nf, act, n_active, pi, pj, x, v, w, ff, fm, cdrag, contact, hist,
+    lidx, xl, vl, wl, v0l, w0l, ffl, fml, cdl, li, lj, cl, hl,
+):  # fmt: skip
+    # Copy the rolled-back particles members[:nf] (state at the step start, fluid force) and
+    # the active pairs act[:n_active] (local particle indices, contact flag, history) into
+    # compact arrays: the collision sub-steps then touch O(group) memory, not O(n).
+    for a in range(nf):
+        q = members[a]
+        lidx[q] = a
+        for c in range(3):
+            xl[a, c] = x[q, c]
+            vl[a, c] = v[q, c]
+            wl[a, c] = w[q, c]
+            v0l[a, c] = v[q, c]
+            w0l[a, c] = w[q, c]
+            ffl[a, c] = ff[q, c]
+            fml[a, c] = fm[q, c]
+        cdl[a] = cdrag[q]
+    for ka in range(n_active):
+        k = act[ka]
+        li[ka] = lidx[pi[k]]
+        lj[ka] = lidx[pj[k]]
+        cl[ka] = contact[k]
+        for h in range(hist.shape[1]):
+            hl[ka, h] = hist[k, h]
+
+
+@numba.extending.register_jitable
+def _scatter_group(members, nf, act, n_active, x, v, w, contact, hist, box, xl, vl, wl, cl, hl):
+    # Write the re-integrated group back (positions wrapped into the box).
+    for a in range(nf):
+        q = members[a]
+        for c in range(3):
+            x[q, c] = xl[a, c] % box
+            v[q, c] = vl[a, c]
+            w[q, c] = wl[a, c]
+    for ka in range(n_active):
+        k = act[ka]
+        contact[k] = cl[ka]
+        for h in range(hist.shape[1]):
+            hist[k, h] = hl[ka, h]
+
+
+@functools.cache
+def make_soft_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, magnus: bool):
+    """Compile the soft-contact fluid-step kernel for one combination of physics switches.
+
+    ``kind`` is a :data:`dnsdem.dem.contact.KINDS` code other than ``"hit-and-stick"``; the
+    switches are closure constants, so numba removes the disabled branches. The arguments and
+    results are those described in :func:`dnsdem.dem.integrator.make_fluid_step_kernel`.
+    """
+    ghost = kind == KIND_GHOST
+    key = cache_key()
+
+    @numba.njit(nogil=True, fastmath=False, cache=True, parallel=True)
+    def kernel(  # pragma: no cover - compiled
+        state, fluid, pairs, model, steps, next_id, ev, force_avg, counters, n_threads
+    ):
+        if key < 0:  # never: ties the cached kernel to the package sources
+            return 0, ERR_NAN, next_id
+        x, v, w = state
+        pi, pj, contact, hist = pairs
+        pc, pf, mass, inertia, box = model
+        dt_p, n_p, n_sub, t0, flag_gap, min_steps = steps
+        interp_every = fluid[5]
+        taylor, buf, inv_m, inv_i, nchunk = step_setup(x, interp_every, mass, inertia, n_threads)
+        _uo, ff, fm, xt, vt, wt, cdrag, _grad, _xr, _ur = buf
+        n = x.shape[0]
+        m = pi.shape[0]
+        dt_c = dt_p / n_sub
+        flag = np.zeros(n, np.bool_)
+        active = np.zeros(m, np.bool_)
+        members = np.empty(n, np.int64)
+        dummy_f = np.zeros((n, 3))
+        act = np.empty(m, np.int64)
+        # compact copies of an interacting group (see _gather_group)
+        lidx = np.empty(n, np.int64)
+        xl = np.empty((n, 3))
+        vl = np.empty((n, 3))
+        wl = np.empty((n, 3))
+        v0l = np.empty((n, 3))
+        w0l = np.empty((n, 3))
+        ffl = np.empty((n, 3))
+        fml = np.empty((n, 3))
+        cfl = np.empty((n, 3))
+        ctl = np.empty((n, 3))
+        cf2 = np.empty((n, 3))
+        ct2 = np.empty((n, 3))
+        evl = np.zeros(m, np.int64)
+        cdl = np.empty(n)
+        li = np.empty(m, np.int64)
+        lj = np.empty(m, np.int64)
+        cl = np.empty(m, contact.dtype)
+        hl = np.empty((m, hist.shape[1]))
+        crot = rotational_drag_coefficient(pf)
+        nev = 0
+        err = ERR_OK
+        rp = pc[PRM_RADIUS]
+        cap = ev[0].shape[0]
+        for s in range(n_p):
+            t = t0 + s * dt_p
+            # --- free flight of every particle -------------------------------------------------
+            fresh = fluid_on and s % interp_every == 0
+            for ch in numba.prange(nchunk):
+                step_opening(
+                    ch * n // nchunk, (ch + 1) * n // nchunk, fluid, fluid_on, saffman, magnus,
+                    taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg,
+                )  # fmt: skip
+            flag[:] = False
+            # --- who meets whom within the step -------------------------------------------------
+            n_active = 0
+            for k in range(m):
+                i = pi[k]
+                j = pj[k]
+                if ghost:
+                    dx = minimum_image(xt[j, 0] - xt[i, 0], box)
+                    dy = minimum_image(xt[j, 1] - xt[i, 1], box)
+                    dz = minimum_image(xt[j, 2] - xt[i, 2], box)
+                    was = contact[k]
+                    e = pair_interaction(
+                        kind, False, pc, i, j, dx, dy, dz, vt, wt, contact, hist, k, dt_p,
+                        t + dt_p, dummy_f, dummy_f,
+                    )  # fmt: skip
+                    if e != EVENT_NONE:
+                        if nev >= cap:
+                            err = ERR_OVERFLOW
+                            break
+                        if e == EVENT_FORMED:
+                            hist[k, H_EVENT] = next_id
+                            next_id += 1
+                        nev = record_event(
+                            ev, nev, t + dt_p, i, j, e, hist[k, H_VCN], hist[k, H_EVENT]
+                        )
+                    if was != 0 or contact[k] != 0:
+                        active[k] = False
+                    continue
+                if contact[k] != 0:
+                    active[k] = True
+                else:
+                    dx0 = minimum_image(x[j, 0] - x[i, 0], box)
+                    dy0 = minimum_image(x[j, 1] - x[i, 1], box)
+                    dz0 = minimum_image(x[j, 2] - x[i, 2], box)
+                    dx1 = minimum_image(xt[j, 0] - xt[i, 0], box)
+                    dy1 = minimum_image(xt[j, 1] - xt[i, 1], box)
+                    dz1 = minimum_image(xt[j, 2] - xt[i, 2], box)
+                    g0 = math.sqrt(dx0 * dx0 + dy0 * dy0 + dz0 * dz0) - 2.0 * rp
+                    g1 = math.sqrt(dx1 * dx1 + dy1 * dy1 + dz1 * dz1) - 2.0 * rp
+                    active[k] = min(g0, g1) < flag_gap
+                if active[k]:
+                    flag[i] = True
+                    flag[j] = True
+                    act[n_active] = k
+                    n_active += 1
+            if err != ERR_OK:
+                break
+            # --- commit the free flights ---------------------------------------------------------
+            nf = 0
+            for q in range(n):
+                if flag[q]:
+                    members[nf] = q
+                    nf += 1
+                else:
+                    commit_flight(q, buf, x, v, w, box)
+            counters[0] += n
+            counters[1] += n - nf
+            # --- roll back the interacting groups and re-integrate with dt_C --------------------
+            if nf > 0 and not ghost:
+                _gather_group(
+                    members, nf, act, n_active, pi, pj, x, v, w, ff, fm, cdrag, contact, hist,
+                    lidx, xl, vl, wl, v0l, w0l, ffl, fml, cdl, li, lj, cl, hl,
+                )  # fmt: skip
+                halves = 2 if n_active >= PARALLEL_PAIRS else 1
+                for sub in range(n_sub):
+                    ts = t + sub * dt_c
+                    for ch in numba.prange(nchunk):
+                        for a in range(ch * nf // nchunk, (ch + 1) * nf // nchunk):
+                            # fluid force linearised about the step start
+                            for c in range(3):
+                                cfl[a, c] = ffl[a, c] - cdl[a] * (vl[a, c] - v0l[a, c])
+                                ctl[a, c] = fml[a, c] - crot * (wl[a, c] - w0l[a, c])
+                                if halves == 2:
+                                    cf2[a, c] = 0.0
+                                    ct2[a, c] = 0.0
+                    for half in numba.prange(halves):
+                        fo = cfl if half == 0 else cf2
+                        to = ctl if half == 0 else ct2
+                        for ka in range(half * n_active // halves, (half + 1) * n_active // halves):
+                            i = li[ka]
+                            j = lj[ka]
+                            dx = minimum_image(xl[j, 0] - xl[i, 0], box)
+                            dy = minimum_image(xl[j, 1] - xl[i, 1], box)
+                            dz = minimum_image(xl[j, 2] - xl[i, 2], box)
+                            evl[ka] = pair_interaction(
+                                kind, lub, pc, i, j, dx, dy, dz, vl, wl, cl, hl, ka, dt_c, ts,
+                                fo, to,
+                            )  # fmt: skip
+                    # events in pair order, as a serial loop would log them
+                    for ka in range(n_active):
+                        e = evl[ka]
+                        if e != EVENT_NONE:
+                            if nev >= cap:
+                                err = ERR_OVERFLOW
+                                break
+                            k = act[ka]
+                            if e == EVENT_FORMED:
+                                hl[ka, H_EVENT] = next_id
+                                next_id += 1
+                                vcn = hl[ka, H_VCN]
+                                if vcn > 0.0:
+                                    tc = _hertz_time(vcn, pc[PRM_MIJ], pc[PRM_R], pc[PRM_EIJ])
+                                    if tc < min_steps * dt_c:
+                                        err = ERR_COARSE
+                            nev = record_event(
+                                ev, nev, ts, pi[k], pj[k], e, hl[ka, H_VCN], hl[ka, H_EVENT]
+                            )
+                    if err == ERR_OVERFLOW:
+                        break
+                    for ch in numba.prange(nchunk):
+                        for a in range(ch * nf // nchunk, (ch + 1) * nf // nchunk):
+                            for c in range(3):
+                                if halves == 2:
+                                    cfl[a, c] += cf2[a, c]
+                                    ctl[a, c] += ct2[a, c]
+                                vl[a, c] += dt_c * cfl[a, c] * inv_m
+                                wl[a, c] += dt_c * ctl[a, c] * inv_i
+                                xl[a, c] += dt_c * vl[a, c]
+                    counters[2] += nf
+                    counters[3] += n_active
+                _scatter_group(members, nf, act, n_active, x, v, w, contact, hist, box,
+                               xl, vl, wl, cl, hl)  # fmt: skip
+            # --- sanity ---------------------------------------------------------------------
+            for a in range(nf):
+                q = members[a]
+                if not (math.isfinite(v[q, 0]) and math.isfinite(v[q, 1])):
+                    err = ERR_NAN
+                if not (math.isfinite(v[q, 2]) and math.isfinite(x[q, 0] + x[q, 1] + x[q, 2])):
+                    err = ERR_NAN
+            if err != ERR_OK:
+                break
+        if err == ERR_OK:
+            err = all_finite(x, v, w)
+        return nev, err, next_id
+
+    return kernel
