@@ -24,6 +24,10 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+#: Largest CFL number max|u| dt/Δx accepted for the Taylor–Green run (both schemes are stable
+#: well below it; at dt = 10, N = 32 the energy becomes NaN).
+MAX_CFL = 1.0
+
 #: Sub-commands handled by the particle CLI, ``python -m dnsdem.dem``.
 DEM_COMMANDS = ("run", "preset", "presets")
 
@@ -75,9 +79,17 @@ def _taylor_green(a) -> dict:
     if not (a.T > 0 and math.isfinite(a.T)):
         raise ValueError(f"T must be in (0, inf), got {a.T!r}")
     cfg = FluidConfig(N=a.N, nu=a.nu, dt=a.dt, scheme=a.scheme, forcing=None)
+    nsteps = round(a.T / a.dt)
+    if nsteps < 1:
+        raise ValueError(f"T = {a.T:g} is below dt = {a.dt:g}: no time step would be taken")
     solver = FluidSolver(cfg, threads=a.threads, backend=a.backend)
     solver.set_spectrum(taylor_green(solver.plan))
-    nsteps = round(a.T / a.dt)
+    cfl = float(np.max(np.abs(solver.velocity()))) * a.dt / (2.0 * math.pi / a.N)
+    if cfl > MAX_CFL:
+        raise ValueError(
+            f"dt = {a.dt:g} is unstable at N = {a.N}: the CFL number max|u| dt/dx = {cfl:.3g} "
+            f"exceeds {MAX_CFL:g}"
+        )
     solver.advance(nsteps)
     u = solver.velocity()
     k = 0.5 * float(np.mean(np.sum(u * u, axis=0)))

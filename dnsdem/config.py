@@ -1,4 +1,4 @@
-"""Scenes of the DNS-DEM: a TOML file naming the physics a run needs (issue 6 §3).
+"""Scenes of the DNS-DEM: a TOML file naming the physics a run needs (``docs/dnsdem-models.md``).
 
 A scene has five tables; every key is optional (defaults below) and an unknown table or key is
 an error::
@@ -18,10 +18,10 @@ an error::
 Units are the seed paper's (L0 = 1 mm, U0 = 10 m/s, M0 = ρ_f L0³). Material defaults are
 those of :class:`smolagg.params.Particles` converted with :data:`smolagg.units.PAPER_UNITS`
 (E = 100 MPa → 1e6, σ = 0.3, α = 0.2, μ_f = 0.3, θ_crit = 0.01): the paper gives μ_f and
-θ_crit, but not E, σ or α (``dnsdem-models.md`` §4.10). The particle density follows from St_k,
-τ_p = 2ρ_p r_p²/(9μ) = St_k τ_k with τ_k = 0.3086 (Table I, ε = 0.0105), except that the paper's
-quoted St_k (0.72, 2.9, 5.8, 12, 23) map to its densities (10, 40, 80, 160, 320) at r_p = 0.01;
-γ = Ad ρ_p u′² r_p (seed Eq. 9) with u′ = 0.28 (Table I).
+θ_crit, but not E, σ or α (``docs/dnsdem-models.md``, units). The particle density follows
+from St_k, τ_p = 2ρ_p r_p²/(9μ) = St_k τ_k with τ_k = 0.3086 (Table I, ε = 0.0105), except
+that the paper's quoted St_k (0.72, 2.9, 5.8, 12, 23) map to its densities (10, 40, 80, 160,
+320) at r_p = 0.01; γ = Ad ρ_p u′² r_p (seed Eq. 9) with u′ = 0.28 (Table I).
 
 **Presets** (:func:`preset`): ``paper-St<St>-Ad<Ad>`` for the paper matrix at 128³ with 40 000
 particles of r_p = 0.01, and ``lean64-…``/``lean32-…`` at 64³/32³. The lean variants keep the
@@ -183,6 +183,8 @@ class FluidSection:
 
     def __post_init__(self) -> None:
         _integer("N", self.N, 8)
+        if self.N % 2:
+            raise ValueError(f"N must be even, got {self.N}")
         choice("mode", self.mode, ("dynamic", "frozen"))
         _integer("spinup_steps", self.spinup_steps, 0)
         _integer("average_steps", self.average_steps, 0)
@@ -226,6 +228,42 @@ class SceneConfig:
     material: MaterialSection = field(default_factory=MaterialSection)
     fluid: FluidSection = field(default_factory=FluidSection)
     numerics: NumericsSection = field(default_factory=NumericsSection)
+
+    #: Bound on the estimated fluid CFL number 4u′dt_F/Δx (max|u| ≈ 4u′ in the forced
+    #: turbulence; the paper's scene has 0.11): above it the explicit AB2 step is unstable.
+    MAX_CFL = 0.5
+
+    def __post_init__(self) -> None:
+        s, num, fl = self.scene, self.numerics, self.fluid
+        if s.t_end < num.dt_fluid * (1.0 - 1e-9):
+            raise ValueError(
+                f"t_end = {s.t_end:g} is below dt_fluid = {num.dt_fluid:g}: the scene would run "
+                "no fluid step"
+            )
+        cfl = 4.0 * fl.u_rms * num.dt_fluid / (2.0 * math.pi / fl.N)
+        if cfl > self.MAX_CFL:
+            raise ValueError(
+                f"dt_fluid = {num.dt_fluid:g} is unstable at N = {fl.N}: the CFL number "
+                f"4u'dt_F/dx = {cfl:.3g} exceeds {self.MAX_CFL:g}"
+            )
+        tau_p = 2.0 * s.density * s.radius**2 / (9.0 * VISCOSITY)
+        if not num.dt_particle < tau_p:
+            raise ValueError(
+                f"dt_particle = {num.dt_particle:g} must be below the particle response time "
+                f"tau_p = {tau_p:.3g} (explicit drag)"
+            )
+        for name, a, b in (
+            ("dt_fluid/dt_particle", num.dt_fluid, num.dt_particle),
+            ("dt_particle/dt_collision", num.dt_particle, num.dt_collision),
+        ):
+            r = a / b
+            if round(r) < 1 or abs(r - round(r)) > 1e-9 * r:
+                raise ValueError(f"{name} must be a positive integer, got {r:g}")
+
+    @property
+    def n_fluid_steps(self) -> int:
+        """Fluid steps of the whole run, round(t_end/dt_fluid)."""
+        return round(self.scene.t_end / self.numerics.dt_fluid)
 
     def as_dict(self) -> dict[str, dict[str, Any]]:
         """Plain nested dict (TOML/JSON-able)."""

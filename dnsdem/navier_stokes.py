@@ -4,7 +4,7 @@
 
 In Fourier space, with the projector P(k) = I − k kᵀ/|k|² (which removes ∇Π),
 
-    dû/dt = −ν|k|² û + P(k)·[F{u × ω} + f̂_F + f̂_P]      (dnsdem-models §1.1)
+    dû/dt = −ν|k|² û + P(k)·[F{u × ω} + f̂_F + f̂_P]      (docs/dnsdem-models.md)
 
 :class:`FluidConfig` holds the case parameters; :class:`NavierStokes` evaluates the pieces of
 the right-hand side with the fused kernels of :mod:`dnsdem.kernels` on the plan's own
@@ -67,6 +67,11 @@ class FluidConfig:
     def __post_init__(self) -> None:
         if isinstance(self.N, bool) or not isinstance(self.N, (int, np.integer)) or self.N < 4:
             raise ValueError(f"N must be an integer >= 4, got {self.N!r}")
+        if self.N % 2:
+            raise ValueError(
+                f"N must be even (the real-FFT layout, the Nyquist modes and the dealiasing "
+                f"masks assume it), got {self.N}"
+            )
         positive("nu", self.nu, "L0^2/T0")
         positive("dt", self.dt, "T0")
         choice("scheme", self.scheme, SCHEMES)

@@ -4,7 +4,8 @@ Reads top to bottom as the run does: models from the scene; the fluid from the c
 (:func:`dnsdem.spinup.stationary_field`); particles at random non-overlapping positions
 (seeded) with v = u(X) and Ω = ω(X)/2; then, per fluid step n,
 
-1. (u^n, ω^n) on the nodes from :meth:`FluidSolver.begin_step` (``dnsdem-models.md`` §2.3);
+1. (u^n, ω^n) on the nodes from :meth:`FluidSolver.begin_step` (``docs/dnsdem-models.md``,
+   coupling);
 2. the particles advance over dt_F in that frozen field (:class:`DEMIntegrator`), logging the
    contact events;
 3. two-way coupling: f_P = −spread(⟨F^F⟩)/ρ_f of the step-averaged fluid force on the
@@ -18,9 +19,14 @@ snapshots and the checkpoints are those of the other kinds (the bonds are the co
 Agglomerate snapshots are taken every ``output_every``; a checkpoint (fluid + particles + logs,
 one HDF5 file written atomically) every ``checkpoint_seconds`` of wall time and at the end. A
 run restarted on the same output folder continues from the checkpoint; the continuation is
-bit-identical to an uninterrupted run (same threads, same FFTW wisdom). Outputs: parquet tables
-``collisions``, ``agglomerates``, ``size_distribution``, ``kernel``, ``pair_statistics``
-(non-adhesive kinds) and ``metadata.json``.
+bit-identical to an uninterrupted run (same threads, same FFTW wisdom), and so are its tables
+and metadata (wall-clock fields aside): ε and Γ0 are those of the field at t = 0, stored in the
+checkpoint and read back on a resume (``docs/dnsdem-models.md``, run bookkeeping). Outputs:
+parquet tables ``collisions``, ``agglomerates``, ``size_distribution``, ``kernel``,
+``pair_statistics`` (non-adhesive kinds) and ``metadata.json``.
+
+The output folder (and the spin-up cache folder, if the spin-up is to be computed) must be
+writable and have room for a checkpoint; otherwise the run is refused before any work.
 """
 
 from __future__ import annotations
@@ -29,6 +35,8 @@ import json
 import logging
 import math
 import os
+import shutil
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -138,7 +146,12 @@ class Simulation:
 
         self.scene = scene
         self.out = Path(output_dir)
-        self.out.mkdir(parents=True, exist_ok=True)
+        _check_folder(self.out, "output folder", _checkpoint_bytes(scene))
+        if scene.fluid.compute_spinup:
+            from dnsdem.fft import default_cache_dir
+
+            cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+            _check_folder(cache, "spin-up cache folder", _checkpoint_bytes(scene, particles=False))
         self.cache_dir = cache_dir
         self.progress = progress
         self.contact, self.fluid = build_models(scene)
@@ -161,7 +174,7 @@ class Simulation:
         self.spinup_settings = SpinupSettings(
             steps=scene.fluid.spinup_steps, average_steps=scene.fluid.average_steps
         )
-        self.n_steps = round(scene.scene.t_end / num.dt_fluid)
+        self.n_steps = scene.n_fluid_steps
         self.output_stride = max(1, round(scene.scene.output_every / num.dt_fluid))
 
     # --- set-up -------------------------------------------------------------------------------
@@ -186,7 +199,9 @@ class Simulation:
         return ParticleState(x, uo[:, :3].copy(), 0.5 * uo[:, 3:].copy())
 
     # --- checkpoints --------------------------------------------------------------------------
-    def _save(self, solver, step, particles, pairs, log_, snaps, pstats, frozen_field) -> None:
+    def _save(
+        self, solver, step, particles, pairs, log_, snaps, pstats, frozen_field, start
+    ) -> None:
         from dnsdem.io import save_checkpoint
 
         form = np.array(log_._form, dtype=float).reshape(-1, 8)
@@ -211,6 +226,8 @@ class Simulation:
             "next_event_id": int(self.integrator.next_event_id),
             "scene": self.scene.as_dict(),
             "counters": vars(self.integrator.counters),
+            "epsilon_at_start": start[0],
+            "gamma0": start[1],
         }
         save_checkpoint(self.out / CHECKPOINT, solver, arrays=arrays, attrs=attrs)
 
@@ -245,6 +262,11 @@ class Simulation:
             setattr(self.integrator.counters, k, v)
         snaps = [tuple(r) for r in a["snapshots"]]
         pstats = [tuple(r) for r in a["pair_stats"]]
+        if "epsilon_at_start" in ck.attrs:
+            start = (float(ck.attrs["epsilon_at_start"]), float(ck.attrs["gamma0"]))
+        else:  # a checkpoint of an older dnsdem: ε of the field at the resume step
+            log.warning("%s has no ε at t = 0; using that of the resumed field", self.out)
+            start = self._start_values(solver)
         return (
             int(ck.attrs["dem_step"]),
             particles,
@@ -253,11 +275,24 @@ class Simulation:
             snaps,
             pstats,
             a.get("frozen_field"),
+            start,
         )
+
+    def _start_values(self, solver) -> tuple[float, float]:
+        # ε = 2ν Σk²E of the field and Γ0 = (8πε/(15ν))^{1/2}(2r_p)³ (seed Sec. III.A)
+        eps = 2.0 * solver.config.nu * solver.energies[2]
+        return eps, saffman_turner_kernel(eps, solver.config.nu, self.scene.scene.radius)
 
     # --- main loop ----------------------------------------------------------------------------
     def run(self, *, stop_after_steps: int | None = None) -> RunResult:
-        """Run (or resume) to t_end; ``stop_after_steps`` ends this call early (checkpointed)."""
+        """Run (or resume) to t_end; ``stop_after_steps`` (≥ 1) ends this call early
+        (checkpointed)."""
+        if stop_after_steps is not None and (
+            isinstance(stop_after_steps, bool)
+            or int(stop_after_steps) != stop_after_steps
+            or stop_after_steps < 1
+        ):
+            raise ValueError(f"stop_after_steps must be an integer >= 1, got {stop_after_steps!r}")
         t_wall = time.perf_counter()
         sc = self.scene
         dt = sc.numerics.dt_fluid
@@ -266,10 +301,11 @@ class Simulation:
         two_way = sc.physics.coupling == "two-way" and not frozen
         resume = (self.out / CHECKPOINT).exists()
         if resume:
-            step, particles, pairs, log_, snaps, pstats, frozen_field = self._load(solver)
+            step, particles, pairs, log_, snaps, pstats, frozen_field, start = self._load(solver)
             log.info("resuming %s at t = %g", self.out, step * dt)
         else:
             step = 0
+            start = self._start_values(solver)
             frozen_field = solver.begin_step().copy() if frozen else None
             field0 = frozen_field if frozen else solver.begin_step()
             particles = self._initial_particles(field0)
@@ -277,8 +313,7 @@ class Simulation:
             log_ = CollisionLog(particles.n, sc.numerics.stick_time)
             snaps, pstats = [], []
             self._snapshot(0.0, particles, pairs, snaps, pstats)
-        eps0 = 2.0 * solver.config.nu * solver.energies[2]
-        gamma0 = saffman_turner_kernel(eps0, solver.config.nu, sc.scene.radius)
+        eps0, gamma0 = start
         end = (
             self.n_steps
             if stop_after_steps is None
@@ -329,11 +364,11 @@ class Simulation:
                     time.perf_counter() - t_wall,
                 )
             if time.perf_counter() - last_ck > sc.scene.checkpoint_seconds:
-                self._save(solver, step, particles, pairs, log_, snaps, pstats, frozen_field)
+                self._save(solver, step, particles, pairs, log_, snaps, pstats, frozen_field, start)
                 last_ck = time.perf_counter()
         if bar is not None:
             bar.close()
-        self._save(solver, step, particles, pairs, log_, snaps, pstats, frozen_field)
+        self._save(solver, step, particles, pairs, log_, snaps, pstats, frozen_field, start)
         wall = time.perf_counter() - t_wall
         t_now = step * dt
         summary = log_.summary(
@@ -450,5 +485,40 @@ class Simulation:
             "models": {"contact": repr(self.contact), "fluid": repr(self.fluid)},
         }
         tmp = out / ".metadata.json.tmp"
-        tmp.write_text(json.dumps(meta, indent=2, default=str))
-        os.replace(tmp, out / "metadata.json")
+        try:
+            tmp.write_text(json.dumps(meta, indent=2, default=str))
+            os.replace(tmp, out / "metadata.json")
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+
+
+def _checkpoint_bytes(scene: SceneConfig, particles: bool = True) -> int:
+    # size of a checkpoint: û and N̂ (complex, N·N·(N/2+1) per component), plus the particle
+    # state, pair table and logs (generous), plus the frozen field
+    n = scene.fluid.N
+    size = 2 * 3 * n * n * (n // 2 + 1) * 16
+    if particles:
+        size += scene.scene.n_particles * 2000
+        if scene.fluid.mode == "frozen":
+            size += 6 * n**3 * 8
+    return size
+
+
+def _check_folder(folder: Path, what: str, need_bytes: int) -> None:
+    """Create ``folder`` and check that a file can be written there and that it has room for
+    twice ``need_bytes`` (a checkpoint and its temporary twin); ValueError otherwise."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder) as fh:
+            fh.write(b"0" * 4096)
+            fh.flush()
+            os.fsync(fh.fileno())
+        free = shutil.disk_usage(folder).free
+    except OSError as exc:
+        raise ValueError(f"{what} {folder} is not writable: {exc.strerror or exc}") from None
+    if free < 2 * need_bytes:
+        raise ValueError(
+            f"{what} {folder} has {free / 1e6:.0f} MB free; a run there needs about "
+            f"{2 * need_bytes / 1e6:.0f} MB"
+        )

@@ -23,6 +23,9 @@ def test_taylor_green_prints_json(capsys):
         ["taylor-green", "--N", "3"],
         ["taylor-green", "--scheme", "euler"],
         ["taylor-green", "--T", "-1"],
+        ["taylor-green", "--N", "16", "--dt", "0.01", "--T", "0.004"],  # no step
+        ["taylor-green", "--N", "32", "--dt", "10", "--T", "20"],  # CFL 51: NaN energy
+        ["taylor-green", "--N", "15"],  # odd N
         ["spinup", "--N", "16", "--q0", "-0.1", "--steps", "1", "--average-steps", "0"],
     ],
 )

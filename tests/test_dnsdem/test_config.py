@@ -78,3 +78,19 @@ def test_hit_and_stick_scenes_have_no_lubrication():
             config.parse_scene({"physics": {"contact": "hit-and-stick", key: True}})
     with pytest.raises(ValueError, match="lubrication"):
         config.PhysicsSection(contact="hit-and-stick")
+
+
+@pytest.mark.parametrize(
+    ("tables", "match"),
+    [
+        ({"scene": {"t_end": 0.004}}, "no fluid step"),
+        ({"numerics": {"dt_fluid": 1.0, "dt_particle": 0.05, "dt_collision": 0.05}}, "unstable"),
+        ({"numerics": {"dt_particle": 3e-4}}, "dt_fluid/dt_particle"),
+        ({"scene": {"St_k": 0.72}, "fluid": {"N": 8},
+          "numerics": {"dt_fluid": 0.3, "dt_particle": 0.3, "dt_collision": 0.3}}, "response time"),
+        ({"fluid": {"N": 33}}, "even"),
+    ],
+)  # fmt: skip
+def test_scenes_that_cannot_run_are_refused(tables, match):
+    with pytest.raises(ValueError, match=match):
+        config.parse_scene(tables)

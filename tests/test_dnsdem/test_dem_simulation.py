@@ -1,4 +1,5 @@
-"""A coupled DNS-DEM run at 16³: outputs, a bit-identical resume, frozen mode, the CLI."""
+"""A coupled DNS-DEM run at 16³: outputs, a bit-identical resume (state, tables and metadata),
+frozen mode, the CLI, and the runs refused up front (damaged files, unwritable folders)."""
 
 import json
 
@@ -27,6 +28,24 @@ def cache(tmp_path_factory):
     return tmp_path_factory.mktemp("spinup")
 
 
+#: metadata fields that measure wall-clock time (they differ between two identical runs)
+WALL_FIELDS = ("wall_time_last_call",)
+
+
+def _same_outputs(a, b):
+    # every table byte for byte, and the metadata but for its wall-clock fields
+    tables = sorted(p.name for p in a.glob("*.parquet"))
+    assert tables == sorted(p.name for p in b.glob("*.parquet")) and "kernel.parquet" in tables
+    for name in tables:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    ma, mb = (json.loads((d / "metadata.json").read_text()) for d in (a, b))
+    for m in (ma, mb):
+        for k in WALL_FIELDS:
+            m.pop(k)
+        m["counters"] = {k: v for k, v in m["counters"].items() if not k.startswith("wall")}
+    assert ma == mb
+
+
 def _arrays(path):
     with h5py.File(path / CHECKPOINT) as h:
         out = {k: h[k][...] for k in ("uh", "nprev")}
@@ -47,6 +66,11 @@ def test_two_way_run_outputs_and_bit_identical_resume(tmp_path, cache):
     assert set(a) == set(b)
     for k in a:
         assert np.array_equal(a[k], b[k]), k
+    _same_outputs(tmp_path / "a", tmp_path / "b")
+    # rerunning a completed folder rewrites the same tables and metadata
+    again = Simulation(sc, tmp_path / "b", cache_dir=cache, progress=False).run()
+    assert again.complete and again.summary == full.summary
+    _same_outputs(tmp_path / "a", tmp_path / "b")
     col = pd.read_parquet(tmp_path / "a" / "collisions.parquet")
     assert len(col) == full.collisions and {"v_cn", "size_i", "stuck"} <= set(col.columns)
     dist = pd.read_parquet(tmp_path / "a" / "size_distribution.parquet")
@@ -68,6 +92,7 @@ def test_hit_and_stick_run_builds_rigid_agglomerates_and_resumes_bit_identically
     a, b = _arrays(tmp_path / "a"), _arrays(tmp_path / "b")
     for k in a:
         assert np.array_equal(a[k], b[k]), k
+    _same_outputs(tmp_path / "a", tmp_path / "b")
     col = pd.read_parquet(tmp_path / "a" / "collisions.parquet")
     assert len(col) == full.collisions and col["stuck"].all()
     meta = json.loads((tmp_path / "a" / "metadata.json").read_text())
@@ -102,3 +127,47 @@ def test_cli(tmp_path, cache, capsys):
     assert cli.main(["preset", "paper-St5.8-Ad64", "--out", str(tmp_path / "p.toml")]) == 0
     assert config.load_scene(tmp_path / "p.toml") == config.preset("paper-St5.8-Ad64")
     assert cli.main(["presets"]) == 0 and "lean32-St23-Ad256" in capsys.readouterr().out
+
+
+def _one_error_line(capsys, *words):
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("dnsdem.dem: error:"), err
+    for w in words:
+        assert w in err[0], (w, err[0])
+    return err[0]
+
+
+def test_damaged_files_and_bad_folders_are_refused_with_one_line(tmp_path, cache, capsys):
+    p = tmp_path / "s.toml"
+    p.write_text(_scene().to_toml().replace("t_end = 0.2", "t_end = 0.01"))
+    base = ["run", str(p), "--cache", str(cache), "--no-progress"]
+    out = tmp_path / "o"
+    assert cli.main([*base, "--output", str(out)]) == 0
+    capsys.readouterr()
+    # a damaged checkpoint in the output folder: refused, the folder is left as it was
+    ck = out / CHECKPOINT
+    good = ck.read_bytes()
+    ck.write_bytes(good[: len(good) // 3])
+    assert cli.main([*base, "--output", str(out)]) == 2
+    _one_error_line(capsys, str(ck), "damaged")
+    ck.write_bytes(good)
+    with h5py.File(ck, "a") as h:
+        h["arrays/v"][0, 0] += 1e-9  # silent corruption of one value
+    assert cli.main([*base, "--output", str(out)]) == 2
+    _one_error_line(capsys, str(ck), "checksum")
+    # a damaged spin-up file in the cache
+    bad_cache = tmp_path / "bad_cache"
+    bad_cache.mkdir()
+    for f in cache.glob("spinup-*.h5"):
+        (bad_cache / f.name).write_bytes(f.read_bytes()[:100])
+    assert cli.main([*base[:2], "--cache", str(bad_cache), "--no-progress",
+                     "--output", str(tmp_path / "o2")]) == 2  # fmt: skip
+    _one_error_line(capsys, str(bad_cache), "spinup-")
+    # an output folder that cannot be created, before any work
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert cli.main([*base, "--output", str(blocker / "out")]) == 2
+    _one_error_line(capsys, "output folder", "not writable")
+    assert cli.main([*base, "--output", str(out), "--stop-after-steps", "0"]) == 2
+    _one_error_line(capsys, "stop_after_steps")
+    assert sorted(x.name for x in out.iterdir() if x.name.startswith(".")) == []

@@ -1,10 +1,11 @@
 """Spin-up cache and checkpoints: resume is bit-identical, keys separate configurations."""
 
+import h5py
 import numpy as np
 import pytest
 
 from dnsdem.forcing import LundgrenForcing
-from dnsdem.io import load_checkpoint, save_checkpoint
+from dnsdem.io import DamagedFileError, load_checkpoint, save_checkpoint
 from dnsdem.navier_stokes import FluidConfig
 from dnsdem.spinup import (
     SpinupSettings,
@@ -73,3 +74,48 @@ def test_settings_validation():
         SpinupSettings(sample_every=0)
     with pytest.raises(ValueError, match="steps"):
         SpinupSettings(steps=-1)
+
+
+def _damage(path, how):
+    data = path.read_bytes()
+    if how == "truncated":
+        path.write_bytes(data[: len(data) // 2])
+    elif how == "empty":
+        path.write_bytes(b"")
+    elif how == "random":
+        path.write_bytes(np.random.default_rng(0).bytes(len(data)))
+    elif how == "missing dataset":
+        with h5py.File(path, "a") as h:
+            del h["nprev"]
+    elif how == "changed bytes":
+        with h5py.File(path, "a") as h:
+            h["arrays/a"][1] = 7
+    elif how == "changed attribute":
+        with h5py.File(path, "a") as h:
+            h.attrs["step"] = 4
+
+
+@pytest.mark.parametrize(
+    "how",
+    ["truncated", "empty", "random", "missing dataset", "changed bytes", "changed attribute"],
+)
+def test_damaged_checkpoint_is_refused_naming_the_file(tmp_path, how):
+    s = FluidSolver(CFG, planner_effort="FFTW_ESTIMATE", wisdom_dir=tmp_path)
+    s.initialize_random()
+    s.advance(3)
+    p = save_checkpoint(tmp_path / "x.h5", s, arrays={"a": np.arange(3)})
+    _damage(p, how)
+    with pytest.raises(DamagedFileError) as err:
+        load_checkpoint(p)
+    msg = str(err.value)
+    assert str(p) in msg and "\n" not in msg
+    with pytest.raises(FileNotFoundError):
+        load_checkpoint(tmp_path / "none.h5")
+
+
+def test_failed_checkpoint_write_leaves_no_temporary_file(tmp_path):
+    s = FluidSolver(CFG, planner_effort="FFTW_ESTIMATE", wisdom_dir=tmp_path)
+    s.initialize_random()
+    with pytest.raises(TypeError):  # an array h5py cannot store
+        save_checkpoint(tmp_path / "x.h5", s, arrays={"bad": np.array([object()])})
+    assert list(tmp_path.glob("*x.h5*")) == []
