@@ -168,3 +168,71 @@ def drop_rhs_given_loss(
     for a in range(n):
         flux -= (a + 1.0) * out[a]
     out[n] = flux
+
+
+# --- the cell-average sectional scheme (smolagg.pbe.sectional) ------------------------------
+
+
+@numba.jit(**_JIT)
+def near_pair_births(
+    u: np.ndarray,
+    cell: np.ndarray,
+    j: np.ndarray,
+    k: np.ndarray,
+    rate_b: np.ndarray,
+    rate_v: np.ndarray,
+    b: np.ndarray,
+    v: np.ndarray,
+) -> None:
+    """b[c] += Σ rate_b u_j u_k and v[c] += Σ rate_v u_j u_k over the listed pairs (j, k) that
+    form products in cell c (reference: ``np.bincount``)."""
+    for p in range(cell.shape[0]):
+        prod = u[j[p]] * u[k[p]]
+        c = cell[p]
+        b[c] += rate_b[p] * prod
+        v[c] += rate_v[p] * prod
+
+
+@numba.jit(**_JIT)
+def prefix_factor_sums(
+    w: np.ndarray, lam: np.ndarray, phi: np.ndarray, last: np.ndarray, out: np.ndarray
+) -> None:
+    """out[k] = Σ_{j <= last[k]} Σ_r λ_r φ[k, r] φ[j, r] w[j] (0 where last[k] < 0), for
+    ``last`` non-decreasing: one pass of running sums, O(M R) (reference: the masked
+    matrix-vector product)."""
+    m, rank = phi.shape
+    run = np.zeros(rank)
+    j = 0
+    for kk in range(m):
+        while j <= last[kk]:
+            for r in range(rank):
+                run[r] += phi[j, r] * w[j]
+            j += 1
+        acc = 0.0
+        for r in range(rank):
+            acc += lam[r] * phi[kk, r] * run[r]
+        out[kk] = acc
+
+
+@numba.jit(**_JIT)
+def cell_average_share(b: np.ndarray, v: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """out[:M] += the births (number b, primaries v per cell) shared between each cell's
+    pivot x_c and its neighbour on the side of the average v/b so that number and mass are
+    kept (at the ends: mass kept at x_c). Reference: ``CellAverageSystem._coefficients``."""
+    m = x.shape[0]
+    for c in range(m):
+        bc = b[c]
+        vc = v[c]
+        if vc >= x[c] * bc:
+            if c < m - 1:
+                w = 1.0 / (x[c + 1] - x[c])
+                out[c] += (x[c + 1] * bc - vc) * w
+                out[c + 1] += (vc - x[c] * bc) * w
+            else:
+                out[c] += vc / x[c]
+        elif c > 0:
+            w = 1.0 / (x[c] - x[c - 1])
+            out[c] += (vc - x[c - 1] * bc) * w
+            out[c - 1] += (x[c] * bc - vc) * w
+        else:
+            out[c] += vc / x[c]

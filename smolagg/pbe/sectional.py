@@ -35,6 +35,7 @@ from collections.abc import Callable
 import numpy as np
 
 from smolagg._checks import choice, positive
+from smolagg.pbe import numba_kernels as kern
 from smolagg.pbe.grids import (
     cell_edges,
     check_edges,
@@ -131,9 +132,13 @@ class SectionalSystem(ScaledSystem):
         vals = np.concatenate((weights * u[k], weights * u[j]))
         return np.bincount(idx, weights=vals, minlength=m * m).reshape(m, m)
 
+    def kernel_times(self, w: np.ndarray) -> np.ndarray:
+        """Σ_k Γ(x_i, x_k) w_k / Γ_s."""
+        return self.scaled_kernel @ w
+
     def _finish(self, du: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
         m = self.size_count
-        du -= u * (self.scaled_kernel @ u)
+        du -= u * self.kernel_times(u)
         out[:m] = du
         out[m] = -float(self.pivots @ du)
 
@@ -240,27 +245,71 @@ class CellAverageSystem(SectionalSystem):
             "nb_v": -dn_w,
             "nb": np.maximum(np.arange(m) - 1, 0),
         }
+        self._split_pairs()
+
+    def _split_pairs(self) -> None:
+        # A pair j < k whose product stays in the larger partner's cell (x_j + x_k < e_{k+1};
+        # on a geometric grid all but ~ln(1/h)/h neighbours of k) adds u_k Γ(x_k, x_j) u_j to
+        # B_k: per row a sum over the prefix j <= J(k), a masked matrix-vector product, or
+        # O(M R) prefix sums of the factors of a rank-R kernel. The other pairs go through the
+        # pair table, so an evaluation costs O(M ln(1/h)/h + M R) instead of O(M²).
+        m = self.size_count
+        jj, kk = self._pair_j, self._pair_k
+        far = (self._cell == kk) & (jj < kk)
+        near = ~far
+        self._near = (self._cell[near], jj[near], kk[near], self._rate_b[near], self._rate_v[near])
+        self._far_last = np.bincount(kk[far], minlength=m) - 1  # J(k), −1: none
+        if np.any(np.diff(self._far_last) < 0):  # the prefix sums need J(k) non-decreasing
+            raise ValueError("edges and pivots must both increase")
+        mask = np.arange(m)[None, :] <= self._far_last[:, None]
+        self._far_kernel = np.where(mask, self.scaled_kernel, 0.0)
+        self._factors = low_rank_factors(self.scaled_kernel)
+
+    def kernel_times(self, w: np.ndarray) -> np.ndarray:
+        """Σ_k Γ(x_i, x_k) w_k / Γ_s (by the factors when the kernel has low rank)."""
+        if self._factors is None:
+            return self.scaled_kernel @ w
+        lam, phi = self._factors
+        return phi @ (lam * (w @ phi))
+
+    def _far_sums(self, w: np.ndarray) -> np.ndarray:
+        """Σ_{j <= J(k)} Γ(x_k, x_j) w_j / Γ_s for every k."""
+        if self._factors is None:
+            return self._far_kernel @ w
+        out = np.empty(self.size_count)
+        lam, phi = self._factors
+        kern.prefix_factor_sums(w, lam, phi, self._far_last, out)
+        return out
 
     def births(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Number B_c and primaries V_c born per cell (scaled)."""
-        prod = u[self._pair_j] * u[self._pair_k]
-        m = self.size_count
-        b = np.bincount(self._cell, weights=self._rate_b * prod, minlength=m)
-        v = np.bincount(self._cell, weights=self._rate_v * prod, minlength=m)
+        u = np.ascontiguousarray(u)
+        far_u = self._far_sums(u)
+        far_xu = self._far_sums(self.pivots * u)
+        b = u * far_u
+        v = u * (far_xu + self.pivots * far_u)
+        kern.near_pair_births(u, *self._near, b, v)
         return b, v
 
     def _coefficients(self, b: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
         up = v >= self.pivots * b
         return {key: np.where(up, self._up[key], self._down[key]) for key in self._up}
 
-    def rhs(self, y: np.ndarray, out: np.ndarray) -> None:
-        """dy/ds into ``out``."""
+    def shared_births(self, u: np.ndarray) -> np.ndarray:
+        """The births shared between the pivots (numpy reference of the compiled kernel)."""
         m = self.size_count
-        u = y[:m]
         b, v = self.births(u)
         c = self._coefficients(b, v)
         du = c["self_b"] * b + c["self_v"] * v
         du += np.bincount(c["nb"], weights=c["nb_b"] * b + c["nb_v"] * v, minlength=m)
+        return du
+
+    def rhs(self, y: np.ndarray, out: np.ndarray) -> None:
+        """dy/ds into ``out``."""
+        u = y[: self.size_count]
+        b, v = self.births(u)
+        du = np.zeros(self.size_count)
+        kern.cell_average_share(b, v, self.pivots, du)
         self._finish(du, u, out)
 
     def jacobian(self, y: np.ndarray, out: np.ndarray) -> None:
@@ -274,6 +323,29 @@ class CellAverageSystem(SectionalSystem):
         to_nb = c["nb_b"][:, None] * db + c["nb_v"][:, None] * dv
         np.add.at(block, c["nb"], to_nb)
         self._finish_jacobian(block, u, out)
+
+
+def low_rank_factors(
+    kernel: np.ndarray, max_rank: int = 12, tol: float = 1e-12
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """(λ, Φ) with kernel ≈ Φ diag(λ) Φᵀ of rank R <= ``max_rank`` to the relative accuracy
+    ``tol`` on every positive entry, or None. The eigen-decomposition is taken of the kernel
+    scaled by its diagonal, Γ(i, j)/√(Γ(i, i) Γ(j, j)), which keeps the factors of kernels
+    spanning many decades (such as u + v on 10 decades of sizes) accurate."""
+    diag = np.diag(kernel)
+    if np.any(diag <= 0):
+        return None
+    d = np.sqrt(diag)
+    lam, vec = np.linalg.eigh(kernel / np.outer(d, d))
+    keep = np.abs(lam) > tol * np.max(np.abs(lam))
+    if np.count_nonzero(keep) > max_rank:
+        return None
+    lam, phi = lam[keep], vec[:, keep] * d[:, None]
+    approx = (phi * lam) @ phi.T
+    pos = kernel > 0
+    if np.max(np.abs(approx[pos] - kernel[pos]) / kernel[pos]) > 1e3 * tol:
+        return None
+    return lam, phi
 
 
 SYSTEMS: dict[str, type[SectionalSystem]] = {
