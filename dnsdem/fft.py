@@ -20,21 +20,18 @@ from __future__ import annotations
 
 import logging
 import os
-import pickle
-import threading
 from abc import ABC, abstractmethod
 from pathlib import Path
 
 import numpy as np
 
 from smolagg._checks import choice
+from smolagg.fftplan import WISDOM_FILE, default_wisdom_path, load_wisdom, save_wisdom
 
 log = logging.getLogger(__name__)
 
 #: Backends that :func:`make_plan` knows, best first.
 BACKENDS = ("pyfftw", "scipy", "numpy")
-
-_WISDOM_LOCK = threading.Lock()
 
 
 def default_cache_dir() -> Path:
@@ -257,8 +254,9 @@ class PyFFTWPlan(SpectralPlan):
     """pyfftw backend: batched r2c (3 fields) and c2r (3 or 6 fields) plans on aligned arrays.
 
     Plans are made once with ``planner_effort`` (default FFTW_MEASURE); FFTW wisdom is kept on
-    disk in ``wisdom_dir`` (default :func:`default_cache_dir`) so later processes plan in
-    milliseconds and pick the same algorithms (needed for bit-identical resumes).
+    disk in ``wisdom_dir`` (default: the wisdom file shared with smolagg's FFTs,
+    :func:`smolagg.fftplan.default_wisdom_path`) so later processes plan in milliseconds and
+    pick the same algorithms (needed for bit-identical resumes).
     The transforms run on the plan's own arrays; :meth:`forward_raw` and
     :meth:`backward_destroy` copy only when the caller passes arrays that are not the plan's.
     """
@@ -282,7 +280,9 @@ class PyFFTWPlan(SpectralPlan):
             ("FFTW_ESTIMATE", "FFTW_MEASURE", "FFTW_PATIENT", "FFTW_EXHAUSTIVE"),
         )
         self.planner_effort = planner_effort
-        self.wisdom_path = Path(wisdom_dir or default_cache_dir()) / "fftw-wisdom.pkl"
+        self.wisdom_path = (
+            Path(wisdom_dir) / WISDOM_FILE if wisdom_dir is not None else default_wisdom_path()
+        )
         self._load_wisdom()
         n_before = len(pyfftw.export_wisdom()[0])
         al = pyfftw.simd_alignment
@@ -322,23 +322,10 @@ class PyFFTWPlan(SpectralPlan):
         return self._pyfftw.empty_aligned((ncomp, *self.spectral_shape), dtype="complex128")
 
     def _load_wisdom(self) -> None:
-        try:
-            with open(self.wisdom_path, "rb") as fh:
-                wisdom = pickle.load(fh)
-            self._pyfftw.import_wisdom(wisdom)
-        except (OSError, pickle.UnpicklingError, EOFError, TypeError, ValueError):
-            log.debug("no usable FFTW wisdom at %s", self.wisdom_path)
+        load_wisdom(self.wisdom_path)
 
     def _save_wisdom(self) -> None:
-        with _WISDOM_LOCK:
-            try:
-                self.wisdom_path.parent.mkdir(parents=True, exist_ok=True)
-                tmp = self.wisdom_path.with_suffix(f".tmp{os.getpid()}")
-                with open(tmp, "wb") as fh:
-                    pickle.dump(self._pyfftw.export_wisdom(), fh)
-                os.replace(tmp, self.wisdom_path)
-            except OSError as exc:  # a read-only cache must not stop the solver
-                log.warning("could not store FFTW wisdom at %s: %s", self.wisdom_path, exc)
+        save_wisdom(self.wisdom_path)
 
     @staticmethod
     def _run_stages(stages, src, plan_in, plan_out, out):
