@@ -425,12 +425,14 @@ def infer_from_table(
     seed: int = 0,
     threshold: float = PAPER_THRESHOLD,
     theta_max: float = 1.0,
+    reference: KappaReference | None = None,
     progress: bool = False,
 ) -> TableInference:
     """Θ (seed Eq. 16) from a size-distribution table: κ(t) by the Eq. (14) fit, inverted
     against κ(t; Θ = 1) of the PBE with the kernel of ``inputs`` (a
     :class:`~smolagg.design.DesignInputs`; default: the scene of the dnsdem run folder, else
-    the paper's).
+    the paper's). A ``reference`` (from :func:`kappa_reference` with the same kernel, reaching
+    ``theta_max`` times the last snapshot) saves its solve when several tables share a scene.
 
     Uncertainty: a bootstrap over the sample. Each resample draws, at every snapshot
     independently, as many agglomerates as the snapshot holds from its observed size
@@ -469,9 +471,14 @@ def infer_from_table(
     kappa = np.array([_kappa_of_counts(a, c, thr) for _, a, c in snaps])
     if np.any(~np.isfinite(kappa)):
         raise ValueError(f"{p}: kappa could not be fitted at every snapshot")
-    kernel = inputs.kernel().matrix(n_size)
-    n0 = inputs.scene.number_density
-    ref = kappa_reference(kernel, n0, theta_max * t[-1], threshold=thr)
+    if reference is None:
+        kernel = inputs.kernel().matrix(n_size)
+        n0 = inputs.scene.number_density
+        ref = kappa_reference(kernel, n0, theta_max * t[-1], threshold=thr)
+    elif not isinstance(reference, KappaReference):
+        raise ValueError("reference must be a KappaReference")
+    else:
+        ref = reference
     samples = np.empty((boots, t.size))
     bar = tqdm(total=2 * boots, disable=not progress, desc="bootstrap")
     for b in range(boots):

@@ -90,3 +90,111 @@ def test_help_lists_commands():
     assert proc.returncode == 0
     for cmd in ("run", "kernel", "table", "sticking"):
         assert cmd in proc.stdout
+
+
+ENGINEER = """
+[fluid]
+density = 1.2
+dynamic_viscosity = 1.8e-5
+[particles]
+radius = 5e-6
+density = 2500.0
+surface_energy = 0.05
+[turbulence]
+dissipation_rate = 1.0
+re_lambda = 100.0
+[scene]
+number_density = 1.6e11
+"""
+
+
+def test_version_and_help_with_choices_and_defaults(capsys):
+    from smolagg import __version__
+
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0 and __version__ in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "{auto,discrete,sectional,fast}" in text and "(default: csv)" in text
+    assert "10s, 5ms, 20T0" in text
+
+
+def test_kernel_for_a_scene_file_in_m3_per_s(tmp_path, capsys):
+    from smolagg.design import DesignInputs
+    from smolagg.kernels import ZWWKernel
+
+    scene = tmp_path / "s.toml"
+    scene.write_text(ENGINEER)
+    out = tmp_path / "k.csv"
+    assert main(["kernel", "--scene", str(scene), "--sizes", "4", "--out", str(out)]) == 0
+    frame = pd.read_csv(out)
+    direct = ZWWKernel.for_scene(DesignInputs.from_toml(scene).scene).matrix(4)
+    assert frame.Gamma_a_m3_per_s.iloc[0] == pytest.approx(direct[0, 0], rel=1e-12)
+    assert frame.Gamma_a_m3_per_s.iloc[0] == pytest.approx(2.09e-12, rel=0.01)
+    assert "r_p/eta = 0.0207" in capsys.readouterr().out
+
+
+def test_table_for_a_scene_file_matches_direct_evaluation_within_its_stated_error(tmp_path):
+    import h5py
+    import numpy as np
+
+    from smolagg.design import DesignInputs
+    from smolagg.kernels import ZWWKernel
+    from smolagg.lookup import KernelTable, scene_at
+
+    scene_file = tmp_path / "s.toml"
+    scene_file.write_text(ENGINEER)
+    out = tmp_path / "k.h5"
+    argv = [
+        "table",
+        "--scene",
+        str(scene_file),
+        "--sizes",
+        "6",
+        "--St-range",
+        "0.1",
+        "0.4",
+        "--Re-range",
+        "80",
+        "125",
+        "--out",
+        str(out),
+    ]
+    assert main(argv) == 0
+    with h5py.File(out, "r") as f:
+        assert f["gamma_a"].attrs["unit"] == "m^3/s"
+        assert f["gamma_a"].shape == (f["stokes"].size, f["re_lambda"].size, 6, 6)
+        assert f.attrs["particle_radius_m"] == pytest.approx(5e-6)
+        assert f["cell_error"].attrs["unit"] == "-"
+    table = KernelTable.load(out)
+    scene = DesignInputs.from_toml(scene_file).scene
+    st, re = scene.stokes, scene.turbulence.re_lambda
+    direct = ZWWKernel.for_scene(scene_at(scene, st, re)).matrix(6)
+    i, j = np.meshgrid(np.arange(1, 7), np.arange(1, 7), indexing="ij")
+    got = table.kernel(i, j, st, re)
+    err = np.max(np.abs(got / direct - 1))
+    assert err <= table.interpolation_error["max_relative"]
+    assert err < 0.01  # at 0.2 and 100 the cell's error is below 1 %
+
+
+def test_infer_command_on_a_committed_run(tmp_path, capsys):
+    from pathlib import Path
+
+    run = Path(__file__).resolve().parents[2] / "dnsdem/data/dem_lean32_St5.8_Ad64"
+    out = tmp_path / "theta.csv"
+    argv = [
+        "infer",
+        str(run / "size_distribution.parquet"),
+        "--bootstrap",
+        "20",
+        "--sizes",
+        "20",
+        "--out",
+        str(out),
+    ]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "Theta = " in text and "bootstrap" in text
+    assert {"t_s", "kappa", "kappa_std", "theta_t"} <= set(pd.read_csv(out).columns)

@@ -89,3 +89,13 @@ def test_particle_fraction_and_means() -> None:
     assert m.number_mean == pytest.approx(11 / 7)
     assert m.mass_mean == pytest.approx((4 + 8 + 9) / 11)
     assert m.fraction_in_agglomerates == pytest.approx(7 / 11)
+
+
+def test_kappa_from_number_lives_beside_the_fit():
+    from smolagg import design, distribution
+
+    assert design.kappa_from_number is distribution.kappa_from_number
+    sizes = np.arange(1, 4000)
+    m0 = distribution.exponential_distribution(sizes, 2.0).sum()
+    assert float(distribution.kappa_from_number(m0)) == pytest.approx(2.0, rel=1e-10)
+    assert float(distribution.kappa_from_number(1.0)) == 0.0

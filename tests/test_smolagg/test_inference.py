@@ -79,3 +79,40 @@ def test_bad_input_is_named() -> None:
         infer_theta([1.0], [0.2])
     with pytest.raises(ValueError, match="kappa_std"):
         infer_theta([1.0], [0.2], k, 1.0, kappa_std=[0.0])
+
+
+def test_table_bootstrap_uncertainty_agrees_with_the_spread_over_independent_samples(tmp_path):
+    """Sample agglomerate counts from a PBE solution with known Θ many times: the spread of the
+    inferred Θ over independent samples is what the bootstrap of one sample claims."""
+    import pandas as pd
+
+    from smolagg.design import DesignInputs
+    from smolagg.inference import infer_from_table
+
+    inputs = DesignInputs.paper(Ad=1.3, sizes=20)
+    n0 = inputs.scene.number_density
+    theta = 0.2
+    t = np.linspace(0.0, 2e-3, 6)
+    sol = solve_pbe(theta * inputs.kernel().matrix(20), n0, t)
+    reference = kappa_reference(inputs.kernel().matrix(20), n0, t[-1], n_grid=200)
+    rng = np.random.default_rng(7)
+    primaries = 3000
+    estimates, claimed = [], []
+    for r in range(10):
+        rows = []
+        for k, tk in enumerate(t):
+            number = sol.n[k]
+            agglomerates = round(float(primaries * number.sum() / n0))
+            counts = rng.multinomial(agglomerates, number / number.sum())
+            rows += [(tk, a + 1, c) for a, c in enumerate(counts) if c > 0]
+        path = tmp_path / f"sample{r}.csv"
+        pd.DataFrame(rows, columns=["time", "size", "count"]).to_csv(path, index=False)
+        res = infer_from_table(
+            path, inputs, time_unit="s", n_bootstrap=30, seed=r, reference=reference
+        )
+        estimates.append(res.theta)
+        claimed.append(res.theta_std)
+    spread = float(np.std(estimates, ddof=1))
+    ratio = float(np.median(claimed)) / spread
+    assert 0.5 < ratio < 2.0, (ratio, spread, claimed)
+    assert abs(np.mean(estimates) - theta) < 3 * spread + 0.03 * theta

@@ -142,3 +142,29 @@ def test_units_metadata_and_replace():
     assert s.particles.damping == 0.5 and s.particles.youngs_modulus == 2e8
     with pytest.raises(dataclasses.FrozenInstanceError):
         s.number_density = 1.0  # type: ignore[misc]
+
+
+def test_plausibility_of_the_engineers_scene_and_of_slips():
+    import dataclasses as dc
+
+    from smolagg.params import plausibility
+
+    eng = Scene(
+        Fluid(1.2, 1.8e-5),
+        Particles(radius=5e-6, density=2500.0, surface_energy=0.05),
+        Turbulence.from_re_lambda(100.0, 1.0, 1.8e-5 / 1.2),
+        number_density=1.6e11,
+    )
+    assert plausibility(eng) == [] and plausibility(eng, errors_only=True) == []
+    big = dc.replace(eng, particles=dc.replace(eng.particles, radius=5.0))
+    assert "metres" in plausibility(big, errors_only=True)[0]
+    dense = dc.replace(eng, number_density=1e18)
+    assert "volume fraction" in plausibility(dense, errors_only=True)[0]
+    semi = dc.replace(eng, number_density=1e13)  # φ = 5.2e-3: a warning, not an error
+    assert any("not << 1" in w for w in plausibility(semi))
+    assert plausibility(semi, errors_only=True) == []
+    slow = dc.replace(eng, particles=dc.replace(eng.particles, radius=0.1e-6))
+    notes = " ".join(plausibility(slow))
+    assert "outside the model's range" in notes and "St_k" in notes
+    with pytest.raises(ValueError, match="density"):
+        Particles(density=True)
