@@ -96,25 +96,30 @@ def run(settings: Settings = Settings()) -> CaseResult:
             kind="at-most",
         )
     )
-    fig, (ax,) = new_figure(width=6.0)
+    runs_in = list(dict.fromkeys(frame["run"]))
+    fig, axes = new_figure(ncols=len(runs_in), width=4.8)
     markers = {50: "o", 200: "s"}
-    for k, ((kname, src), sub) in enumerate(frame.groupby(["kernel", "theta_source"], sort=False)):
-        for n, s2 in sub.groupby("N"):
-            ax.loglog(
-                s2["smolagg_s"],
-                100 * s2["err_kappa_fit"],
-                markers.get(n, "^"),
-                color=f"C{k}",
-                label=f"{kname}, {src}" if n == settings.sizes[0] else None,
-            )
-    for w in sorted(set(frame["dnsdem_s"])):
-        ax.axvline(w, color="k", ls=":", lw=1)
-    ax.text(
-        frame["dnsdem_s"].min(), 1.0, " DNS-DEM wall times", fontsize=7, rotation=90, va="bottom"
-    )
-    ax.set_xlabel("run time [s] (o: N = 50, □: N = 200)")
-    ax.set_ylabel("max κ error over 2 ≤ t ≤ 20 [%]")
-    ax.legend(fontsize=6)
+    for ax, name in zip(axes, runs_in, strict=True):
+        sub_run = frame[frame["run"] == name]
+        for k, ((kname, src), sub) in enumerate(
+            sub_run.groupby(["kernel", "theta_source"], sort=False)
+        ):
+            for n, s2 in sub.groupby("N"):
+                ax.loglog(
+                    s2["smolagg_s"],
+                    100 * s2["err_kappa_fit"],
+                    markers.get(n, "^"),
+                    color=f"C{k}",
+                    label=f"{kname}, {src}" if n == min(sub["N"]) else None,
+                )
+        wall = float(sub_run["dnsdem_s"].iloc[0])
+        ax.axvline(wall, color="k", ls=":", lw=1.5, label=f"DNS-DEM wall time {wall / 60:.0f} min")
+        ax.axhline(10.0, color="0.6", lw=0.8, label="10 % goal")
+        ax.set_xlim(0.05, 3 * wall)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("run time [s] (o: N = 50, □: N = 200)")
+        ax.set_ylabel("max κ error, 2 ≤ t ≤ 20 [%]")
+        ax.legend(fontsize=6)
     text = (
         f"Slowest smolagg prediction against the fastest DNS-DEM run: {speed:.3g}× faster.\n\n"
         + markdown_table(frame)

@@ -104,13 +104,14 @@ def run(settings: Settings = Settings()) -> CaseResult:
         )
     frame = pd.concat(frames, ignore_index=True)
     fig, (ax,) = new_figure(width=6.0)
+    pairs = sorted({(int(i), int(j)) for i, j in zip(frame["i"], frame["j"], strict=True)})
+    where = {p: n for n, p in enumerate(pairs)}
     for k, (name, sub) in enumerate(frame.groupby("run", sort=False)):
-        lab = [f"({i},{j})" for i, j in zip(sub["i"], sub["j"], strict=True)]
-        x = np.arange(len(sub)) + 0.2 * k
+        x = np.array([where[(i, j)] for i, j in zip(sub["i"], sub["j"], strict=True)]) + 0.2 * k
         ax.semilogy(x, sub["dns"], "o", color=f"C{k}", label=f"DNS-DEM {name}")
         ax.semilogy(x, sub["zww"], "_", ms=14, mew=2, color=f"C{k}", label=f"ZWW {name}")
         ax.semilogy(x, sub["calibrated"], "x", color=f"C{k}", label=f"calibrated {name}")
-        ax.set_xticks(np.arange(len(sub)), lab, fontsize=7)
+    ax.set_xticks(np.arange(len(pairs)), [f"({i},{j})" for i, j in pairs], fontsize=7)
     ax.set_xlabel("(i, j)")
     ax.set_ylabel("Γ(i, j)/Γ0")
     ax.legend(fontsize=6)
