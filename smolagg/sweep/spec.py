@@ -162,8 +162,12 @@ class SweepSpec:
         names = [p.name for p in self.parameters]
         if len(set(names)) != len(names):
             raise ValueError("each parameter may appear only once")
+        if not _is_count(self.seed, 0):
+            raise ValueError(f"sample.seed must be an integer >= 0; got {self.seed!r}")
+        if not isinstance(self.outputs.solver_error, bool):
+            raise ValueError("outputs.solver_error must be true or false")
         if self.method != "grid":
-            if int(self.n) != self.n or self.n < 1:
+            if not _is_count(self.n, 1):
                 raise ValueError(f"sample.n must be an integer >= 1; got {self.n!r}")
             if self.method == "saltelli" and (self.n < 2 or self.n & (self.n - 1)):
                 raise ValueError(
@@ -294,6 +298,16 @@ class SweepSpec:
             outputs=OutputSpec(**out),
             name=str(data.get("name", "sweep")),
         )
+
+
+def _is_count(value: Any, low: int) -> bool:
+    """Whether ``value`` is a whole number >= ``low`` (not a bool or a string)."""
+    if isinstance(value, bool | str):
+        return False
+    try:
+        return int(value) == value and value >= low
+    except (TypeError, ValueError, OverflowError):
+        return False
 
 
 def _base_inputs(base: dict[str, Any], root: Path) -> DesignInputs:
