@@ -7,16 +7,16 @@ builds the symmetric matrix for sizes 1..N with ``kernel.matrix(N)`` (index 0 �
 Kernels: the analytic test kernels (constant, additive, product), Saffman–Turner, Abrahamson
 (large-inertia limit) and the Zhou–Wexler–Wang bidisperse kernel Γ = 2πR²⟨|w_r|⟩g12 (seed
 Eq. 15) with gyration-radius collision spheres R = R_g(i) + R_g(j) and each agglomerate's own
-Stokes number. The formulas follow ``shared/reference/zww-kernel.md`` (equation tags (K0),
-(K1), (W1)–(W3), (G1)–(G3) refer to it); its unresolved parts are options of
+Stokes number. The formulas are written out in ``docs/kernels.md`` (equation tags (K0),
+(K1), (W1)–(W3), (G1)–(G3) refer to it); the choices the sources leave open are options of
 :class:`ZWWOptions`:
 
-* ``accel_factor`` F_A of the accelerative term (W3): default **1** (the spec's derivation:
+* ``accel_factor`` F_A of the accelerative term (W3): default **1** (``docs/kernels.md``:
   (W3) with F_A = 1 already is the radial one-component variance); 1/3 is libcloudph++'s
   coding, 3 a possible reading of ZWW's print.
 * ``g11_model``: ``"onishi"`` (default, (G2), Re_λ-dependent), ``"reade-collins"`` ((G3),
-  R/η-dependent), ``"reade-collins-relambda"`` ((G3) with (g − 1) scaled by Re_λ/54, the
-  spec's reconstruction of WWZ's linear-Re_λ statement), ``"none"`` (g = 1), or
+  R/η-dependent), ``"reade-collins-relambda"`` ((G3) with (g − 1) scaled by Re_λ/54, a
+  reconstruction of WWZ's linear-Re_λ statement), ``"none"`` (g = 1), or
   ``"tabulated"`` (measured g11(St), e.g. from dnsdem).
 * ``g12_mode``: ``"normalised"`` (default; ρ12(ψ)/ρ12(1), so g12 = g11 for identical pairs
   and the kernel matrix is continuous across its diagonal) or ``"raw"`` ((G1) as printed).
@@ -45,7 +45,7 @@ SQRT_2_OVER_PI = math.sqrt(2.0 / math.pi)
 # Pure formulas (vectorised; arguments in SI)
 # ============================================================================================
 def saffman_turner(collision_radius, dissipation_rate: float, kinematic_viscosity: float):
-    """Γ0 = (8πε/(15ν))^{1/2} R³ [m³/s] (Saffman & Turner 1956; spec (K0)).
+    """Γ0 = (8πε/(15ν))^{1/2} R³ [m³/s] (Saffman & Turner 1956; docs/kernels.md (K0)).
 
     collision_radius R [m], dissipation_rate ε [m²/s³], kinematic_viscosity ν [m²/s].
     """
@@ -54,7 +54,8 @@ def saffman_turner(collision_radius, dissipation_rate: float, kinematic_viscosit
 
 
 def shear_variance(collision_radius, dissipation_rate: float, kinematic_viscosity: float):
-    """⟨w_r²⟩_S = R²ε/(15ν) [m²/s²], the shear (Saffman–Turner) radial variance (spec W2)."""
+    """⟨w_r²⟩_S = R²ε/(15ν) [m²/s²], the shear (Saffman–Turner) radial variance.
+    ``docs/kernels.md`` (W2)."""
     r = np.asarray(collision_radius, dtype=float)
     return r**2 * dissipation_rate / (15.0 * kinematic_viscosity)
 
@@ -75,7 +76,8 @@ def accelerative_variance(
     accel_factor: float = 1.0,
     gamma_times_psi: bool = True,
 ):
-    """⟨w_r²⟩_A [m²/s²], the Kruis–Kusters accelerative term as modified by ZWW (spec W3).
+    """⟨w_r²⟩_A [m²/s²], the Kruis–Kusters accelerative term as modified by ZWW.
+    ``docs/kernels.md`` (W3).
 
     ⟨w_r²⟩_A = F_A C_w u′² γ/(γ − 1) B1 B2, with θ_i = 2.5τ_i/T_e,
     B1 = (θ1 + θ2) − [4θ1θ2/(θ1 + θ2)] ((1 + θ1 + θ2)/((1 + θ1)(1 + θ2)))^{1/2},
@@ -100,7 +102,7 @@ def accelerative_variance(
 
 
 def kk_time_scale_ratio(u_rms: float, kolmogorov_velocity: float) -> float:
-    """γ0 = 0.183 u′²/v_k² [-], the Kruis–Kusters Lagrangian time-scale ratio (spec §3.3);
+    """γ0 = 0.183 u′²/v_k² [-], the Kruis–Kusters Lagrangian time-scale ratio (docs/kernels.md W3);
     the model needs γ0 > 1 (Re_λ > ~21)."""
     gamma0 = 0.183 * u_rms**2 / kolmogorov_velocity**2
     if gamma0 <= 1.0:
@@ -129,12 +131,13 @@ def accelerative_core(theta_1, theta_2, gamma_0, gamma_times_psi, scale):
 
 
 def mean_radial_velocity(shear_var, accel_var):
-    """⟨|w_r|⟩ = (2/π)^{1/2} (⟨w_r²⟩_S + ⟨w_r²⟩_A)^{1/2} [m/s], Gaussian closure (spec W1)."""
+    """⟨|w_r|⟩ = (2/π)^{1/2} (⟨w_r²⟩_S + ⟨w_r²⟩_A)^{1/2} [m/s], Gaussian closure.
+    ``docs/kernels.md`` (W1)."""
     return SQRT_2_OVER_PI * np.sqrt(np.asarray(shear_var) + np.asarray(accel_var))
 
 
 def rdf_onishi(stokes, re_lambda: float):
-    """Monodisperse RDF at contact g11(St, Re_λ) [-], the Onishi fit (spec G2).
+    """Monodisperse RDF at contact g11(St, Re_λ) [-], the Onishi fit (docs/kernels.md G2).
 
     A1 = 110, A2 = 0.38, A3 = 0.16, a = max(log2(0.26 Re_λ^{1/2}), 1e-20),
     C_A = 0.06 Re_λ^{0.3}, C_B = 0.4, St_A = (A2 Re_λ/A1)^{1/4}, St_B = (A2/A3)^{2/3} Re_λ^{1/3};
@@ -157,7 +160,7 @@ def rdf_onishi(stokes, re_lambda: float):
 
 
 def rdf_reade_collins(stokes, separation_over_eta):
-    """RDF g(r; St) [-] of the Reade & Collins (2000)-type fit at r/η (spec G3).
+    """RDF g(r; St) [-] of the Reade & Collins (2000)-type fit at r/η (docs/kernels.md G3).
 
     g = 1 + c0 (r/η)^{−c1} exp(−0.25 r/η), c0 = 7.92 St^{1.8}/(0.58 + St^{3.29}),
     c1 = 0.61 St^{0.88}/(0.33 + St^{2.38}).
@@ -170,7 +173,8 @@ def rdf_reade_collins(stokes, separation_over_eta):
 
 
 def rho12(psi):
-    """ZWW cross-correlation ρ12(ψ) = 2.6e^{−ψ} + 0.205e^{−0.0206ψ}·½[1 + tanh(ψ − 3)] (spec G1)."""
+    """ZWW cross-correlation ρ12(ψ) = 2.6e^{−ψ} + 0.205e^{−0.0206ψ}·½[1 + tanh(ψ − 3)].
+    ``docs/kernels.md`` (G1)."""
     return rho12_core(np.asarray(psi, dtype=float))
 
 
@@ -183,7 +187,8 @@ RHO12_AT_ONE = float(rho12(1.0))
 
 
 def rdf_bidisperse(g11, g22, psi, mode: str = "normalised"):
-    """g12 = 1 + ρ12(ψ)·((g11 − 1)(g22 − 1))^{1/2} [-] (ZWW 2001; spec G1), (g − 1) clamped ≥ 0.
+    """g12 = 1 + ρ12(ψ)·((g11 − 1)(g22 − 1))^{1/2} [-], (g − 1) clamped ≥ 0.
+    ZWW 2001; ``docs/kernels.md`` (G1).
 
     ``mode="normalised"`` uses ρ12(ψ)/ρ12(1), so identical pairs give g12 = g11; ``"raw"``
     uses (G1) as printed.
@@ -197,7 +202,7 @@ def rdf_bidisperse(g11, g22, psi, mode: str = "normalised"):
 
 
 def zww_kernel_from_parts(collision_radius, mean_rel_velocity, rdf):
-    """Γ = 2πR²⟨|w_r|⟩g12(R) [m³/s]. Seed Eq. (15); spec (K1)."""
+    """Γ = 2πR²⟨|w_r|⟩g12(R) [m³/s]. Seed Eq. (15); docs/kernels.md (K1)."""
     r = np.asarray(collision_radius, dtype=float)
     return 2.0 * math.pi * r**2 * np.asarray(mean_rel_velocity) * np.asarray(rdf)
 
@@ -410,7 +415,7 @@ G11_MODELS = ("onishi", "reade-collins", "reade-collins-relambda", "none", "tabu
 
 @dataclass(frozen=True)
 class ZWWOptions:
-    """Choices of the ZWW kernel that the spec leaves open (see the module docstring).
+    """Choices of the ZWW kernel that the sources leave open (see the module docstring).
 
     Parameters
     ----------

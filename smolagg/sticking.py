@@ -121,7 +121,8 @@ def sticking_probability(adhesion_normal, bridge: str = "hermite") -> StickingRe
 
 def relative_velocity_variance(scene: Scene, **zww_options) -> float:
     """σ² = ⟨w_r²⟩_S + ⟨w_r²⟩_A [m²/s²] of monomer pairs at contact (R = 2r_p), from the ZWW
-    relative-velocity model (spec W1–W3) with the given :class:`~smolagg.kernels.ZWWOptions`."""
+    relative-velocity model (``docs/kernels.md`` W1–W3) with the given
+    :class:`~smolagg.kernels.ZWWOptions`."""
     from smolagg.kernels import ZWWKernel
 
     k = ZWWKernel.for_scene(scene, **zww_options)
