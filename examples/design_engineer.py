@@ -17,13 +17,13 @@ scene_file = HERE / "engineer_scene.toml"
 out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path("output/engineer")
 
 # --- design call --------------------------------------------------------------------------
-start = time.perf_counter()
+start, cpu = time.perf_counter(), time.process_time()
 inputs = DesignInputs.from_toml(scene_file)
 with warnings.catch_warnings():
     warnings.simplefilter("ignore", GelationWarning)  # the caveat is in the headline
     result = design_call(inputs)
 paths = result.write(out)
-elapsed = time.perf_counter() - start
+elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
 
 # --- report -------------------------------------------------------------------------------
 last = result.timeseries.iloc[-1]
@@ -34,6 +34,6 @@ print(f"defaults used: {'; '.join(inputs.defaults_used)}")
 print(
     f"answer at t = {last.t_s:g} s: {100 * last.fraction_in_agglomerates:.1f} % of the "
     f"primaries are in agglomerates; max |mass defect| "
-    f"{abs(result.timeseries.mass_defect).max():.1e}; {elapsed:.1f} s in all"
+    f"{abs(result.timeseries.mass_defect).max():.1e}; {elapsed:.1f} s in all ({cpu:.1f} s CPU)"
 )
 print(f"files in {out}: {', '.join(p.name for p in paths.values())}")
