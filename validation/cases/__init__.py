@@ -19,6 +19,7 @@ ORDER = (
     "fig5a_kappa",
     "fig6_theta",
     "sec3e_collision_velocity",
+    "headon_sticking",
     "kernel_ingredients",
     "kernel_by_size",
     "breakage",

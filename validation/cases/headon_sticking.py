@@ -1,0 +1,116 @@
+"""Head-on sticking (seed Eqs. 17–19) against the DNS-DEM's collisions: does a collision stick
+exactly when its impact speed is below the head-on critical velocity v_c?
+
+smolagg.collision integrates Eq. (18) and finds the critical collision parameter, hence v_c
+of the run's material (r_p, ρ_p, E, σ, γ, α). The DNS-DEM logs every collision's v_cn and
+whether it stuck. This case bins the primary–primary collisions by v_cn, and compares the
+per-collision sticking fraction with P(v_cn < v_c) of the measured impact speeds and of a
+Rayleigh law with the same mean (the distribution behind the a-priori ⟨v_cn⟩).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from smolagg.collision import critical_velocity
+from smolagg.units import PAPER_UNITS
+from validation.case import CaseResult, Check, markdown_table, new_figure
+from validation.reference import paper_runs, smolagg_scene
+
+TITLE = "Head-on sticking: the DNS-DEM's collisions against the critical velocity of Eq. (18)"
+
+
+@dataclass(frozen=True)
+class Settings:
+    stationary_from: float = 2.0
+    max_adhesion: float = 20.0  # runs where not every collision sticks
+    fast: bool = False
+
+
+def run(settings: Settings = Settings()) -> CaseResult:
+    rows, bins_rows, checks, panels = [], [], [], []
+    for r in paper_runs():
+        if r.contact != "jkr" or r.adhesion > settings.max_adhesion:
+            continue
+        scene = smolagg_scene(r)
+        v_c = critical_velocity(scene.particles)
+        c = r.primary_collisions(settings.stationary_from)
+        pp = c[(c["size_i"] == 1) & (c["size_j"] == 1)]
+        v = pp["v_cn"].to_numpy() * PAPER_UNITS.velocity
+        stuck = pp["stuck"].fillna(False).to_numpy(dtype=bool)
+        below = float(np.mean(v < v_c))
+        sigma = float(np.mean(v)) / math.sqrt(math.pi / 2.0)
+        rayleigh = 1.0 - math.exp(-(v_c**2) / (2.0 * sigma**2))
+        # outcome against the head-on prediction, collision by collision
+        agree = float(np.mean(stuck == (v < v_c)))
+        rows.append(
+            {
+                "run": r.label,
+                "Ad": r.adhesion,
+                "v_c_m_s": v_c,
+                "collisions": int(v.size),
+                "stuck_fraction": float(stuck.mean()),
+                "P_below_vc_measured": below,
+                "P_below_vc_rayleigh": rayleigh,
+                "outcome_agreement": agree,
+            }
+        )
+        edges = v_c * np.array([0.0, 0.25, 0.5, 0.75, 0.9, 1.1, 1.5, 2.0, 4.0, 20.0])
+        idx = np.digitize(v, edges) - 1
+        for k in range(edges.size - 1):
+            sel = idx == k
+            if sel.any():
+                bins_rows.append(
+                    {
+                        "run": r.label,
+                        "v_over_vc_from": edges[k] / v_c,
+                        "v_over_vc_to": edges[k + 1] / v_c,
+                        "collisions": int(sel.sum()),
+                        "stuck_fraction": float(stuck[sel].mean()),
+                    }
+                )
+        panels.append((r, v / v_c, stuck))
+        checks += [
+            Check(
+                f"collisions whose outcome the head-on v_c predicts, Ad = {r.adhesion:g}",
+                agree,
+                1.0,
+                0.05,
+                note="stick iff v_cn < v_c (Eq. 18 with the run's material)",
+            ),
+            Check(
+                f"sticking fraction = P(v_cn < v_c) of the measured speeds, Ad = {r.adhesion:g}",
+                below,
+                float(stuck.mean()),
+                0.10,
+            ),
+            Check(
+                f"P(v_cn < v_c) of a Rayleigh law with the measured mean, Ad = {r.adhesion:g}",
+                rayleigh,
+                float(stuck.mean()),
+                0.25,
+                required=False,
+                note="the Gaussian relative-velocity assumption",
+            ),
+        ]
+    frame = pd.DataFrame(rows)
+    bins = pd.DataFrame(bins_rows)
+    fig, (ax,) = new_figure(width=5.5)
+    for k, (r, _v, _stuck) in enumerate(panels):
+        sub = bins[bins["run"] == r.label]
+        mid = 0.5 * (sub["v_over_vc_from"] + sub["v_over_vc_to"])
+        ax.semilogx(
+            mid, sub["stuck_fraction"], "o-", color=f"C{k}", label=f"DNS-DEM Ad = {r.adhesion:g}"
+        )
+    ax.axvline(1.0, color="k", ls=":", label="head-on v_c (Eq. 18)")
+    ax.set_xlabel("v_cn / v_c")
+    ax.set_ylabel("fraction of collisions that stick")
+    ax.legend(fontsize=7)
+    text = markdown_table(frame) + "\n" + markdown_table(bins)
+    return CaseResult(
+        "headon_sticking", TITLE, checks, {"headon": frame, "bins": bins}, {"sticking": fig}, text
+    )
