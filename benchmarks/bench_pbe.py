@@ -12,7 +12,10 @@ Tables printed, all measured in this run:
    against the exact solution);
 4. the stiff case: the paper's kernel at N = 1000 through gelation (t ≤ 200 T0);
 5. the fast solver through gelation at N = 10⁴ and 10⁵ (gyration-radius kernel of rank 4),
-   with BDF order ≤ 3 (its default) against ≤ 5 in the same run.
+   with BDF order ≤ 3 (its default) against ≤ 5 in the same run;
+6. FFT plans at N = 2²⁰: the constant-kernel run with FFTW_ESTIMATE plans (no wisdom) against
+   measured plans from the wisdom cache (:mod:`smolagg.fftplan`), the time per transform of
+   both, and the one-off cost of measuring when the cache is cold.
 
 Goals (issue 3): ≥ 10× over bdf-fd at N = 500; paper scene < 5 ms; stiff N = 1000 < 1 s;
 N = 2²⁰ < 174 s. Set ``OPENBLAS_NUM_THREADS=1`` for the timings (oversubscription on a shared
@@ -27,10 +30,10 @@ import warnings
 
 import numpy as np
 
-from smolagg.fastpbe import low_rank_kernel, solve_fast
+from smolagg.fftplan import RealConvolutionPlan, default_wisdom_path
 from smolagg.fractal import gyration_radius
-from smolagg.pbe import GelationWarning, constant_kernel_solution
-from smolagg.solvers import METHODS, solve_pbe
+from smolagg.pbe import METHODS, GelationWarning, constant_kernel_solution, solve_pbe
+from smolagg.pbe.lowrank import low_rank_kernel, solve_fast
 
 TOLERANCES = (1e-4, 1e-6, 1e-8, 1e-10)
 
@@ -261,12 +264,65 @@ def gelling_fast_table() -> None:
         print("  (N = 10^5 skipped: SMOLAGG_BENCH_QUICK)")
 
 
+def _transform_ms(plan: RealConvolutionPlan, repeat: int = 5) -> tuple[float, float]:
+    w = np.random.default_rng(0).random((plan.rank, plan.n))
+    spec = plan.forward(w)[0]
+    fwd = _best(lambda: plan.forward(w), repeat)[0]
+    inv = _best(lambda: plan.inverse(spec), repeat)[0]
+    return fwd * 1e3, inv * 1e3
+
+
+def fft_plan_table() -> None:
+    quick = os.environ.get("SMOLAGG_BENCH_QUICK", "") not in ("", "0")
+    n = 2**16 if quick else 2**20
+    t = np.array([0.0, 10.0, 100.0, 1000.0])
+    print(
+        f"\n6. FFT plans, N = {n}, constant kernel, dop853, τ = 0..1000, 1 thread: ESTIMATE plans "
+        f"(no wisdom) against measured plans (wisdom cache {default_wisdom_path()})"
+    )
+    t0 = time.perf_counter()
+    measured = RealConvolutionPlan(n, 1, planner_effort="FFTW_MEASURE")
+    plan_s = time.perf_counter() - t0
+    estimated = RealConvolutionPlan(n, 1, planner_effort="FFTW_ESTIMATE")
+    print(
+        f"  planning FFTW_MEASURE: {plan_s:.2f} s "
+        + ("(from the cache)" if plan_s < 0.5 else "(cold cache: measured and stored)")
+    )
+    print(
+        f"  {'plans':<14} {'fwd ms':>7} {'inv ms':>7} {'wall s':>8} {'rhs':>6} {'max rel err':>12}"
+    )
+    walls = {}
+    for effort, plan in (("FFTW_ESTIMATE", estimated), ("FFTW_MEASURE", measured)):
+        fwd, inv = _transform_ms(plan)
+        res = solve_fast(
+            lambda i, j: np.ones(np.broadcast(i, j).shape),
+            n,
+            1.0,
+            t,
+            integrator="dop853",
+            threads=1,
+            rtol=1e-8,
+            atol=1e-14,
+            planner_effort=effort,
+        )
+        exact = constant_kernel_solution(np.arange(1, n + 1), t[:, None])
+        m = exact > 1e-8
+        rel = float(np.max(np.abs(res.n[m] / exact[m] - 1.0)))
+        walls[effort] = res.wall_time
+        print(
+            f"  {effort:<14} {fwd:7.2f} {inv:7.2f} {res.wall_time:8.2f} {res.nfev:>6} {rel:12.1e}"
+        )
+    ratio = walls["FFTW_ESTIMATE"] / walls["FFTW_MEASURE"]
+    print(f"  measured plans {ratio:.2f}x faster than ESTIMATE (goal at 2^20: <= 25 s)")
+
+
 def main() -> None:
     work_precision_tables()
     speed_ratio_table()
     stiff_table()
     fast_table()
     gelling_fast_table()
+    fft_plan_table()
 
 
 if __name__ == "__main__":

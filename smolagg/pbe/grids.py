@@ -67,11 +67,14 @@ def check_grid(pivots: object) -> np.ndarray:
 
 
 def cell_edges(pivots: np.ndarray) -> np.ndarray:
-    """Cell boundaries: geometric means between pivots, extended half a ratio outward."""
+    """Cell boundaries [primaries]: A ± ½ between pivots one primary apart (the exact sizes of
+    a hybrid grid), geometric means between the others; the end cells extend as far outward
+    as their inner half."""
     x = np.asarray(pivots, dtype=float)
-    mid = np.sqrt(x[1:] * x[:-1])
-    first = x[0] ** 2 / mid[0]
-    last = x[-1] ** 2 / mid[-1]
+    unit = np.abs(np.diff(x) - 1.0) <= 1e-12
+    mid = np.where(unit, 0.5 * (x[1:] + x[:-1]), np.sqrt(x[1:] * x[:-1]))
+    first = x[0] - 0.5 if unit[0] else x[0] ** 2 / mid[0]
+    last = x[-1] + 0.5 if unit[-1] else x[-1] ** 2 / mid[-1]
     return np.concatenate(([first], mid, [last]))
 
 

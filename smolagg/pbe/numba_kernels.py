@@ -1,15 +1,29 @@
-"""numba kernels of the discrete Smoluchowski equation (seed Eq. 11).
+"""numba kernels of the Smoluchowski equation (seed Eq. 11): discrete, low-rank and sectional.
 
-Thin loops over arrays, kept apart from the formulas in :mod:`smolagg.pbe`. Index ``a`` holds
+Thin loops over arrays, kept apart from the formulas in :mod:`smolagg.pbe.discrete`,
+:mod:`smolagg.pbe.newton` and :mod:`smolagg.pbe.sectional`. Index ``a`` holds
 agglomerates of size ``a + 1``; a pair (i, j) of indices forms size ``i + j + 2``, i.e. index
-``i + j + 1``. Every kernel has a plain numpy reference in :mod:`smolagg.pbe`
-(``gain_reference``, ``jacobian_reference``) and a test that they agree.
+``i + j + 1``. Every kernel has a plain numpy reference (``gain_reference``,
+``jacobian_reference``, the pair tables of the sectional schemes) and a test that they agree.
 """
 
 from __future__ import annotations
 
 import numba
 import numpy as np
+
+__all__ = [
+    "BLAS_FROM",
+    "cell_average_share",
+    "coagulation_gain",
+    "coagulation_gain_tangent",
+    "coagulation_jacobian",
+    "drop_rhs",
+    "drop_rhs_given_loss",
+    "lower_solve_block",
+    "near_pair_births",
+    "prefix_factor_sums",
+]
 
 _JIT = {"nopython": True, "cache": True, "fastmath": False}
 
@@ -142,7 +156,7 @@ def lower_solve_block(
 
 # --- large N: the loss rates from BLAS ------------------------------------------------------
 
-#: From this size on :meth:`smolagg.pbe.PBESystem.rhs` takes the loss rates K u from BLAS
+#: From this size on :meth:`smolagg.pbe.discrete.PBESystem.rhs` takes the loss rates K u from BLAS
 #: dsymv (upper triangle, SIMD: 0.18 ms at N = 1000 against 0.4 ms for the scalar loop) and
 #: the rest from :func:`drop_rhs_given_loss`.
 BLAS_FROM: int = 256
