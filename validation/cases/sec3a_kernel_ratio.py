@@ -15,6 +15,8 @@ import pandas as pd
 from smolagg.kernels import ZWWKernel
 from smolagg.params import Scene
 from validation.case import CaseResult, Check, new_figure
+from validation.metrics import T_TRANSIENT, kernel_mean
+from validation.reference import paper_runs
 
 TITLE = "Sec. III A: monomer Γ(1,1)/Γ0 at St_k = 5.8 per ZWW option, against the paper's 11.1"
 PAPER_VALUE = 11.1
@@ -59,12 +61,30 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 required=False,
             )
         )
+    # the DNS-DEM's own non-adhesive value: the ghost run's counted Γ/Γ0 (t ≥ 2)
+    ghosts = [r for r in paper_runs() if r.contact == "ghost" and r.stokes == settings.stokes]
+    dns_value = kernel_mean(ghosts[0], T_TRANSIENT) if ghosts else None
+    if dns_value is not None:
+        frame["error_vs_dnsdem_ghost"] = frame.gamma_over_gamma0 / dns_value - 1.0
+        best = frame.loc[frame["error_vs_dnsdem_ghost"].abs().idxmin()]
+        checks.append(
+            Check(
+                f"best ZWW option ({best.g11_model}, {best.g12_mode}, "
+                f"F_A = {best.accel_factor:.2g}) vs the ghost run's Γ/Γ0",
+                float(best.gamma_over_gamma0),
+                dns_value,
+                0.10,
+                required=False,
+            )
+        )
     fig, (ax,) = new_figure(width=6.0)
     f = frame.sort_values("gamma_over_gamma0")
     labels = [f"{r.g11_model}, {r.g12_mode}, F_A={r.accel_factor:.2g}" for r in f.itertuples()]
     ax.barh(range(len(f)), f.gamma_over_gamma0, color="tab:blue")
     ax.set_yticks(range(len(f)), labels, fontsize=6)
     ax.axvline(PAPER_VALUE, color="k", ls=":", label="paper 11.1")
+    if dns_value is not None:
+        ax.axvline(dns_value, color="tab:red", ls="--", label=f"dnsdem ghost {dns_value:.2f}")
     ax.set_xlabel("Γ(1,1)/Γ0")
     ax.legend(fontsize=7)
     return CaseResult(
