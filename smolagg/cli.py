@@ -20,8 +20,15 @@ log = logging.getLogger("smolagg")
 KERNEL_TABLE_MAX_SIZES = 3000
 
 
-class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Help that lists every option's choices (argparse) and default (this formatter)."""
+class _Formatter(argparse.HelpFormatter):
+    """Help that lists every option's choices (argparse) and default (this formatter; an
+    option whose help states its default, or that has none, is left as written)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, argparse.SUPPRESS):
+            return text
+        return f"{text} (default: %(default)s)"
 
 
 class _Parser(argparse.ArgumentParser):
