@@ -155,20 +155,24 @@ def _plot(rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     problems = list(dict.fromkeys(r["problem"] for r in rows))
-    fig, axes = plt.subplots(1, len(problems), figsize=(4.2 * len(problems), 3.8))
+    solvers = list(dict.fromkeys(r["solver"] for r in rows))
+    colors = {name: f"C{k}" for k, name in enumerate(solvers)}  # one colour per solver
+    fig, axes = plt.subplots(1, len(problems), figsize=(4.2 * len(problems), 4.2))
     for ax, prob in zip(np.atleast_1d(axes), problems, strict=True):
         sub = [r for r in rows if r["problem"] == prob]
         for solver in dict.fromkeys(r["solver"] for r in sub):
             pts = sorted((r["wall_s"], r["rel_l2_error"]) for r in sub if r["solver"] == solver)
-            ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o-", label=solver, ms=4)
+            ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o-", color=colors[solver], ms=4)
         if prob == "golovin":
-            ax.plot([1.0], [1e-3], "k*", ms=12, label="goal")
+            ax.plot([1.0], [1e-3], "k*", ms=12)
+            ax.annotate("goal", (1.0, 1e-3), textcoords="offset points", xytext=(6, -4))
         ax.set_title(prob)
         ax.set_xlabel("wall time [s]")
         ax.grid(True, which="both", alpha=0.3)
     np.atleast_1d(axes)[0].set_ylabel("relative L2 error of the mass per bin")
-    np.atleast_1d(axes)[-1].legend(fontsize=7)
-    fig.tight_layout()
+    handles = [plt.Line2D([], [], color=colors[s], marker="o", label=s) for s in solvers]
+    fig.legend(handles=handles, loc="lower center", ncol=len(solvers), fontsize=8)
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
