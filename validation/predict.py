@@ -27,12 +27,16 @@ from smolagg.design import effective_kernel_ratio
 from smolagg.inference import infer_theta
 from smolagg.kernels import ZWWKernel
 from smolagg.params import Scene
-from smolagg.pbe import GelationWarning
-from smolagg.solvers import solve_pbe
+from smolagg.pbe import GelationWarning, solve_pbe
 from smolagg.sticking import scene_sticking
 from smolagg.units import PAPER_UNITS
-from validation.metrics import distribution_metrics
-from validation.reference import ReferenceRun, smolagg_scene
+from validation.metrics import (
+    T_TRANSIENT,
+    distribution_metrics,
+    dns_metrics,
+    max_abs_relative_error,
+)
+from validation.reference import ReferenceRun, load_run, smolagg_scene
 
 THETA_SOURCES = ("eq21-apriori", "eq21-measured", "dem-sticking", "eq16")
 #: The paper's agglomerate structure (Eq. 13) and truncation size.
@@ -124,8 +128,6 @@ def theta_sources(
 
 @lru_cache(maxsize=64)
 def _theta_sources(path, kernel: KernelChoice, sizes: int) -> tuple[tuple[str, float], ...]:
-    from validation.reference import load_run
-
     run = load_run(path.name, path.parent)
     scene = smolagg_scene(run)
     out = {"eq21-apriori": float(scene_sticking(scene).theta)}
@@ -144,8 +146,6 @@ def eq16_theta(
 ) -> float:
     """Θ of Eq. (16): the time average of the instantaneous Θ(t) read off the PBE κ(t; Θ) curves
     for the run's fitted κ(t), t = 1 … t_end."""
-    from validation.metrics import dns_metrics
-
     d = dns_metrics(run)
     d = d[(d["t_T0"] > 0) & np.isfinite(d["kappa_fit"])]
     scene = smolagg_scene(run)
@@ -167,12 +167,10 @@ def prediction_errors(
     """smolagg against one run: the largest relative κ errors (Eq. 14 fit, from M0) over
     T_TRANSIENT ≤ t ≤ t_end, the agglomerated fraction's error at t_end, the mean Γ/Γ0 error
     over t > 1, and the prediction's run time [s]."""
-    from validation.metrics import T_TRANSIENT, dns_metrics, max_abs_relative_error
-
     d = dns_metrics(run)
     t = d["t_T0"].to_numpy()
     kernel = KERNELS[kernel_name]
-    theta = theta_sources(run, kernel, sizes)[theta_source]
+    theta = theta_sources(run, kernel)[theta_source]  # Θ of the paper's N = 50 reference
     p = predict(smolagg_scene(run), theta, t, sizes=sizes, kernel=kernel)
     m = p.metrics
     win = t >= T_TRANSIENT

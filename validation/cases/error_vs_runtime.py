@@ -11,13 +11,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 import pandas as pd
 
 from validation.case import CaseResult, Check, markdown_table, new_figure
-from validation.metrics import T_TRANSIENT, dns_metrics, max_abs_relative_error
-from validation.predict import KERNELS, predict, theta_sources
-from validation.reference import paper_runs, smolagg_scene
+from validation.predict import KERNELS, prediction_errors
+from validation.reference import paper_runs
 
 TITLE = "Error against run time: smolagg configurations against the DNS-DEM runs"
 
@@ -35,41 +33,14 @@ def run(settings: Settings = Settings()) -> CaseResult:
     sizes = settings.sizes[:1] if settings.fast else settings.sizes
     runs = [r for r in paper_runs() if r.contact != "ghost"]
     for r in runs:
-        d = dns_metrics(r)
-        d = d[d["t_T0"] <= 20.0]
-        t = d["t_T0"].to_numpy()
-        late = t >= T_TRANSIENT
-        scene = smolagg_scene(r)
-        g_dns = float(np.nanmean(d["gamma_over_gamma0"][t > 1]))
         for kname in settings.kernels:
-            kernel = KERNELS[kname]
-            thetas = theta_sources(r, kernel)
             for src in settings.sources:
                 for n in sizes:
-                    p = predict(scene, thetas[src], t, sizes=n, kernel=kernel)
-                    m = p.metrics
+                    e = prediction_errors(r, kname, src, n)
                     rows.append(
-                        {
-                            "run": r.label,
-                            "kernel": kname,
-                            "theta_source": src,
-                            "N": n,
-                            "theta": thetas[src],
-                            "err_kappa_fit": max_abs_relative_error(
-                                m["kappa_fit"][late], d["kappa_fit"][late]
-                            ),
-                            "err_kappa_m0": max_abs_relative_error(
-                                m["kappa_m0"][late], d["kappa_m0"][late]
-                            ),
-                            "err_agglomerated_t20": float(
-                                m["in_agglomerates"].iloc[-1] / d["in_agglomerates"].iloc[-1] - 1
-                            ),
-                            "err_gamma": float(
-                                np.mean(m["gamma_over_gamma0"][t > 1]) / g_dns - 1.0
-                            ),
-                            "smolagg_s": p.run_time,
-                            "dnsdem_s": r.wall_time,
-                        }
+                        {"run": r.label, "kernel": kname, "theta_source": src, "N": n}
+                        | e
+                        | {"dnsdem_s": r.wall_time}
                     )
     frame = pd.DataFrame(rows)
     best = frame.loc[frame.groupby("run")["err_kappa_fit"].idxmin()]
