@@ -50,6 +50,7 @@ from smolagg.distribution import kappa_from_number
 from smolagg.kernels import ZWWKernel, ZWWOptions
 from smolagg.params import Fluid, Particles, Scene, Turbulence, from_mapping, plausibility
 from smolagg.units import PAPER_UNITS, parse_time
+from smolagg.validity import ModelErrorEstimate, model_error
 
 log = logging.getLogger(__name__)
 
@@ -509,6 +510,9 @@ class DesignResult:
     warnings : solver messages and sense checks of the inputs
     caveats : what the headline must say about the answer (gelation, accuracy)
     solver_notes : what the call decided about the solver (growing the size range)
+    model_error : the model error the validation against the DNS-DEM measured for this scene
+        and configuration (:func:`smolagg.validity.model_error`), or "extrapolated" and why;
+        None when Θ was given
     """
 
     inputs: DesignInputs
@@ -523,6 +527,7 @@ class DesignResult:
     warnings: tuple[str, ...] = ()
     caveats: tuple[str, ...] = ()
     solver_notes: tuple[str, ...] = ()
+    model_error: ModelErrorEstimate | None = None
 
     def headline(self) -> str:
         """The answer at t_end in one paragraph for the terminal (with any caveat)."""
@@ -537,6 +542,8 @@ class DesignResult:
             f"solver {self.pbe.solver}, run time {self.run_time:.2f} s, {err_text}, mass "
             f"defect {np.nanmax(np.abs(self.pbe.mass_defect)):.1e}"
         )
+        if self.model_error is not None:
+            text += f"\n  model error: {self.model_error.describe()}"
         for c in self.caveats:
             text += f"\n  CAVEAT: {c}"
         return text
@@ -735,6 +742,7 @@ def design_call(inputs: DesignInputs | None = None, *, progress: bool = False) -
     bar.close()
     caveats = _caveats(inputs, sol, ts)
     all_warnings = tuple(dict.fromkeys([*notes, *sol.warnings]))
+    validated = _model_error(inputs, ad_n)
     result = DesignResult(
         inputs=inputs,
         timeseries=ts,
@@ -748,11 +756,25 @@ def design_call(inputs: DesignInputs | None = None, *, progress: bool = False) -
         warnings=all_warnings,
         caveats=caveats,
         solver_notes=tuple(solver_notes),
+        model_error=validated,
     )
     for c in caveats:
         if c.startswith(("gelation", "truncation")):
             warnings.warn(c, GelationWarning, stacklevel=2)
     return result
+
+
+def _model_error(inputs: DesignInputs, ad_n: float | None) -> ModelErrorEstimate | None:
+    """The validated model error for the call's configuration (None when Θ was given)."""
+    if inputs.theta is not None or ad_n is None:
+        return None
+    from smolagg.calibration import load_kernel_calibration
+
+    cal = load_kernel_calibration()
+    opts = {k: v for k, v in inputs.kernel_options.items() if k in cal.options}
+    kernel = "calibrated" if opts and opts == cal.options else "a-priori"
+    source = "eq21-apriori" if inputs.mean_normal_velocity is None else "eq21-measured"
+    return model_error(inputs.scene, inputs.t_end, ad_n, kernel=kernel, theta_source=source)
 
 
 def _caveats(inputs: DesignInputs, sol: DesignSolution, ts: pd.DataFrame) -> tuple[str, ...]:
@@ -1166,6 +1188,10 @@ def summary_markdown(result: DesignResult, paths: dict[str, Path] | None = None)
         f"{inp.fractal_dimension} (Eq. 13), response time `{inp.response_time_model}`, "
         f"F_A = {k.options.accel_factor}, g11 `{g11}`, g12 `{k.options.g12_mode}`; "
         f"Γ(1,1)/Γ0 = {float(k(1, 1)) / sc.saffman_turner_kernel:.3g}.",
+        "",
+        "## Model error (validation against the DNS-DEM)",
+        "",
+        result.model_error.describe() if result.model_error is not None else "Θ given: none.",
         "",
         "## Results",
         "",

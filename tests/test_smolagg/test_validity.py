@@ -51,3 +51,30 @@ def test_unknown_configuration_and_bad_file(tmp_path):
     good = tmp_path / "g.json"
     good.write_text(json.dumps(validation_summary()), encoding="utf-8")
     assert model_error(scene, T20, 100.0, path=good).inside
+
+
+def test_design_call_reports_the_validated_model_error():
+    from smolagg.calibration import load_kernel_calibration
+    from smolagg.design import DesignInputs, design_call, summary_markdown
+
+    r = design_call(DesignInputs.paper(St_k=5.8, Ad=64))
+    assert r.model_error is not None and r.model_error.inside
+    assert r.model_error.kernel == "a-priori" and r.model_error.theta_source == "eq21-apriori"
+    assert "model error: validated" in r.headline()
+    assert "## Model error" in summary_markdown(r)
+    cal = load_kernel_calibration()
+    sc = Scene.paper(St_k=5.8, Ad=64)
+    rc = design_call(
+        DesignInputs(
+            scene=sc,
+            kernel_options=cal.options_for(sc),
+            mean_normal_velocity=cal.mean_normal_velocity(sc),
+        )
+    )
+    assert rc.model_error.kernel == "calibrated"
+    assert rc.model_error.theta_source == "eq21-measured"
+    assert rc.model_error.kappa_error < r.model_error.kappa_error
+    far = design_call(DesignInputs.paper(St_k=23, Ad=64))
+    assert not far.model_error.inside and "extrapolated" in far.headline()
+    given = design_call(DesignInputs.paper(St_k=5.8, Ad=64, theta=0.5))
+    assert given.model_error is None
