@@ -2,7 +2,10 @@
 gives the serial rows exactly; a sweep through a running scheduler survives the loss of one
 of its two workers with every point once; a killed sweep, rerun, recomputes no finished point.
 
-Every process a test starts is killed (with its process group) before the test ends.
+Every process a test starts is killed (with its process group) before the test ends. The two
+cluster tests start three to four Python processes each (about 25–50 s on a quiet 2-core
+machine, 3 min under a load of 10), so they are marked ``slow``; run them with
+``pytest -m slow tests/test_smolagg/test_sweep_dask.py``.
 """
 
 from __future__ import annotations
@@ -108,6 +111,7 @@ def assert_every_point_once(root: Path, n_points: int) -> pd.DataFrame:
     return frame
 
 
+@pytest.mark.slow
 def test_local_cluster_of_two_processes_matches_serial(tmp_path):
     spec = SweepSpec.from_toml(sweep_file(tmp_path, "saltelli", 4))  # 16 points
     serial = run_sweep(spec, tmp_path / "serial", workers=0, batch_size=2, progress=False)
@@ -121,6 +125,7 @@ def test_local_cluster_of_two_processes_matches_serial(tmp_path):
     assert len(workers) == 2
 
 
+@pytest.mark.slow
 def test_scheduler_survives_a_killed_worker(tmp_path):
     spec_file = sweep_file(tmp_path, "sobol", 80)
     out = tmp_path / "out"
