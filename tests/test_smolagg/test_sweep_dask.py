@@ -3,8 +3,8 @@ gives the serial rows exactly; a sweep through a running scheduler survives the 
 of its two workers with every point once; a killed sweep, rerun, recomputes no finished point.
 
 Every process a test starts is killed (with its process group) before the test ends. The two
-cluster tests start three to four Python processes each (about 25–50 s on a quiet 2-core
-machine, 3 min under a load of 10), so they are marked ``slow``; run them with
+cluster tests start three to four Python processes each (40–90 s each under a load of 7 on 2
+cores, about 3 min under a load of 10), so they are marked ``slow``; run them with
 ``pytest -m slow tests/test_smolagg/test_sweep_dask.py``.
 """
 
