@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from dnsdem.statistics import TABLE_I
 from smolagg._checks import choice, in_open_interval, non_negative, positive
 from smolagg.params import PAPER_ADHESION_NUMBERS, PAPER_STOKES_DENSITIES, Particles
 from smolagg.units import PAPER_UNITS
@@ -60,10 +61,10 @@ __all__ = [
     "preset_names",
 ]
 
-#: Table I values used to set ρ_p and γ (paper units).
-TAU_K = math.sqrt(0.001 / 0.0105)
-U_RMS = 0.28
-VISCOSITY = 1.0e-3
+#: Table I values used to set ρ_p and γ (paper units): τ_k = (ν/ε)^{1/2}, u′, ν.
+TAU_K = math.sqrt(TABLE_I["nu"] / TABLE_I["eps"])
+U_RMS = TABLE_I["u_rms"]
+VISCOSITY = TABLE_I["nu"]
 PAPER_STOKES: tuple[float, ...] = tuple(PAPER_STOKES_DENSITIES)
 PAPER_ADHESION: tuple[float, ...] = PAPER_ADHESION_NUMBERS
 

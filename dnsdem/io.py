@@ -15,6 +15,8 @@ import hashlib
 import json
 import logging
 import os
+import shutil
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,6 +30,8 @@ __all__ = [
     "FORMAT",
     "Checkpoint",
     "DamagedFileError",
+    "check_folder",
+    "checkpoint_bytes",
     "load_checkpoint",
     "restore_solver",
     "save_checkpoint",
@@ -42,6 +46,34 @@ _ATTRS = ("format", "version", "config", "step", "first", "energies", "extra")
 
 class DamagedFileError(ValueError):
     """A checkpoint or spin-up file cannot be read or fails its checksum."""
+
+
+def checkpoint_bytes(n_grid: int, n_particles: int = 0, frozen_field: bool = False) -> int:
+    """Size of a checkpoint [bytes], generously: û and N̂ (complex, 3·N·N·(N/2+1) each), the
+    particle state, pair table and logs, and a frozen (6, N, N, N) field if kept."""
+    size = 2 * 3 * n_grid * n_grid * (n_grid // 2 + 1) * 16 + n_particles * 2000
+    return size + (6 * n_grid**3 * 8 if frozen_field else 0)
+
+
+def check_folder(folder: str | os.PathLike, what: str, need_bytes: int) -> None:
+    """Create ``folder`` and check that a file can be written there and that it has room for
+    twice ``need_bytes`` (a checkpoint and its temporary twin); ValueError (one line naming
+    the folder) otherwise. Leaves nothing behind."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder) as fh:
+            fh.write(b"0" * 4096)
+            fh.flush()
+            os.fsync(fh.fileno())
+        free = shutil.disk_usage(folder).free
+    except OSError as exc:
+        raise ValueError(f"{what} {folder} is not writable: {exc.strerror or exc}") from None
+    if free < 2 * need_bytes:
+        raise ValueError(
+            f"{what} {folder} has {free / 1e6:.0f} MB free; a run there needs about "
+            f"{2 * need_bytes / 1e6:.0f} MB"
+        )
 
 
 def _checksum(attrs: dict, datasets: dict[str, np.ndarray]) -> str:

@@ -28,7 +28,14 @@ import numpy as np
 
 from dnsdem import __version__
 from dnsdem.fft import default_cache_dir
-from dnsdem.io import Checkpoint, load_checkpoint, restore_solver, save_checkpoint
+from dnsdem.io import (
+    Checkpoint,
+    check_folder,
+    checkpoint_bytes,
+    load_checkpoint,
+    restore_solver,
+    save_checkpoint,
+)
 from dnsdem.navier_stokes import FluidConfig
 from dnsdem.statistics import (
     STAT_FIELDS,
@@ -70,6 +77,8 @@ class SpinupSettings:
             lo = 1 if name == "sample_every" else 0
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
                 raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+        if self.total_steps < 1:
+            raise ValueError("steps + average_steps must be >= 1: the spin-up would run no step")
 
     @property
     def total_steps(self) -> int:
@@ -186,6 +195,7 @@ def spinup(
     settings = settings or SpinupSettings()
     final = cache_path(config, settings, cache_dir)
     partial = final.with_name(final.stem + ".partial.h5")
+    check_folder(final.parent, "spin-up cache folder", checkpoint_bytes(config.N))
     solver = FluidSolver(config, threads=threads, backend=backend, wisdom_dir=final.parent)
     samples: list[np.ndarray] = []
     if resume and partial.exists():

@@ -530,7 +530,7 @@ def _pair_scales(velocity, radius, density, youngs_modulus, poisson_ratio, surfa
     # identical spheres, with the array-capable laws of smolagg.jkr
     e_ij = jkr.effective_modulus(E, nu, E, nu)
     r_ij = jkr.reduced_radius(r, r)
-    mass = 4.0 / 3.0 * math.pi * rho * r**3
+    mass = jkr.sphere_mass(rho, r)
     m_ij = jkr.reduced_mass(mass, mass)
     dc = jkr.critical_overlap(g, r_ij, e_ij)
     b = jkr.collision_parameter(v, m_ij, r_ij, e_ij, g)

@@ -26,6 +26,7 @@ import pandas as pd
 from dnsdem.dem.components import component_labels, find, link
 from dnsdem.dem.events import EVENT_FORMED, EventBatch
 from smolagg._checks import positive
+from smolagg.kernels import saffman_turner
 
 __all__ = [
     "CollisionLog",
@@ -37,11 +38,12 @@ __all__ = [
 
 
 def saffman_turner_kernel(dissipation_rate: float, viscosity: float, radius: float) -> float:
-    """Γ0 = (8πε/(15ν))^{1/2}(2r_p)³ [L0³/T0]; ε [L0²/T0³], ν [L0²/T0], r_p [L0]."""
+    """Γ0 = (8πε/(15ν))^{1/2}(2r_p)³ [L0³/T0] of identical spheres; ε [L0²/T0³], ν [L0²/T0],
+    r_p [L0] (:func:`smolagg.kernels.saffman_turner` with the collision radius 2r_p)."""
     eps = positive("dissipation_rate", dissipation_rate)
     nu = positive("viscosity", viscosity)
     r = positive("radius", radius)
-    return math.sqrt(8.0 * math.pi * eps / (15.0 * nu)) * (2.0 * r) ** 3
+    return float(saffman_turner(2.0 * r, eps, nu))
 
 
 def collision_kernel(

@@ -35,8 +35,6 @@ import json
 import logging
 import math
 import os
-import shutil
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -65,6 +63,7 @@ from dnsdem.dem.fluid_forces import FluidForceModel
 from dnsdem.dem.integrator import DEMIntegrator
 from dnsdem.dem.state import PairTable, ParticleState, random_positions
 from dnsdem.interpolation import interpolate, spread
+from dnsdem.io import check_folder, checkpoint_bytes
 
 __all__ = ["RunResult", "Simulation", "build_models"]
 
@@ -146,12 +145,14 @@ class Simulation:
 
         self.scene = scene
         self.out = Path(output_dir)
-        _check_folder(self.out, "output folder", _checkpoint_bytes(scene))
-        if scene.fluid.compute_spinup:
+        fl = scene.fluid
+        need = checkpoint_bytes(fl.N, scene.scene.n_particles, fl.mode == "frozen")
+        check_folder(self.out, "output folder", need)
+        if fl.compute_spinup:
             from dnsdem.fft import default_cache_dir
 
             cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-            _check_folder(cache, "spin-up cache folder", _checkpoint_bytes(scene, particles=False))
+            check_folder(cache, "spin-up cache folder", checkpoint_bytes(fl.N))
         self.cache_dir = cache_dir
         self.progress = progress
         self.contact, self.fluid = build_models(scene)
@@ -491,34 +492,3 @@ class Simulation:
         except BaseException:
             tmp.unlink(missing_ok=True)
             raise
-
-
-def _checkpoint_bytes(scene: SceneConfig, particles: bool = True) -> int:
-    # size of a checkpoint: û and N̂ (complex, N·N·(N/2+1) per component), plus the particle
-    # state, pair table and logs (generous), plus the frozen field
-    n = scene.fluid.N
-    size = 2 * 3 * n * n * (n // 2 + 1) * 16
-    if particles:
-        size += scene.scene.n_particles * 2000
-        if scene.fluid.mode == "frozen":
-            size += 6 * n**3 * 8
-    return size
-
-
-def _check_folder(folder: Path, what: str, need_bytes: int) -> None:
-    """Create ``folder`` and check that a file can be written there and that it has room for
-    twice ``need_bytes`` (a checkpoint and its temporary twin); ValueError otherwise."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=folder) as fh:
-            fh.write(b"0" * 4096)
-            fh.flush()
-            os.fsync(fh.fileno())
-        free = shutil.disk_usage(folder).free
-    except OSError as exc:
-        raise ValueError(f"{what} {folder} is not writable: {exc.strerror or exc}") from None
-    if free < 2 * need_bytes:
-        raise ValueError(
-            f"{what} {folder} has {free / 1e6:.0f} MB free; a run there needs about "
-            f"{2 * need_bytes / 1e6:.0f} MB"
-        )

@@ -70,6 +70,8 @@ def test_checkpoint_round_trip_is_atomic(tmp_path):
 
 
 def test_settings_validation():
+    with pytest.raises(ValueError, match="no step"):
+        SpinupSettings(steps=0, average_steps=0)
     with pytest.raises(ValueError, match="sample_every"):
         SpinupSettings(sample_every=0)
     with pytest.raises(ValueError, match="steps"):
@@ -119,3 +121,10 @@ def test_failed_checkpoint_write_leaves_no_temporary_file(tmp_path):
     with pytest.raises(TypeError):  # an array h5py cannot store
         save_checkpoint(tmp_path / "x.h5", s, arrays={"bad": np.array([object()])})
     assert list(tmp_path.glob("*x.h5*")) == []
+
+
+def test_unwritable_cache_folder_is_refused_before_any_step(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(ValueError, match=r"spin-up cache folder .* not writable"):
+        spinup(CFG, SET, cache_dir=blocker / "cache", progress=False)
