@@ -41,7 +41,11 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-PLANNER_EFFORTS = ("FFTW_ESTIMATE", "FFTW_MEASURE", "FFTW_PATIENT", "FFTW_EXHAUSTIVE")
+PLANNER_EFFORTS = ("auto", "FFTW_ESTIMATE", "FFTW_MEASURE", "FFTW_PATIENT", "FFTW_EXHAUSTIVE")
+#: With ``planner_effort="auto"``, transforms of at least this length are measured when the
+#: wisdom has no plan for them (shorter ones take FFTW_ESTIMATE: measuring costs more than
+#: it saves in a short run, and on a loaded machine measuring 2²¹ points took minutes).
+MEASURE_FROM: int = 2**18
 WISDOM_FILE = "fftw-wisdom.pkl"
 
 _LOCK = threading.Lock()
@@ -116,8 +120,9 @@ class RealConvolutionPlan:
     n : sequence length N (>= 1)
     rank : rows transformed together by :meth:`forward` (>= 1)
     threads : FFTW threads (>= 1)
-    planner_effort : one of :data:`PLANNER_EFFORTS` (default ``FFTW_MEASURE``; measured
-        plans come from the wisdom file when it has them)
+    planner_effort : one of :data:`PLANNER_EFFORTS`. ``"auto"`` (default): a measured plan
+        from the wisdom when it has one, else FFTW_MEASURE from :data:`MEASURE_FROM` points
+        on (stored in the wisdom for the next run) and FFTW_ESTIMATE below
     wisdom_path : the wisdom file (default :func:`default_wisdom_path`)
     """
 
@@ -126,7 +131,7 @@ class RealConvolutionPlan:
         n: int,
         rank: int = 1,
         threads: int = 1,
-        planner_effort: str = "FFTW_MEASURE",
+        planner_effort: str = "auto",
         wisdom_path: str | os.PathLike | None = None,
     ) -> None:
         if int(n) < 1 or int(rank) < 1 or int(threads) < 1:
@@ -150,21 +155,33 @@ class RealConvolutionPlan:
         self.fbuf = pyfftw.empty_aligned((self.rank, self.n + 1), dtype="complex128", n=al)
         self.spec = pyfftw.empty_aligned(self.n + 1, dtype="complex128", n=al)
         self.out = pyfftw.empty_aligned(self.length, dtype="float64", n=al)
-        flags = (planner_effort,)
         with planning(wisdom_path):  # planning overwrites the arrays: fill them afterwards
-            fwd = pyfftw.FFTW(self.buf, self.fbuf, axes=(1,), flags=flags, threads=int(threads))
-            inv = pyfftw.FFTW(
-                self.spec,
-                self.out,
-                direction="FFTW_BACKWARD",
-                flags=(*flags, "FFTW_DESTROY_INPUT"),
-                threads=int(threads),
-            )
+            fwd, inv = self._plans(pyfftw, planner_effort, int(threads))
         self.buf[:] = 0.0
         self._fwd_plan, self._inv_plan = fwd, inv
         self._fwd = self._run_forward
         self._inv = self._run_inverse
         self.backend = "pyfftw"
+
+    def _plans(self, pyfftw, effort: str, threads: int):
+        if effort == "auto":
+            try:  # a measured plan that the wisdom already holds costs nothing
+                plans = self._plans(pyfftw, "FFTW_MEASURE+FFTW_WISDOM_ONLY", threads)
+                self.planner_effort = "FFTW_MEASURE (wisdom)"
+                return plans
+            except RuntimeError:
+                effort = "FFTW_MEASURE" if self.length >= MEASURE_FROM else "FFTW_ESTIMATE"
+                self.planner_effort = effort
+        flags = tuple(effort.split("+"))
+        fwd = pyfftw.FFTW(self.buf, self.fbuf, axes=(1,), flags=flags, threads=threads)
+        inv = pyfftw.FFTW(
+            self.spec,
+            self.out,
+            direction="FFTW_BACKWARD",
+            flags=(*flags, "FFTW_DESTROY_INPUT"),
+            threads=threads,
+        )
+        return fwd, inv
 
     def _run_forward(self) -> np.ndarray:
         self._fwd_plan.execute()

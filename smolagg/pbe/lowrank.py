@@ -229,7 +229,7 @@ class FastPBESystem(ScaledSystem):
     kernel: LowRankKernel
     n_init: np.ndarray
     threads: int = 1
-    planner_effort: str = "FFTW_MEASURE"
+    planner_effort: str = "auto"
     n_scale: float = field(init=False)
     rate_scale: float = field(init=False)
     nfft: int = field(init=False, default=0)
@@ -360,7 +360,7 @@ def solve_fast(
     krylov_dim: int = 10,
     max_steps: int = 1_000_000,
     max_order: int | None = None,
-    planner_effort: str = "FFTW_MEASURE",
+    planner_effort: str = "auto",
 ) -> PBEResult:
     """Integrate Eq. (11) for sizes 1..N (``drop`` truncation) with the low-rank FFT method.
 
@@ -380,8 +380,9 @@ def solve_fast(
     max_order : highest BDF order of ``cvode`` (1 … 5). Default: 3 if Γ̃(N, 1)/Γ̃(1, 1) >
         :data:`smolagg.pbe.system.STIFF_RATE_SPREAD` (stiff, e.g. gelling kernels), else 5;
         see the module docstring
-    planner_effort : FFTW planner flag of the transforms (:mod:`smolagg.fftplan`; measured
-        plans are stored as wisdom and reused by later runs)
+    planner_effort : FFTW planner flag of the transforms, or ``"auto"`` (default): measured
+        plans from the wisdom, measured and stored for long transforms without wisdom
+        (:class:`smolagg.fftplan.RealConvolutionPlan`)
 
     Returns
     -------

@@ -50,3 +50,14 @@ def test_bad_plan_input_is_named(cache) -> None:
         fftplan.RealConvolutionPlan(8, 1, planner_effort="FFTW_FAST")
     with pytest.raises(ValueError, match="n, rank and threads"):
         fftplan.RealConvolutionPlan(0, 1)
+
+
+def test_auto_takes_measured_plans_from_the_wisdom_only(cache) -> None:
+    n = 777  # a length no other test plans
+    assert fftplan.RealConvolutionPlan(n, 2).planner_effort == "FFTW_ESTIMATE"  # short, no wisdom
+    fftplan.RealConvolutionPlan(n, 2, planner_effort="FFTW_MEASURE")
+    plan = fftplan.RealConvolutionPlan(n, 2)
+    assert plan.planner_effort == "FFTW_MEASURE (wisdom)"
+    w = np.random.default_rng(1).random((2, n))
+    conv = plan.inverse(plan.forward(w)[1] ** 2)
+    np.testing.assert_allclose(conv, np.convolve(w[1], w[1])[:n], rtol=1e-12, atol=1e-12)
