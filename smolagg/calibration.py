@@ -35,6 +35,7 @@ class KernelCalibration:
     re_lambda_range: tuple[float, float]
     provenance: dict[str, Any]
     collision_velocity_factor: float = 1.0
+    ingredient_options: dict[str, Any] | None = None
 
     def covers(self, scene: Scene) -> bool:
         st, re = scene.stokes, scene.turbulence.re_lambda
@@ -53,6 +54,19 @@ class KernelCalibration:
                 f"Re_lambda = {scene.turbulence.re_lambda:.3g}"
             )
         return dict(self.options)
+
+    def ingredient_options_for(self, scene: Scene) -> dict[str, Any]:
+        """ZWW options with the ghost runs' measured g11 and ⟨|w_r|⟩ at contact (tabulated
+        against St; constant beyond the measured St, so agglomerates keep the monomer values);
+        ValueError outside the calibrated range or when no ghost run was calibrated."""
+        self.options_for(scene)
+        if not self.ingredient_options:
+            raise ValueError(f"kernel calibration {self.name!r} has no ghost-run ingredients")
+        opts = dict(self.ingredient_options)
+        for key in ("g11_table", "velocity_table"):
+            if key in opts:
+                opts[key] = tuple(tuple(float(x) for x in row) for row in opts[key])
+        return opts
 
     def mean_normal_velocity(self, scene: Scene) -> float:
         """⟨v_cn⟩ [m/s] for Ad_n (Eq. 20): the a-priori Rayleigh estimate times the measured
@@ -76,6 +90,7 @@ def load_kernel_calibration(path: str | Path = CALIBRATION_FILE) -> KernelCalibr
             re_lambda_range=tuple(float(x) for x in data["valid"]["re_lambda"]),
             provenance=dict(data.get("provenance", {})),
             collision_velocity_factor=float(data.get("collision_velocity_factor", 1.0)),
+            ingredient_options=data.get("ingredient_options"),
         )
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ValueError(f"{p}: not a readable kernel calibration ({exc})") from exc

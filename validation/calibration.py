@@ -22,7 +22,7 @@ from scipy.optimize import least_squares
 from smolagg.calibration import CALIBRATION_FILE
 from smolagg.kernels import ZWWKernel
 from validation.cases.kernel_by_size import measured_kernel
-from validation.reference import ReferenceRun, load_run, smolagg_scene
+from validation.reference import DATA_DIR, ReferenceRun, load_run, smolagg_scene
 
 CALIBRATION_RUNS = ("dem_paper128_St5.8_Ad64",)
 #: Runs whose measured ⟨v_cn⟩ calibrates the a-priori estimate (every adhesive 128³ run).
@@ -107,6 +107,29 @@ def collision_velocity_factor(runs: list[ReferenceRun]) -> float:
     return float(w @ ratio / w.sum())
 
 
+GHOST_RUNS = ("dem_paper128_St5.8_ghost",)
+
+
+def ingredient_table(runs: list[ReferenceRun]) -> dict[str, list[float]]:
+    """g(2r_p) and ⟨|w_r|⟩/⟨|w_r|⟩₀ at contact of ghost runs (t ≥ T_TRANSIENT), by St_k, with
+    ⟨|w_r|⟩₀ = (2/π)^{1/2} 2r_p (ε/15ν)^{1/2} the zero-inertia value (docs/kernels.md W1, W2)."""
+    from validation.metrics import T_TRANSIENT
+
+    rows = []
+    for r in runs:
+        ps = r.pair_statistics()
+        ps = ps[ps["time"] >= T_TRANSIENT]
+        w = float(np.sum(ps["mean_abs_wr"] * ps["n_pairs"]) / np.sum(ps["n_pairs"]))
+        w0 = np.sqrt(2.0 / np.pi) * 2.0 * r.radius * np.sqrt(r.epsilon0 / (15.0 * r.viscosity))
+        rows.append((smolagg_scene(r).stokes, float(np.mean(ps["g_contact"])), w / w0))
+    rows.sort()
+    return {
+        "stokes": [round(a, 6) for a, _, _ in rows],
+        "g11": [round(b, 6) for _, b, _ in rows],
+        "velocity_ratio": [round(c, 6) for _, _, c in rows],
+    }
+
+
 def _git_commit() -> str:
     out = subprocess.run(
         ["git", "rev-parse", "--short", "HEAD"],
@@ -168,6 +191,15 @@ def main(argv: list[str] | None = None) -> int:
     fit = fit_calibration(runs)
     factor = collision_velocity_factor([load_run(n) for n in VELOCITY_RUNS])
     rec = calibration_record(fit, runs, factor)
+    ghosts = [load_run(n) for n in GHOST_RUNS if (DATA_DIR / n / "metadata.json").exists()]
+    if ghosts:
+        tab = ingredient_table(ghosts)
+        rec["ingredients"] = tab | {"runs": [g.name for g in ghosts]}
+        rec["ingredient_options"] = {
+            "g11_model": "tabulated",
+            "g11_table": [tab["stokes"], tab["g11"]],
+            "velocity_table": [tab["stokes"], tab["velocity_ratio"]],
+        }
     CALIBRATION_FILE.parent.mkdir(parents=True, exist_ok=True)
     CALIBRATION_FILE.write_text(
         json.dumps(rec, indent=1, ensure_ascii=False) + "\n", encoding="utf-8"

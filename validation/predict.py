@@ -66,9 +66,33 @@ def calibrated_kernel() -> KernelChoice:
     return KernelChoice(cal.name, options=tuple(sorted(cal.options.items())))
 
 
-#: The kernels the validation compares, by name: the paper's a-priori ZWW kernel and the
-#: DNS-DEM calibration of its monomer level and agglomerate collision radius.
-KERNELS: dict[str, KernelChoice] = {"a-priori": KernelChoice(), "calibrated": calibrated_kernel()}
+def ingredient_kernel() -> KernelChoice | None:
+    """The ZWW kernel with the ghost runs' g11 and ⟨|w_r|⟩ (None if not calibrated)."""
+    cal = load_kernel_calibration()
+    if not cal.ingredient_options:
+        return None
+    opts = cal.ingredient_options
+    return KernelChoice(
+        "ghost-ingredients",
+        options=tuple(
+            (k, tuple(tuple(float(x) for x in row) for row in v) if isinstance(v, list) else v)
+            for k, v in sorted(opts.items())
+        ),
+    )
+
+
+def _kernels() -> dict[str, KernelChoice]:
+    out = {"a-priori": KernelChoice(), "calibrated": calibrated_kernel()}
+    ing = ingredient_kernel()
+    if ing is not None:
+        out["ghost-ingredients"] = ing
+    return out
+
+
+#: The kernels the validation compares, by name: the paper's a-priori ZWW kernel, the
+#: DNS-DEM calibration of its monomer level and agglomerate collision radius, and (once ghost
+#: runs are committed) the ZWW kernel on the ghost runs' measured g11 and ⟨|w_r|⟩.
+KERNELS: dict[str, KernelChoice] = _kernels()
 
 
 @dataclass(frozen=True)

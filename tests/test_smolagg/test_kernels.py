@@ -290,6 +290,19 @@ def test_shipped_kernel_calibration(tmp_path):
     assert 0.03 < theta < 0.05
     with pytest.raises(ValueError, match="covers St_k"):
         cal.mean_normal_velocity(Scene.paper(St_k=23))
+    # the ghost runs' ingredients: the monomer kernel takes the measured g11 and ⟨|w_r|⟩
+    ing = ZWWKernel.for_scene(sc, **cal.ingredient_options_for(sc))
+    p1 = ing.parts(1, 1)
+    _st, g = cal.ingredient_options["g11_table"]
+    assert float(p1["g11"]) == pytest.approx(g[0])
+    w0 = (
+        math.sqrt(2 / math.pi)
+        * 2
+        * R_P
+        * math.sqrt(TURB.dissipation_rate / (15 * TURB.kinematic_viscosity))
+    )
+    ratio = cal.ingredient_options["velocity_table"][1][0]
+    assert float(p1["mean_radial_velocity"]) == pytest.approx(ratio * w0, rel=0.02)
     for text in ("", "{", '{"name": "x"}', "[1, 2]"):
         bad = tmp_path / "cal.json"
         bad.write_text(text, encoding="utf-8")

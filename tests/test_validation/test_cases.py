@@ -96,6 +96,11 @@ def test_shipped_calibration_refits_from_the_committed_data():
 
     factor = collision_velocity_factor([load_run(n) for n in VELOCITY_RUNS])
     assert factor == pytest.approx(cal.collision_velocity_factor, abs=2e-6)
+    from validation.calibration import GHOST_RUNS, ingredient_table
+
+    tab = ingredient_table([load_run(n) for n in GHOST_RUNS])
+    assert cal.ingredient_options["g11_table"] == [tab["stokes"], tab["g11"]]
+    assert cal.ingredient_options["velocity_table"] == [tab["stokes"], tab["velocity_ratio"]]
 
 
 def test_calibration_fit_recovers_known_factors(monkeypatch):
