@@ -291,6 +291,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="head-on: damping α (default: the particles' 0.2)",
     )
 
+    # sweep: its own parser in smolagg.sweep.cli (main() hands the arguments over) ---------------
+    sub.add_parser(
+        "sweep",
+        add_help=False,
+        help="design sweeps, uncertainty and Sobol sensitivity, serial or on Dask "
+        "(smolagg sweep --help)",
+    )
+
     # infer -----------------------------------------------------------------------------------
     p = sub.add_parser(
         "infer",
@@ -512,8 +520,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``smolagg`` console script; returns the exit code."""
     from tqdm.contrib.logging import logging_redirect_tqdm
 
+    given = list(sys.argv[1:] if argv is None else argv)
+    if given[:1] == ["sweep"]:
+        from smolagg.sweep.cli import main as sweep_main
+
+        return sweep_main(given[1:])
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(given)
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(name)s: %(message)s",

@@ -198,3 +198,15 @@ def test_infer_command_on_a_committed_run(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "Theta = " in text and "bootstrap" in text
     assert {"t_s", "kappa", "kappa_std", "theta_t"} <= set(pd.read_csv(out).columns)
+
+
+def test_sweep_subcommand_hands_over_to_the_sweep_cli(tmp_path, capsys):
+    from smolagg.cli import main as cli_main
+
+    assert cli_main(["sweep", str(tmp_path / "missing.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "sweep" in err and "missing.toml" in err and "Traceback" not in err
+    with pytest.raises(SystemExit) as e:
+        cli_main(["sweep", "--help"])
+    assert e.value.code == 0
+    assert "--scheduler" in capsys.readouterr().out
