@@ -15,9 +15,15 @@ Per particle step dt_p (seed Sec. II.A.3; ``docs/dnsdem-models.md``, time steppi
    particles and pairs (the same arithmetic in the same order, on arrays that stay in cache).
 
 Ghosts get no forces and no roll-back: overlaps are logged at the particle-step resolution.
-From :data:`PARALLEL_PAIRS` active pairs the sub-steps evaluate the pair law in two fixed halves
-on two threads, the second adding into its own force arrays summed after: the split depends on
-the number of active pairs only, so results do not depend on the thread count.
+
+The rolled-back group falls into clusters, the connected components of its active pairs; no
+pair links two clusters within the particle step, so each cluster runs all its collision
+sub-steps on its own, and the clusters are shared among the threads in one parallel region per
+particle step (no synchronisation per sub-step). The events of all clusters are then logged in
+time and pair order, as one serial sweep would log them. From :data:`PARALLEL_PAIRS` active
+pairs the pair forces of the second half of the pair list are summed apart and added after, as
+in the earlier two-half sweep, which keeps results identical to those runs. Nothing depends on
+the thread count.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ import math
 import numba
 import numpy as np
 
+from dnsdem.dem.components import find, link
 from dnsdem.dem.contact import KIND_GHOST, PRM_EIJ, PRM_MIJ, PRM_R, PRM_RADIUS
 from dnsdem.dem.contact_laws import pair_interaction
 from dnsdem.dem.events import (
@@ -48,8 +55,8 @@ from smolagg._jit import cache_key
 
 __all__ = ["PARALLEL_PAIRS", "make_soft_step_kernel"]
 
-#: From this many pairs in contact or lubrication range, the collision sub-steps evaluate the
-#: pair law in two fixed halves in parallel.
+#: From this many pairs in contact or lubrication range, the pair forces of the two halves of
+#: the pair list are summed apart (module docstring).
 PARALLEL_PAIRS = 1024
 
 _hertz_time = numba.njit(jkr.hertz_contact_time, cache=True)
@@ -100,6 +107,186 @@ def _scatter_group(members, nf, act, n_active, x, v, w, contact, hist, box, xl, 
             hist[k, h] = hl[ka, h]
 
 
+@numba.extending.register_jitable
+def _cluster_layout(nf, n_active, li, lj, parent, lab, pstart, pidx, kstart, kidx):
+    # Clusters = connected components of the active pairs over the group's local particles
+    # 0 … nf − 1 (numbered by their smallest member): the particles of cluster c are
+    # pidx[pstart[c]:pstart[c + 1]] (ascending), its pairs kidx[kstart[c]:kstart[c + 1]] (in
+    # pair order). Within a particle step no pair links two clusters, so they are independent.
+    for a in range(nf):
+        parent[a] = a
+    for ka in range(n_active):
+        link(parent, li[ka], lj[ka])
+    ncl = 0
+    for a in range(nf):
+        r = find(parent, a)
+        if r == a:
+            lab[a] = ncl
+            ncl += 1
+        else:
+            lab[a] = lab[r]  # r < a: the root is the smallest member, labelled before
+    for c in range(ncl + 1):
+        pstart[c] = 0
+        kstart[c] = 0
+    for a in range(nf):
+        pstart[lab[a] + 1] += 1
+    for ka in range(n_active):
+        kstart[lab[li[ka]] + 1] += 1
+    for c in range(ncl):
+        pstart[c + 1] += pstart[c]
+        kstart[c + 1] += kstart[c]
+    # fill (parent is reused as the fill cursor)
+    for c in range(ncl):
+        parent[c] = pstart[c]
+    for a in range(nf):
+        c = lab[a]
+        pidx[parent[c]] = a
+        parent[c] += 1
+    for c in range(ncl):
+        parent[c] = kstart[c]
+    for ka in range(n_active):
+        c = lab[li[ka]]
+        kidx[parent[c]] = ka
+        parent[c] += 1
+    return ncl
+
+
+@numba.extending.register_jitable
+def _cluster_chunks(ncl, pstart, kstart, n_threads, cbound):
+    # split the clusters 0 … ncl − 1 into at most n_threads consecutive chunks of about equal
+    # work (particles + pairs); returns the number of chunks, bounds in cbound
+    nth = max(1, min(n_threads, ncl))
+    total = pstart[ncl] + kstart[ncl]
+    cbound[0] = 0
+    c = 0
+    for ch in range(1, nth):
+        target = total * ch // nth
+        while c < ncl and pstart[c] + kstart[c] < target:
+            c += 1
+        cbound[ch] = c
+    cbound[nth] = ncl
+    return nth
+
+
+@numba.extending.register_jitable
+def _cluster_substeps(
+    c0, c1, pstart, pidx, kstart, kidx, kind, lub, pc, li, lj, xl, vl, wl, v0l, w0l, ffl, fml,
+    cdl, cfl, ctl, cf2, ct2, cl, hl, crot, inv_m, inv_i, box, t, dt_c, n_sub, n_active, halves,
+    esub, eka, ekind, evcn,
+):  # fmt: skip
+    # All n_sub collision sub-steps of the clusters c0 … c1 − 1, one cluster after the other
+    # (each particle sees the same arithmetic in the same order as in a sub-step over the whole
+    # group). Pairs of the second half of the pair list (from PARALLEL_PAIRS on) add into
+    # cf2, ct2, summed after, as the two halves of a serial sweep. Returns the events recorded
+    # (sub-step, pair, kind, v_cn), or −1 when the buffers overflow.
+    ne = 0
+    cap = esub.shape[0]
+    split = n_active // 2 if halves == 2 else n_active
+    for c in range(c0, c1):
+        for sub in range(n_sub):
+            ts = t + sub * dt_c
+            for b in range(pstart[c], pstart[c + 1]):
+                a = pidx[b]
+                # fluid force linearised about the step start
+                for d in range(3):
+                    cfl[a, d] = ffl[a, d] - cdl[a] * (vl[a, d] - v0l[a, d])
+                    ctl[a, d] = fml[a, d] - crot * (wl[a, d] - w0l[a, d])
+                    if halves == 2:
+                        cf2[a, d] = 0.0
+                        ct2[a, d] = 0.0
+            for b in range(kstart[c], kstart[c + 1]):
+                ka = kidx[b]
+                i = li[ka]
+                j = lj[ka]
+                dx = minimum_image(xl[j, 0] - xl[i, 0], box)
+                dy = minimum_image(xl[j, 1] - xl[i, 1], box)
+                dz = minimum_image(xl[j, 2] - xl[i, 2], box)
+                fo = cfl if ka < split else cf2
+                to = ctl if ka < split else ct2
+                e = pair_interaction(
+                    kind, lub, pc, i, j, dx, dy, dz, vl, wl, cl, hl, ka, dt_c, ts, fo, to
+                )
+                if e != EVENT_NONE:
+                    if ne >= cap:
+                        return -1
+                    esub[ne] = sub
+                    eka[ne] = ka
+                    ekind[ne] = e
+                    evcn[ne] = hl[ka, H_VCN]
+                    ne += 1
+            for b in range(pstart[c], pstart[c + 1]):
+                a = pidx[b]
+                for d in range(3):
+                    if halves == 2:
+                        cfl[a, d] += cf2[a, d]
+                        ctl[a, d] += ct2[a, d]
+                    vl[a, d] += dt_c * cfl[a, d] * inv_m
+                    wl[a, d] += dt_c * ctl[a, d] * inv_i
+                    xl[a, d] += dt_c * vl[a, d]
+    return ne
+
+
+@numba.extending.register_jitable
+def _log_group_events(
+    nth,
+    nloc,
+    esub,
+    eka,
+    ekind,
+    evcn,
+    n_active,
+    act,
+    pi,
+    pj,
+    hl,
+    t,
+    dt_c,
+    pc,
+    min_steps,
+    ev,
+    nev,
+    next_id,
+    err,
+):
+    # Merge the clusters' events in (sub-step, pair) order into the event buffers: ids for
+    # formations, the Hertz resolution check. Returns (nev, next_id, err).
+    total = 0
+    for ch in range(nth):
+        if nloc[ch] < 0:
+            return nev, next_id, ERR_OVERFLOW
+        total += nloc[ch]
+    if total == 0:
+        return nev, next_id, err
+    key = np.empty(total, np.int64)
+    src = np.empty((total, 2), np.int64)
+    e = 0
+    for ch in range(nth):
+        for r in range(nloc[ch]):
+            key[e] = esub[ch, r] * n_active + eka[ch, r]
+            src[e, 0] = ch
+            src[e, 1] = r
+            e += 1
+    cap = ev[0].shape[0]
+    for o in np.argsort(key, kind="mergesort"):
+        ch, r = src[o, 0], src[o, 1]
+        if nev >= cap:
+            return nev, next_id, ERR_OVERFLOW
+        ka = eka[ch, r]
+        kind = ekind[ch, r]
+        vcn = evcn[ch, r]
+        ts = t + esub[ch, r] * dt_c
+        if kind == EVENT_FORMED:
+            hl[ka, H_EVENT] = next_id
+            next_id += 1
+            if vcn > 0.0:
+                tc = _hertz_time(vcn, pc[PRM_MIJ], pc[PRM_R], pc[PRM_EIJ])
+                if tc < min_steps * dt_c:
+                    err = ERR_COARSE
+        k = act[ka]
+        nev = record_event(ev, nev, ts, pi[k], pj[k], kind, vcn, hl[ka, H_EVENT])
+    return nev, next_id, err
+
+
 @functools.cache
 def make_soft_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, magnus: bool):
     """Compile the soft-contact fluid-step kernel for one combination of physics switches.
@@ -145,7 +332,20 @@ def make_soft_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, m
         ctl = np.empty((n, 3))
         cf2 = np.empty((n, 3))
         ct2 = np.empty((n, 3))
-        evl = np.zeros(m, np.int64)
+        # clusters of the group (connected components of its active pairs) and their events
+        parent = np.empty(n, np.int64)
+        lab = np.empty(n, np.int64)
+        pstart = np.empty(n + 1, np.int64)
+        pidx = np.empty(n, np.int64)
+        kstart = np.empty(n + 1, np.int64)
+        kidx = np.empty(m, np.int64)
+        cbound = np.empty(n_threads + 1, np.int64)
+        nloc = np.zeros(n_threads, np.int64)
+        ecap = ev[0].shape[0]
+        esub = np.empty((n_threads, ecap), np.int64)
+        eka = np.empty((n_threads, ecap), np.int64)
+        ekind = np.empty((n_threads, ecap), np.int64)
+        evcn = np.empty((n_threads, ecap))
         cdl = np.empty(n)
         li = np.empty(m, np.int64)
         lj = np.empty(m, np.int64)
@@ -229,62 +429,22 @@ def make_soft_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, m
                     lidx, xl, vl, wl, v0l, w0l, ffl, fml, cdl, li, lj, cl, hl,
                 )  # fmt: skip
                 halves = 2 if n_active >= PARALLEL_PAIRS else 1
-                for sub in range(n_sub):
-                    ts = t + sub * dt_c
-                    for ch in numba.prange(nchunk):
-                        for a in range(ch * nf // nchunk, (ch + 1) * nf // nchunk):
-                            # fluid force linearised about the step start
-                            for c in range(3):
-                                cfl[a, c] = ffl[a, c] - cdl[a] * (vl[a, c] - v0l[a, c])
-                                ctl[a, c] = fml[a, c] - crot * (wl[a, c] - w0l[a, c])
-                                if halves == 2:
-                                    cf2[a, c] = 0.0
-                                    ct2[a, c] = 0.0
-                    for half in numba.prange(halves):
-                        fo = cfl if half == 0 else cf2
-                        to = ctl if half == 0 else ct2
-                        for ka in range(half * n_active // halves, (half + 1) * n_active // halves):
-                            i = li[ka]
-                            j = lj[ka]
-                            dx = minimum_image(xl[j, 0] - xl[i, 0], box)
-                            dy = minimum_image(xl[j, 1] - xl[i, 1], box)
-                            dz = minimum_image(xl[j, 2] - xl[i, 2], box)
-                            evl[ka] = pair_interaction(
-                                kind, lub, pc, i, j, dx, dy, dz, vl, wl, cl, hl, ka, dt_c, ts,
-                                fo, to,
-                            )  # fmt: skip
-                    # events in pair order, as a serial loop would log them
-                    for ka in range(n_active):
-                        e = evl[ka]
-                        if e != EVENT_NONE:
-                            if nev >= cap:
-                                err = ERR_OVERFLOW
-                                break
-                            k = act[ka]
-                            if e == EVENT_FORMED:
-                                hl[ka, H_EVENT] = next_id
-                                next_id += 1
-                                vcn = hl[ka, H_VCN]
-                                if vcn > 0.0:
-                                    tc = _hertz_time(vcn, pc[PRM_MIJ], pc[PRM_R], pc[PRM_EIJ])
-                                    if tc < min_steps * dt_c:
-                                        err = ERR_COARSE
-                            nev = record_event(
-                                ev, nev, ts, pi[k], pj[k], e, hl[ka, H_VCN], hl[ka, H_EVENT]
-                            )
-                    if err == ERR_OVERFLOW:
-                        break
-                    for ch in numba.prange(nchunk):
-                        for a in range(ch * nf // nchunk, (ch + 1) * nf // nchunk):
-                            for c in range(3):
-                                if halves == 2:
-                                    cfl[a, c] += cf2[a, c]
-                                    ctl[a, c] += ct2[a, c]
-                                vl[a, c] += dt_c * cfl[a, c] * inv_m
-                                wl[a, c] += dt_c * ctl[a, c] * inv_i
-                                xl[a, c] += dt_c * vl[a, c]
-                    counters[2] += nf
-                    counters[3] += n_active
+                ncl = _cluster_layout(nf, n_active, li, lj, parent, lab, pstart, pidx, kstart, kidx)
+                nth = _cluster_chunks(ncl, pstart, kstart, n_threads, cbound)
+                for ch in numba.prange(nth):
+                    nloc[ch] = _cluster_substeps(
+                        cbound[ch], cbound[ch + 1], pstart, pidx, kstart, kidx, kind, lub, pc,
+                        li, lj, xl, vl, wl, v0l, w0l, ffl, fml, cdl, cfl, ctl, cf2, ct2, cl, hl,
+                        crot, inv_m, inv_i, box, t, dt_c, n_sub, n_active, halves, esub[ch],
+                        eka[ch], ekind[ch], evcn[ch],
+                    )  # fmt: skip
+                # the events in time and pair order, as a serial loop would log them
+                nev, next_id, err = _log_group_events(
+                    nth, nloc, esub, eka, ekind, evcn, n_active, act, pi, pj, hl, t, dt_c, pc,
+                    min_steps, ev, nev, next_id, err,
+                )  # fmt: skip
+                counters[2] += nf * n_sub
+                counters[3] += n_active * n_sub
                 _scatter_group(members, nf, act, n_active, x, v, w, contact, hist, box,
                                xl, vl, wl, cl, hl)  # fmt: skip
             # --- sanity ---------------------------------------------------------------------
