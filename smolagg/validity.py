@@ -119,9 +119,17 @@ def model_error(
     if reasons:
         return ModelErrorEstimate(False, tuple(reasons), kernel, theta_source, nan, nan, nan, "")
 
-    def distance(e: dict) -> tuple[float, float]:
+    ad = max(scene.adhesion, 1e-300)
+
+    def distance(e: dict) -> tuple[float, float, float]:
+        # in log Ad_n (all saturated Ad_n alike), then in log Ad (which separates runs that one
+        # ⟨v_cn⟩ convention calls saturated), then in log St_k
         run_ad = min(e[key], SATURATED_AD_N)
-        return (abs(math.log(run_ad / sat)), abs(math.log(e["stokes"] / st)))
+        return (
+            abs(math.log(run_ad / sat)),
+            abs(math.log(ad / e["adhesion"])),
+            abs(math.log(e["stokes"] / st)),
+        )
 
     best = min(rows, key=distance)
     return ModelErrorEstimate(

@@ -44,6 +44,7 @@ def summary() -> dict:
                     {
                         "run": r.name,
                         "stokes": round(scenes[r.name].stokes, 6),
+                        "adhesion": round(r.adhesion, 6),
                         "adhesion_normal_measured": round(ad_n[r.name], 6),
                         "adhesion_normal_apriori": round(ad_n_prior[r.name], 6),
                         "kernel": kname,

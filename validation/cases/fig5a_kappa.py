@@ -71,7 +71,8 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 rows.append(row)
                 if src not in ("eq21-apriori", "eq21-measured"):
                     continue
-                required = kname == "calibrated" and th >= 0.999
+                # a promise only at the hit-and-stick limit (Θ = 1 on the measured ⟨v_cn⟩)
+                required = kname == "calibrated" and src == "eq21-measured" and th >= 0.999
                 checks.append(
                     Check(
                         f"κ fit within 10 % for 2 ≤ t ≤ 20, Ad = {r.adhesion:g}, {kname} kernel, "
