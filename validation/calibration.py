@@ -12,9 +12,7 @@ A ≥ 2). Least squares in ln Γ weighted by the collision counts (the Poisson v
 from __future__ import annotations
 
 import json
-import subprocess
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -22,7 +20,7 @@ from scipy.optimize import least_squares
 from smolagg.calibration import CALIBRATION_FILE
 from smolagg.kernels import ZWWKernel
 from validation.cases.kernel_by_size import measured_kernel
-from validation.reference import DATA_DIR, ReferenceRun, load_run, smolagg_scene
+from validation.reference import DATA_DIR, ReferenceRun, code_commit, load_run, smolagg_scene
 
 CALIBRATION_RUNS = ("dem_paper128_St5.8_Ad64",)
 #: Runs whose measured ⟨v_cn⟩ calibrates the a-priori estimate (every adhesive 128³ run).
@@ -130,17 +128,6 @@ def ingredient_table(runs: list[ReferenceRun]) -> dict[str, list[float]]:
     }
 
 
-def _git_commit() -> str:
-    out = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"],
-        capture_output=True,
-        text=True,
-        check=False,
-        cwd=Path(__file__).parent,
-    )
-    return out.stdout.strip() or "unknown"
-
-
 def calibration_record(
     fit: CalibrationFit, runs: list[ReferenceRun], velocity_factor: float
 ) -> dict:
@@ -179,7 +166,7 @@ def calibration_record(
                 }
                 for r in runs
             ],
-            "fitted_at_commit": _git_commit(),
+            "fitted_at_commit": code_commit(),
             "command": "python -m validation calibrate",
             "pairs": fit.pairs,
         },

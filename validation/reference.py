@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
 import tomllib
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -148,6 +149,18 @@ class ReferenceRun:
         """Collisions between two agglomerates (not re-contacts inside one) at t ≥ t_min."""
         c = self.collisions
         return c[(~c["intra"]) & (c["time"] >= t_min)]
+
+
+def code_commit(short: bool = True) -> str:
+    """The git commit of this checkout ("unknown" outside one), for provenance records."""
+    args = ["git", "rev-parse", *(["--short"] if short else []), "HEAD"]
+    try:
+        out = subprocess.run(
+            args, capture_output=True, text=True, check=False, cwd=Path(__file__).parent, timeout=10
+        )
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() or "unknown"
 
 
 def _model_field(metadata: dict, name: str) -> float:

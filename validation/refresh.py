@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from validation.matrix import SCENES, ReferenceScene
-from validation.reference import DATA_DIR
+from validation.reference import DATA_DIR, code_commit
 
 TABLES = (
     "collisions.parquet",
@@ -38,17 +38,6 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message):
         sys.stderr.write(f"validation refresh: error: {message}\n")
         raise SystemExit(2)
-
-
-def _commit() -> str:
-    out = subprocess.run(
-        ["git", "rev-parse", "HEAD"],
-        capture_output=True,
-        text=True,
-        check=False,
-        cwd=Path(__file__).parent,
-    )
-    return out.stdout.strip() or "unknown"
 
 
 def is_complete(folder: Path) -> bool:
@@ -112,7 +101,7 @@ def run_scene(
         "preset": scene.preset,
         "purpose": scene.purpose,
         "command": " ".join(["python", "-m", "dnsdem.dem", "run", "scene.toml"]),
-        "commit": _commit(),
+        "commit": code_commit(short=False),
         "wall_time_s": round(wall, 1),
         "threads": threads,
         "cores": os.cpu_count(),

@@ -13,13 +13,13 @@ import html
 import io
 import math
 import re
-import subprocess
 import time
 from pathlib import Path
 
 import pandas as pd
 
 from validation.case import CaseResult, markdown_table
+from validation.reference import code_commit
 
 
 def checks_frame(results: list[CaseResult]) -> pd.DataFrame:
@@ -40,28 +40,13 @@ def checks_frame(results: list[CaseResult]) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["case", "check", "measured", "target", "status", "note"])
 
 
-def _commit() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=False,
-            cwd=Path(__file__).parent,
-            timeout=10,
-        )
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
 def _header(results: list[CaseResult]) -> str:
     checks = checks_frame(results)
     counts = checks["status"].value_counts()
     total = sum(r.run_time for r in results)
     return (
         "# smolagg validation report\n\n"
-        f"Generated {time.strftime('%Y-%m-%d %H:%M')} at commit {_commit()} from the committed "
+        f"Generated {time.strftime('%Y-%m-%d %H:%M')} at commit {code_commit()} from the committed "
         f"DNS-DEM data in {total:.1f} s. Checks: {counts.get('pass', 0)} pass, "
         f"{counts.get('open', 0)} open (goals not met yet), {counts.get('FAIL', 0)} FAIL "
         "(required checks).\n\n"
