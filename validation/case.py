@@ -80,14 +80,15 @@ class CaseResult:
 def markdown_table(frame: pd.DataFrame, float_format: str = "{:.4g}") -> str:
     """A pandas frame as a Markdown table (no index)."""
     cols = list(frame.columns)
-    lines = ["| " + " | ".join(str(c) for c in cols) + " |", "|" + "---|" * len(cols)]
+    head = (str(c).replace("|", "\\|") for c in cols)
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(cols)]
     for row in frame.itertuples(index=False):
         cells = []
         for v in row:
             if isinstance(v, float):
                 cells.append("–" if math.isnan(v) else float_format.format(v))
             else:
-                cells.append(str(v))
+                cells.append(str(v).replace("|", "\\|"))  # ⟨|w_r|⟩ inside a cell
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

@@ -129,7 +129,10 @@ def markdown_to_html(text: str) -> str:
             para.clear()
         if table:
             rows = [r for r in table if not re.fullmatch(r"\|(\s*-+\s*\|)+", r.replace(":", ""))]
-            cells = [[c.strip() for c in r.strip().strip("|").split("|")] for r in rows]
+            cells = [
+                [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", r.strip()[1:-1])]
+                for r in rows
+            ]
             h = "".join(f"<th>{inline(c)}</th>" for c in cells[0])
             b = "".join(
                 "<tr>" + "".join(f"<td>{inline(c)}</td>" for c in r) + "</tr>" for r in cells[1:]

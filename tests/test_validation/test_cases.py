@@ -65,6 +65,9 @@ def test_markdown_helpers():
     page = markdown_to_html(text)
     assert "<h1>T</h1>" in page and "<code>code</code>" in page
     assert "<td>1</td><td>x</td>" in page
+    piped = markdown_table(pd.DataFrame({"check": ["⟨|w_r|⟩ vs ghost"], "v": [2.0]}))
+    assert piped.splitlines()[2].count("|") - piped.splitlines()[2].count("\\|") == 3
+    assert "<td>⟨|w_r|⟩ vs ghost</td><td>2</td>" in markdown_to_html(piped)
 
 
 def test_validation_cli(tmp_path, capsys):
