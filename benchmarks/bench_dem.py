@@ -1,4 +1,4 @@
-"""DEM costs and the projected wall time of the paper scene (``docs/dnsdem-models.md``).
+"""DEM costs and the projected wall time of the paper scene (``docs/dem-models.md``).
 
 Prints, in one run:
 

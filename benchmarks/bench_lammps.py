@@ -15,7 +15,7 @@ bonded pair per collision step:
   warm-up, divided by (pairs × N). It includes ``fix nve/sphere``, the neighbour check, the
   ghost exchange of the periodic box and the pair force; LAMMPS has no fluid here.
 
-Mapping of dnsdem's sub-models (``dnsdem/dem/contact.py``, ``docs/dnsdem-models.md``) onto
+Mapping of dnsdem's sub-models (``dnsdem/dem/contact.py``, ``docs/dem-models.md``) onto
 ``pair_coeff * * jkr E η0 σ γ damping viscoelastic tangential linear_history k_t 1 μ_f
 rolling sds k_roll γ_roll μ_roll twisting marshall``:
 

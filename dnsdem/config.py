@@ -1,4 +1,4 @@
-"""Scenes of the DNS-DEM: a TOML file naming the physics a run needs (``docs/dnsdem-models.md``).
+"""Scenes of the DNS-DEM: a TOML file naming the physics a run needs (``docs/dem-models.md``).
 
 A scene has five tables; every key is optional (defaults below) and an unknown table or key is
 an error::
@@ -18,7 +18,7 @@ an error::
 Units are the seed paper's (L0 = 1 mm, U0 = 10 m/s, M0 = ρ_f L0³). Material defaults are
 those of :class:`smolagg.params.Particles` converted with :data:`smolagg.units.PAPER_UNITS`
 (E = 100 MPa → 1e6, σ = 0.3, α = 0.2, μ_f = 0.3, θ_crit = 0.01): the paper gives μ_f and
-θ_crit, but not E, σ or α (``docs/dnsdem-models.md``, units). The particle density follows
+θ_crit, but not E, σ or α (``docs/dem-models.md``, units). The particle density follows
 from St_k, τ_p = 2ρ_p r_p²/(9μ) = St_k τ_k with τ_k = 0.3086 (Table I, ε = 0.0105), except
 that the paper's quoted St_k (0.72, 2.9, 5.8, 12, 23) map to its densities (10, 40, 80, 160,
 320) at r_p = 0.01; γ = Ad ρ_p u′² r_p (seed Eq. 9) with u′ = 0.28 (Table I).

@@ -10,7 +10,7 @@ Layout (serial backends): a vector field ``u`` has shape ``(ncomp, N, N, N)`` (c
 x, y, z) and its spectrum ``û`` has shape ``(ncomp, N, N, N//2 + 1)``. Integer wavenumbers are
 ``k_x = k_y = fftfreq(N)·N`` and ``k_z = 0 … N/2``.
 
-Normalisation (dnsdem-models §1.2), defined here only: ``û = FFT(u)/N³`` so that Parseval
+Normalisation (``docs/dem-models.md``), defined here only: ``û = FFT(u)/N³`` so that Parseval
 reads ⟨u·u⟩/2 = Σ_k |û_k|²/2 over the full k set; the inverse transform is the unnormalised
 sum ``u = Σ_k û_k e^{ik·x}``. :attr:`SpectralPlan.forward_scale` is the factor 1/N³ that the
 raw forward transform omits (fused kernels apply it themselves).

@@ -1,6 +1,6 @@
 """Lundgren linear forcing on the low-wavenumber band, energy held constant.
 
-Seed §II.A.1 (refs. 29, 30); ``docs/dnsdem-models.md``, fluid phase. In Fourier space
+Seed §II.A.1 (refs. 29, 30); ``docs/dem-models.md``, fluid phase. In Fourier space
 f̂_F(k) = A(t) û(k) for 0 < |k| < k_f (k_f = 5) and 0 otherwise, with the coefficient set every
 step so that the kinetic energy relaxes to the target q0:
 

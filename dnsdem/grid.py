@@ -1,7 +1,7 @@
 """Spectral grid of the (2π)³ box: wavenumbers, dealiasing masks, Parseval weights.
 
 Built from a :class:`dnsdem.fft.SpectralPlan`, so it holds only the local block's 1-D
-wavenumber arrays (no global-array assumption). ``docs/dnsdem-models.md``, fluid phase.
+wavenumber arrays (no global-array assumption). ``docs/dem-models.md``, fluid phase.
 
 Dealiasing rules
 ----------------

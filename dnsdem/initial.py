@@ -1,6 +1,6 @@
 """Initial velocity fields: seeded random solenoidal turbulence and the Taylor–Green vortex.
 
-``docs/dnsdem-models.md``, fluid phase. The random field is a Gaussian field drawn in physical
+``docs/dem-models.md``, fluid phase. The random field is a Gaussian field drawn in physical
 space (so Hermitian symmetry is automatic), transformed, projected with P(k), dealiased, and
 rescaled shell by shell to E0(k) = C k⁴ exp(−2(k/k_p)²) with C set so that Σ_k E0(k) = q0.
 """

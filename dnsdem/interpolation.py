@@ -1,5 +1,5 @@
 """Regularised δ kernels: interpolation of grid fields to particles and spreading of particle
-forces back to the grid (``docs/dnsdem-models.md``, coupling; seed Sec. II.A.1, the f_P term
+forces back to the grid (``docs/dem-models.md``, coupling; seed Sec. II.A.1, the f_P term
 of Eq. 1b).
 
 The kernel is a tensor product δ_h(x) = h^{-3} φ(x/h) φ(y/h) φ(z/h) with h = Δx, on the nodes

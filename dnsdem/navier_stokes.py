@@ -4,7 +4,7 @@
 
 In Fourier space, with the projector P(k) = I − k kᵀ/|k|² (which removes ∇Π),
 
-    dû/dt = −ν|k|² û + P(k)·[F{u × ω} + f̂_F + f̂_P]      (docs/dnsdem-models.md)
+    dû/dt = −ν|k|² û + P(k)·[F{u × ω} + f̂_F + f̂_P]      (docs/dem-models.md)
 
 :class:`FluidConfig` holds the case parameters; :class:`NavierStokes` evaluates the pieces of
 the right-hand side with the fused kernels of :mod:`dnsdem.kernels` on the plan's own

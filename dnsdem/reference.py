@@ -1,7 +1,7 @@
 """Plain numpy twins of the fused kernels: the naive, allocate-everything pseudospectral step.
 
 Used by the tests (each numba kernel against its twin) and by the benchmark as the
-``numpy.fft`` baseline. Same equations as :mod:`dnsdem.timestepping` (``docs/dnsdem-models.md``,
+``numpy.fft`` baseline. Same equations as :mod:`dnsdem.timestepping` (``docs/dem-models.md``,
 fluid phase), written as directly as possible; wavenumber grids are built here from N alone.
 """
 

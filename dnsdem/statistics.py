@@ -1,6 +1,6 @@
 """Turbulence diagnostics of seed Eq. (2) and Table I, and their time averages.
 
-``docs/dnsdem-models.md``, fluid phase: the shell spectrum E(k) = Σ_{k−½ ≤ |k'| < k+½} |û_{k'}|²/2
+``docs/dem-models.md``, fluid phase: the shell spectrum E(k) = Σ_{k−½ ≤ |k'| < k+½} |û_{k'}|²/2
 (Parseval weights of the real FFT), q = Σ E(k), ε = 2ν Σ k² E(k) (evaluated mode by mode with the
 exact |k|², which is seed Eq. (2) without the shell-binning error), and
 

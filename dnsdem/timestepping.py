@@ -1,6 +1,6 @@
 """Time integration of the fluid: integrating-factor AB2 (the paper's scheme) and RK4.
 
-AB2 with the viscous term exact (``docs/dnsdem-models.md``, fluid phase), with
+AB2 with the viscous term exact (``docs/dem-models.md``, fluid phase), with
 N̂ = P·[F{u×ω} + f̂_F + f̂_P] and E = exp(−ν|k|²Δt):
 
     û^{n+1} = E û^n + (Δt/2)(3 E N̂^n − E² N̂^{n−1}).
@@ -170,7 +170,7 @@ class FluidSolver:
         The returned array is the solver's work buffer: read it (interpolate to particles,
         compute f_P^n) but do not write it, then call :meth:`finish_step`. It stays valid
         until the next :meth:`begin_step`. This is the coupling point of the DEM
-        (``docs/dnsdem-models.md``, coupling): f_P^n computed from u^n enters N̂^n."""
+        (``docs/dem-models.md``, coupling): f_P^n computed from u^n enters N̂^n."""
         if self._begun:
             return self.ns.real6
         if self.config.scheme == "ab2":

@@ -1,7 +1,7 @@
 """dnsdem's units: the seed paper's nondimensionalisation, owned by :mod:`smolagg.units`.
 
 dnsdem works in L0 = 100 r_p = 1 mm, U0 = 10 m/s, M0 = ρ_f L0³, T0 = L0/U0 (seed §II.A.1,
-``docs/dnsdem-models.md``, units). This module only re-exports the converters and names the fluid
+``docs/dem-models.md``, units). This module only re-exports the converters and names the fluid
 constants of Table I, so the DEM and the validation code convert in one place.
 """
 

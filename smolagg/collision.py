@@ -590,7 +590,7 @@ def critical_collision_parameter(
     in log B on the integrated outcome until the bracket is within ``xtol`` (relative). The
     integration tolerance ``rtol`` must be finer than ``xtol``: near B_c the outcome turns on
     the last few parts in 1/rtol of the energy. Values for ``"jkr"``: 0.7670 (α = 0), 0.5020
-    (0.1), 0.2739 (0.3), 0.0485 (1), as in ``docs/dnsdem-models.md`` (head-on collisions).
+    (0.1), 0.2739 (0.3), 0.0485 (1), as in ``docs/dem-models.md`` (head-on collisions).
 
     Parameters
     ----------

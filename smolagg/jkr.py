@@ -9,7 +9,7 @@ DEM, and :mod:`smolagg.collision` for the head-on integrator, so the two cannot 
 The functions without branches or :mod:`math` calls (:data:`ARRAY_FUNCTIONS`: pair properties,
 JKR scales, η_N and B) also take numpy arrays.
 
-Conventions (``docs/dnsdem-models.md``, contact mechanics):
+Conventions (``docs/dem-models.md``, contact mechanics):
 
 * overlap δ > 0 in compression; the contact radius ratio â = a/a_0;
 * the elastic force P = 4F_C(â³ − â^{3/2}) is **positive when repulsive**;
@@ -133,7 +133,7 @@ def reduced_radius(radius_i: float, radius_j: float) -> float:
 def reduced_mass(mass_i: float, mass_j: float) -> float:
     """m_ij = m_i m_j/(m_i + m_j) [kg], from the masses [kg].
 
-    Seed Eq. (6a) text, where "(m_i + m_j)^{-1}" is a misprint (``docs/dnsdem-models.md``,
+    Seed Eq. (6a) text, where "(m_i + m_j)^{-1}" is a misprint (``docs/dem-models.md``,
     contact mechanics).
     """
     return mass_i * mass_j / (mass_i + mass_j)
@@ -241,7 +241,7 @@ def contact_radius_ratio(overlap_ratio: float) -> float:
     """â = a/a_0 on the stable JKR branch for a given δ/δ_C ∈ [−1, ∞) [-]. Inverse of Eq. (7).
 
     With s = â^{1/2} and D = (δ/δ_C)/6^{1/3}, the root of g(s) = 2s⁴ − (4/3)s − D on
-    s ≥ s_c = 6^{-1/3} is found by Newton's method from above (``docs/dnsdem-models.md``). The
+    s ≥ s_c = 6^{-1/3} is found by Newton's method from above (``docs/dem-models.md``). The
     iteration runs in the deflated variable t = s − s_c, using the exact identity
     g(s_c + t) = 2t²(t² + 4s_c t + 6s_c²) − Δ with Δ = D + s_c ≥ 0, so that the double root
     at the break point δ = −δ_C (where g′(s_c) = 0) costs no accuracy: δ = −δ_C returns
@@ -438,7 +438,7 @@ def hertz_contact_time(
     """Hertz (non-adhesive, undamped) contact duration t_c = 2.87(m_ij²/(R_ij E_ij² v))^{1/5} [s].
 
     v [m/s] impact speed (> 0), m_ij [kg], R_ij [m], E_ij [Pa]. The DEM uses it to check that a
-    collision is resolved by enough collision steps (``docs/dnsdem-models.md``, time steps).
+    collision is resolved by enough collision steps (``docs/dem-models.md``, time steps).
     """
     m = reduced_mass
     e = effective_modulus

@@ -77,7 +77,7 @@ class Particles:
     density : ρ_p [kg/m³]
     surface_energy : γ [J/m²] (the paper's γ; JKR work of adhesion is 2γ)
     youngs_modulus : E [Pa]. The paper does not give E; the default 100 MPa (E* = 1e6 in the
-        paper's units) is the recommendation of ``dnsdem-models.md`` §4.10: contacts are then
+        paper's units) is the recommendation of ``dem-models.md`` §4.10: contacts are then
         resolved by dt_C = 6.25e-6 over the whole St/Ad matrix.
     poisson_ratio : σ [-], in (−1, 0.5). Default 0.3.
     damping : α [-], the normal damping coefficient of η_N (seed Eq. 6a text). Not given in the

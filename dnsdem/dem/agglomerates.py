@@ -1,5 +1,5 @@
 """Agglomerates as connected components of the contact graph (seed Sec. III.A;
-``docs/dnsdem-models.md``, agglomerates).
+``docs/dem-models.md``, agglomerates).
 
 * components: :func:`dnsdem.dem.components.component_labels` (union-find) on the pairs in
   contact; A = component size; n(A) = count/V, n0 = N/V, P(A) = A n(A)/n0.

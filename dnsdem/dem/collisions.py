@@ -1,5 +1,5 @@
 """Collision event log and collision statistics (seed Sec. III.A, Eqs. 9, 20;
-``docs/dnsdem-models.md``, collision statistics).
+``docs/dem-models.md``, collision statistics).
 
 A collision is a contact-formation event between two primary particles (δ crossing to ≥ 0 for a
 pair without an active contact), including particles already in other agglomerates. Each is

@@ -1,6 +1,6 @@
 """Pair contact physics in the LAMMPS-GRANULAR manner: the coefficients of the normal, damping,
 sliding, twisting, rolling and lubrication sub-models (seed Eqs. 6–8, 10;
-``docs/dnsdem-models.md``, contact mechanics).
+``docs/dem-models.md``, contact mechanics).
 
 Each sub-model is a frozen dataclass that validates its own coefficients; :class:`ContactModel`
 combines them for monodisperse spheres in the paper's units and packs the coefficients into one
@@ -28,7 +28,7 @@ Contact kinds (``KINDS``):
   while δ > 0; the same damping; sliding/twisting limits with F_C = 0 (μ_f P); no rolling.
 * ``"ghost"``: no force; a "contact" is an overlap (δ ≥ 0), logged for the collision statistics.
 
-Reduced stiffness (``stiffness_scale`` λ, after Chen, Liu & Li 2019; ``docs/dnsdem-models.md``,
+Reduced stiffness (``stiffness_scale`` λ, after Chen, Liu & Li 2019; ``docs/dem-models.md``,
 reduced stiffness): E → λE with γ → λ^{2/5}γ keeps the collision parameter B (seed Eq. 19) and
 hence the head-on outcome. F_C scales as λ^{2/5} and a_0 as λ^{−1/5}; the critical sliding force
 and rolling torque (∝ F_C) are restored by λ^{−2/5}, the twisting torque (∝ aF_C) by λ^{−1/5},
@@ -119,7 +119,7 @@ class NormalElastic:
 
     @property
     def effective_shear_modulus(self) -> float:
-        """G_ij from 1/G_ij = 2(2 − σ)/G, G = E/(2(1 + σ)) (``docs/dnsdem-models.md``)."""
+        """G_ij from 1/G_ij = 2(2 − σ)/G, G = E/(2(1 + σ)) (``docs/dem-models.md``)."""
         g = self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
         return g / (2.0 * (2.0 - self.poisson_ratio))
 
@@ -141,7 +141,7 @@ class Sliding:
     Parameters
     ----------
     friction : μ_f ≥ 0 [-] (seed 0.3)
-    stiffness_factor : k_T = factor·G_ij·a; 8 (Mindlin no-slip; ``docs/dnsdem-models.md``)
+    stiffness_factor : k_T = factor·G_ij·a; 8 (Mindlin no-slip; ``docs/dem-models.md``)
     damping_ratio : η_T = ratio·η_N; 1 (LAMMPS's attribution to Marshall)
     """
 
@@ -174,7 +174,7 @@ class Rolling:
     Parameters
     ----------
     rolling_angle : θ_crit ≥ 0 [rad] (seed 0.01)
-    damping : ``"critical"``: η_R = α R (m_ij k_R/R)^{1/2} (``docs/dnsdem-models.md``);
+    damping : ``"critical"``: η_R = α R (m_ij k_R/R)^{1/2} (``docs/dem-models.md``);
         ``"none"``: η_R = 0
     """
 
@@ -189,7 +189,7 @@ class Rolling:
 @dataclass(frozen=True)
 class Lubrication:
     """Squeeze-film force F_l = −(3πμr_p²/(2h)) dh/dt (seed Eq. 10), active for h < h_cut,
-    with h clamped to h ≥ h_min (``docs/dnsdem-models.md``, lubrication).
+    with h clamped to h ≥ h_min (``docs/dem-models.md``, lubrication).
 
     Parameters
     ----------

@@ -17,7 +17,7 @@ Each sub-model owns a slice of the pair's history row (``dnsdem.dem.state.H_*``)
 inversion its warm start ``H_S_HAT``, sliding the spring ``H_XI_S`` (3), twisting the angle
 ``H_THETA_T``, rolling the spring ``H_XI_R`` (3); the contact state the start time ``H_T_START``
 and v_cn ``H_VCN``. The coefficients come packed by :meth:`dnsdem.dem.contact.ContactModel.pack`
-(``PRM_*``). The model is written out in ``docs/dnsdem-models.md`` (contact mechanics).
+(``PRM_*``). The model is written out in ``docs/dem-models.md`` (contact mechanics).
 
 Conventions (pair i < j): n = (x_j − x_i)/|x_j − x_i|, δ = 2r_p − |x_j − x_i|, v_ij = v_i − v_j,
 δ̇ = v_ij·n; the force on i is returned, the force on j is its opposite.

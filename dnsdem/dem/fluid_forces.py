@@ -1,4 +1,4 @@
-"""Fluid forces and torques on a point particle (seed Eqs. 4, 5; ``docs/dnsdem-models.md``).
+"""Fluid forces and torques on a point particle (seed Eqs. 4, 5; ``docs/dem-models.md``).
 
 * Stokes drag with the Di Felice crowding factor (seed Eqs. 4a, 5):
   F_drag = −3πμd_p(v − u)f, f = (1 − φ)^{1−ζ}, ζ = 3.7 − 0.65 exp[−(1.5 − log Re_p)²/2],

@@ -1,5 +1,5 @@
 """Multiple-time-step particle integrator: the driver (seed Sec. II.A.3;
-``docs/dnsdem-models.md``, time stepping).
+``docs/dem-models.md``, time stepping).
 
 One call of :meth:`DEMIntegrator.fluid_step` advances the particles over one fluid step dt_F
 with the fluid velocity and vorticity frozen on the grid, in one call of a compiled kernel:

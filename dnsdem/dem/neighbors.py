@@ -1,4 +1,4 @@
-"""Periodic pair search with cell lists (``docs/dnsdem-models.md``, time stepping).
+"""Periodic pair search with cell lists (``docs/dem-models.md``, time stepping).
 
 The list holds every unordered pair (i < j) whose minimum-image centre distance is below a
 search radius r_s = 2r_p + h_cut + 2 v_max dt_F + skin; it is built once per fluid step, and

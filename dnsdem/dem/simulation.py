@@ -4,7 +4,7 @@ Reads top to bottom as the run does: models from the scene; the fluid from the c
 (:func:`dnsdem.spinup.stationary_field`); particles at random non-overlapping positions
 (seeded) with v = u(X) and Ω = ω(X)/2; then, per fluid step n,
 
-1. (u^n, ω^n) on the nodes from :meth:`FluidSolver.begin_step` (``docs/dnsdem-models.md``,
+1. (u^n, ω^n) on the nodes from :meth:`FluidSolver.begin_step` (``docs/dem-models.md``,
    coupling);
 2. the particles advance over dt_F in that frozen field (:class:`DEMIntegrator`), logging the
    contact events;
@@ -21,7 +21,7 @@ one HDF5 file written atomically) every ``checkpoint_seconds`` of wall time and 
 run restarted on the same output folder continues from the checkpoint; the continuation is
 bit-identical to an uninterrupted run (same threads, same FFTW wisdom), and so are its tables
 and metadata (wall-clock fields aside): ε and Γ0 are those of the field at t = 0, stored in the
-checkpoint and read back on a resume (``docs/dnsdem-models.md``, run bookkeeping). Outputs:
+checkpoint and read back on a resume (``docs/dem-models.md``, run bookkeeping). Outputs:
 parquet tables ``collisions``, ``agglomerates``, ``size_distribution``, ``kernel``,
 ``pair_statistics`` (non-adhesive kinds) and ``metadata.json``.
 

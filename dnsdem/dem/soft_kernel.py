@@ -1,6 +1,6 @@
 """The soft-contact fluid-step kernel (contact kinds ``"jkr"``, ``"elastic"``, ``"ghost"``).
 
-Per particle step dt_p (seed Sec. II.A.3; ``docs/dnsdem-models.md``, time stepping):
+Per particle step dt_p (seed Sec. II.A.3; ``docs/dem-models.md``, time stepping):
 
 1. the step opening of :mod:`dnsdem.dem.particle_step`: fluid force and trial free flight of
    every particle;

@@ -1,4 +1,4 @@
-"""Structure-of-arrays particle state and per-pair contact history (``docs/dnsdem-models.md``).
+"""Structure-of-arrays particle state and per-pair contact history (``docs/dem-models.md``).
 
 * :class:`ParticleState`: positions X (n, 3), velocities v (n, 3), angular velocities Ω (n, 3),
   in the paper's units (length L0, velocity U0).

@@ -217,8 +217,12 @@ class ScaledSystem:
         return None
 
     def jacobian(self, y: np.ndarray, out: np.ndarray) -> None:
-        """Dense Jacobian (only systems with ``dense_jacobian`` provide it)."""
-        raise NotImplementedError(f"{type(self).__name__} has no dense Jacobian")
+        """Dense Jacobian (only systems with ``dense_jacobian`` provide it); a method that needs
+        one is refused for the others with a ValueError naming the alternative."""
+        raise ValueError(
+            f"{type(self).__name__} has no dense Jacobian: use a method that needs none "
+            "(the matrix-free CVODE method of solve_fast, or 'rk45'/'dop853')"
+        )
 
     def beyond(self, y: np.ndarray) -> np.ndarray:
         """Primaries beyond the resolved range, scaled (the last state), (nt,)."""

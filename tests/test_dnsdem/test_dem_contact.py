@@ -118,7 +118,7 @@ def test_elastic_frictionless_collision_conserves_energy():
 
 @pytest.mark.parametrize(("alpha", "e_hertz"), [(0.1, 0.869), (0.2, 0.754), (0.5, 0.486)])
 def test_hertz_damping_restitution_table(alpha, e_hertz):
-    # e(α) of the Hertz law with η_N = 2α(m_ij a E_ij/3)^{1/2} (docs/dnsdem-models.md)
+    # e(α) of the Hertz law with η_N = 2α(m_ij a E_ij/3)^{1/2} (docs/dem-models.md)
     _r, e = _head_on(_model(alpha=alpha, kind="elastic"), 0.2)
     assert abs(e - e_hertz) < 0.005
 

@@ -1,5 +1,5 @@
 """Tests of smolagg.collision: analytic twins of the head-on JKR collision (seed Eqs. 17–19),
-the Hertz-damping limit, the B_crit table of docs/dnsdem-models.md, a scipy reference, the
+the Hertz-damping limit, the B_crit table of docs/dem-models.md, a scipy reference, the
 dimensional Eq. (17), stability over B ∈ [1e-3, 1e3], α ∈ [0, 2], and input checks."""
 
 from __future__ import annotations
@@ -109,7 +109,7 @@ HERTZ_TABLE = {0.05: 0.932, 0.1: 0.869, 0.2: 0.754, 0.3: 0.654, 0.5: 0.486, 0.7:
 @pytest.mark.parametrize("alpha", sorted(HERTZ_TABLE))
 def test_restitution_tends_to_hertz_damping_limit(alpha):
     e_h = _hertz_restitution(alpha)
-    # the table of docs/dnsdem-models.md (normal damping)
+    # the table of docs/dem-models.md (normal damping)
     assert e_h == pytest.approx(HERTZ_TABLE[alpha], abs=6e-4)
     # adhesive correction ∝ â^{-3/2} ∝ B^{3/5}: Richardson-extrapolate B → 0
     e1, e2 = collision.head_on([1e-4, 1e-5], alpha).restitution

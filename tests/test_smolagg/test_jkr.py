@@ -18,7 +18,7 @@ CBRT6 = 6.0 ** (1.0 / 3.0)
 
 
 # --------------------------------------------------------------------------------------------
-# Special points (docs/dnsdem-models.md, contact mechanics)
+# Special points (docs/dem-models.md, contact mechanics)
 def test_zero_force_at_unit_contact_radius():
     assert jkr.normal_elastic_force_ratio(1.0) == 0.0
     assert jkr.normal_elastic_force(1.0, 3.7) == 0.0
