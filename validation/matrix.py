@@ -4,7 +4,9 @@ Each entry is a dnsdem preset (the paper's 128³ scene at St_k, Ad) with per-tab
 The numerical choices follow the committed runs (``dnsdem/data/dem_README.md``): u, ω and ∇u
 interpolated once per fluid step, and for Ad ≥ 13 the reduced stiffness λ = 1/32 with
 dt_C = 6.25e-5 (it keeps the collision parameter B and the head-on outcome, and lengthens a
-contact 4×). Ghost scenes count overlaps without contact forces or lubrication.
+contact 4×). Ghost scenes count overlaps without contact forces or lubrication. The rigid
+scene replaces the JKR contact mechanics by hit-and-stick rigid agglomerates (no lubrication,
+no sub-steps) on the strong-adhesion scene, where every JKR collision sticks and no bond breaks.
 """
 
 from __future__ import annotations
@@ -59,12 +61,22 @@ def _ghost(st: float) -> ReferenceScene:
     )
 
 
+def _rigid(st: float, ad: float) -> ReferenceScene:
+    return ReferenceScene(
+        f"paper128_St{st:g}_Ad{ad:g}_rigid",
+        f"paper-St{st:g}-Ad{ad:g}",
+        {"physics": {"contact": "hit-and-stick", "lubrication": False}},
+        "hit-and-stick rigid agglomerates against the JKR scene",
+    )
+
+
 def _build() -> dict[str, ReferenceScene]:
     scenes = [_adhesive(5.8, ad, "Fig. 5(a)") for ad in (0.013, 1.3, 13, 64, 128, 256)]
     scenes += [_adhesive(st, ad, "Figs. 5(b), 6") for st in (2.9, 12, 23) for ad in (1.3, 13, 64)]
     scenes.append(_adhesive(0.72, 64, "Fig. 3, strong adhesion at low inertia"))
     scenes += [_ghost(st) for st in (0.72, 2.9, 5.8, 12, 23)]
     scenes += [_adhesive(5.8, 13, "seed ensemble", scene={"seed": s}) for s in (2, 3)]
+    scenes.append(_rigid(5.8, 64))
     return {s.name: s for s in scenes}
 
 

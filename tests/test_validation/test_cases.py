@@ -154,6 +154,9 @@ def test_reference_matrix_scenes_are_valid_and_refresh_cli(tmp_path, capsys):
         assert cfg.scene.name == s.name and cfg.numerics.interpolate_every == 20
         if s.name.endswith("ghost"):
             assert cfg.physics.contact == "ghost" and not cfg.physics.lubrication
+        if s.name.endswith("rigid"):
+            assert cfg.physics.contact == "hit-and-stick" and not cfg.physics.lubrication
+    assert SCENES["paper128_St5.8_Ad64_rigid"].config().scene.Ad == 64
     assert SCENES["paper128_St5.8_Ad13"].config().physics.stiffness_scale == 1 / 32
     assert refresh(["--list", "--data", str(tmp_path)]) == 0
     assert "missing" in capsys.readouterr().out
