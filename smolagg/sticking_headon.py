@@ -17,8 +17,14 @@ the Rayleigh distribution. Its mean σ(π/2)^{1/2} is set equal to ⟨v_cn⟩ (t
 collision velocity of seed Eq. 20), so σ = ⟨v_cn⟩(2/π)^{1/2}. (The mean of |w| over all pairs
 of the same Gaussian is σ(2/π)^{1/2}, so ⟨v_cn⟩ = (π/2)⟨|w_r|⟩: see
 :func:`mean_normal_velocity_from_radial`.) Alternatives: ``"maxwell"`` (the speed of an
-isotropic 3-D Gaussian relative velocity, mean ⟨v_cn⟩) and ``"delta"`` (every collision at
-⟨v_cn⟩).
+isotropic 3-D Gaussian relative velocity, mean ⟨v_cn⟩), ``"delta"`` (every collision at
+⟨v_cn⟩) and ``"gamma"``: the gamma law of mean ⟨v_cn⟩ and shape k = :data:`IMPACT_GAMMA_SHAPE`,
+
+    p(v) = (k/⟨v_cn⟩)^k v^(k−1) exp(−k v/⟨v_cn⟩) / Γ(k),
+
+the shape measured on dnsdem's impact speeds (``docs/validation.md``). Turbulent impact speeds
+are far from Gaussian: at St_k = 5.8 a collision is 3× more likely than by the Rayleigh law
+to arrive below ⟨v_cn⟩/4, and those are the collisions that stick at weak adhesion.
 
 Sticking law
 ------------
@@ -63,6 +69,7 @@ if TYPE_CHECKING:
 __all__ = [
     "DISTRIBUTIONS",
     "EQ21_COMPARISON_AD_N",
+    "IMPACT_GAMMA_SHAPE",
     "compare_with_eq21",
     "compare_with_eq21_for_scene",
     "head_on_sticking_probability",
@@ -74,7 +81,11 @@ __all__ = [
 ]
 
 #: Normal-velocity distributions of colliding pairs (module docstring).
-DISTRIBUTIONS = ("rayleigh", "maxwell", "delta")
+DISTRIBUTIONS = ("rayleigh", "maxwell", "delta", "gamma")
+#: Shape k of the ``"gamma"`` law: the maximum-likelihood fit to the normal impact speeds of the
+#: dnsdem 128³ runs at St_k = 5.8 with lubrication (k = 1.49-1.50 at Ad = 1.3, 13 and 64,
+#: t > 2 T0; 1.75 without lubrication).
+IMPACT_GAMMA_SHAPE = 1.5
 #: Ad_n values of the default comparison table, inside 1 < Ad_n < 50.
 EQ21_COMPARISON_AD_N = (
     1.5,
@@ -124,6 +135,8 @@ def normal_velocity_quantile(u: np.ndarray, distribution: str = "rayleigh") -> n
         return sigma * np.sqrt(-2.0 * np.log1p(-u))
     if dist == "maxwell":
         return stats.maxwell.ppf(u, scale=math.sqrt(math.pi / 8.0))
+    if dist == "gamma":
+        return stats.gamma.ppf(u, IMPACT_GAMMA_SHAPE, scale=1.0 / IMPACT_GAMMA_SHAPE)
     return np.ones_like(u)
 
 
@@ -133,6 +146,8 @@ def _cdf(x: np.ndarray, dist: str) -> np.ndarray:
         return -np.expm1(-0.25 * math.pi * x * x)
     if dist == "maxwell":
         return stats.maxwell.cdf(x, scale=math.sqrt(math.pi / 8.0))
+    if dist == "gamma":
+        return stats.gamma.cdf(x, IMPACT_GAMMA_SHAPE, scale=1.0 / IMPACT_GAMMA_SHAPE)
     return (x > 1.0).astype(float)
 
 
@@ -153,7 +168,8 @@ def head_on_sticking_probability(
     Ad_n : γ/(ρ_p⟨v_cn⟩² r_p) [-] ≥ 0, scalar or array (seed Eq. 20)
     stiffness_ratio : S = E_ij/(ρ_p⟨v_cn⟩²) [-] > 0 (see :func:`stiffness_ratio`)
     alpha : normal damping α [-] ≥ 0
-    distribution : "rayleigh" (flux-weighted Gaussian, default), "maxwell" or "delta"
+    distribution : "rayleigh" (flux-weighted Gaussian, default), "maxwell", "delta" or
+        "gamma" (the shape measured in dnsdem)
     break_rule : "jkr" or "force-max" (:mod:`smolagg.collision`)
     method : "threshold" (Θ = CDF(v_c), exact given B_c) or "quadrature" (integrate the
         integrated outcome over the distribution with ``n_nodes`` points; error ≤ 1/(2N))

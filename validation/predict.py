@@ -29,6 +29,7 @@ from smolagg.kernels import ZWWKernel
 from smolagg.params import Scene
 from smolagg.pbe import GelationWarning, solve_pbe
 from smolagg.sticking import scene_sticking
+from smolagg.sticking_headon import head_on_theta_for_scene
 from smolagg.units import PAPER_UNITS
 from validation.metrics import (
     T_TRANSIENT,
@@ -38,7 +39,7 @@ from validation.metrics import (
 )
 from validation.reference import ReferenceRun, load_run, smolagg_scene
 
-THETA_SOURCES = ("eq21-apriori", "eq21-measured", "dem-sticking", "eq16")
+THETA_SOURCES = ("eq21-apriori", "eq21-measured", "headon-gamma", "dem-sticking", "eq16")
 #: The paper's agglomerate structure (Eq. 13) and truncation size.
 PAPER_CHI = 1.64
 PAPER_FRACTAL_DIMENSION = 1.64
@@ -160,9 +161,21 @@ def _theta_sources(path, kernel: KernelChoice, sizes: int) -> tuple[tuple[str, f
     out["eq21-measured"] = float(
         scene_sticking(scene, mean_normal_velocity=measured_mean_normal_velocity(run)).theta
     )
+    out["headon-gamma"] = headon_gamma_theta(scene)
     out["dem-sticking"] = float(run.summary["sticking_fraction"])
     out["eq16"] = eq16_theta(run, kernel, sizes)
     return tuple(out.items())
+
+
+def headon_gamma_theta(scene: Scene) -> float:
+    """Θ = P(v_cn < v_c) without a DNS: the head-on critical velocity of Eq. (18), the gamma law
+    of impact speeds measured in dnsdem, and the calibrated ⟨v_cn⟩ (NaN outside the
+    calibration's range)."""
+    try:
+        v_cn = load_kernel_calibration().mean_normal_velocity(scene)
+    except ValueError:
+        return float("nan")
+    return float(head_on_theta_for_scene(scene, v_cn, distribution="gamma"))
 
 
 def eq16_theta(

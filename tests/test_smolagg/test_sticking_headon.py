@@ -35,7 +35,7 @@ def test_rayleigh_is_the_flux_weighted_gaussian():
         assert cdf == pytest.approx(1.0 - math.exp(-math.pi / 4 * x * x), abs=5e-3)
 
 
-@pytest.mark.parametrize("dist", ["rayleigh", "maxwell"])
+@pytest.mark.parametrize("dist", ["rayleigh", "maxwell", "gamma"])
 def test_quantiles_have_unit_mean(dist):
     n = 20_000
     u = (np.arange(n) + 0.5) / n
@@ -60,9 +60,27 @@ def test_closed_form_against_quadrature():
     np.testing.assert_allclose(quad, closed, rtol=0, atol=0.5 / n + 1e-12)
 
 
+def test_gamma_law_closed_form():
+    # k = 3/2: P(v < x⟨v⟩) = erf(√(kx)) − 2√(kx/π) e^(−kx), a closed form independent of scipy
+    assert sh.IMPACT_GAMMA_SHAPE == 1.5
+    ad = np.array([0.3, 2.0, 8.0, 20.0])
+    b_n = jkr.B_PREFACTOR * S_PAPER ** (-1 / 3) * ad ** (5 / 6)
+    z = 1.5 * b_n / collision.critical_collision_parameter(0.2)
+    closed = np.array(
+        [math.erf(math.sqrt(q)) - 2 * math.sqrt(q / math.pi) * math.exp(-q) for q in z]
+    )
+    th = sh.head_on_sticking_probability(
+        ad, stiffness_ratio=S_PAPER, alpha=0.2, distribution="gamma"
+    )
+    np.testing.assert_allclose(th, closed, rtol=1e-10)
+    # heavier low-speed tail than the Rayleigh law: more sticking at weak adhesion
+    ray = sh.head_on_sticking_probability(ad[:2], stiffness_ratio=S_PAPER, alpha=0.2)
+    assert np.all(th[:2] > 1.5 * ray)
+
+
 def test_maxwell_and_delta_quadrature_agree_with_threshold():
     ad = np.array([1.0, 10.0, 30.0])
-    for dist in ("maxwell", "delta"):
+    for dist in ("maxwell", "delta", "gamma"):
         kw = {"stiffness_ratio": 1e5, "alpha": 0.3, "distribution": dist}
         a = sh.head_on_sticking_probability(ad, **kw)
         b = sh.head_on_sticking_probability(ad, method="quadrature", n_nodes=400, **kw)

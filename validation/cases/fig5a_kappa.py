@@ -1,6 +1,6 @@
 """Seed Fig. 5(a): κ(t) of the DNS-DEM per Ad over the PBE curves Θ = 0 … 1, and κ's error for
-each source of Θ (Eq. 21 a-priori, Eq. 21 with the measured ⟨v_cn⟩, the DEM's sticking
-fraction, Eq. 16).
+each source of Θ (Eq. 21 a-priori, Eq. 21 with the measured ⟨v_cn⟩, the head-on Θ of the gamma
+law at the calibrated ⟨v_cn⟩, the DEM's sticking fraction, Eq. 16).
 
 Both κ estimators on both sides: the Eq. (14) least-squares fit (points with n/n0 ≥ 0.3 %) and
 κ from M0 = Σ n(A) (the κ of the exponential with the same number of agglomerates).
@@ -69,6 +69,19 @@ def run(settings: Settings = Settings()) -> CaseResult:
                     "smolagg_ms": 1e3 * p.run_time,
                 }
                 rows.append(row)
+                if src == "headon-gamma" and kname == "calibrated" and np.isfinite(th):
+                    checks.append(
+                        Check(
+                            f"κ fit within 10 % for 2 ≤ t ≤ 20, Ad = {r.adhesion:g}, calibrated "
+                            f"kernel, Θ = {th:.3g} (head-on, gamma law: no DNS input)",
+                            row["max_err_kappa_fit"],
+                            0.0,
+                            settings.tolerance,
+                            kind="at-most",
+                            required=False,
+                            note="the a-priori route that the validation recommends",
+                        )
+                    )
                 if src not in ("eq21-apriori", "eq21-measured"):
                     continue
                 # a promise only at the hit-and-stick limit (Θ = 1 on the measured ⟨v_cn⟩)

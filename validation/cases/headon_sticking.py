@@ -4,8 +4,10 @@ exactly when its impact speed is below the head-on critical velocity v_c?
 smolagg.collision integrates Eq. (18) and finds the critical collision parameter, hence v_c
 of the run's material (r_p, ρ_p, E, σ, γ, α). The DNS-DEM logs every collision's v_cn and
 whether it stuck. This case bins the primary–primary collisions by v_cn, and compares the
-per-collision sticking fraction with P(v_cn < v_c) of the measured impact speeds and of a
-Rayleigh law with the same mean (the distribution behind the a-priori ⟨v_cn⟩).
+per-collision sticking fraction with P(v_cn < v_c) of the measured impact speeds, of a
+Rayleigh law with the same mean (the distribution behind the a-priori ⟨v_cn⟩), and of the
+gamma law of smolagg.sticking_headon (shape fitted to dnsdem's speeds) at the calibrated
+⟨v_cn⟩: the last is a Θ with no DNS input beyond the kernel calibration.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import pandas as pd
 from smolagg.collision import critical_velocity
 from smolagg.units import PAPER_UNITS
 from validation.case import CaseResult, Check, markdown_table, new_figure
+from validation.predict import headon_gamma_theta
 from validation.reference import paper_runs, smolagg_scene
 
 TITLE = "Head-on sticking: the DNS-DEM's collisions against the critical velocity of Eq. (18)"
@@ -45,6 +48,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
         below = float(np.mean(v < v_c))
         sigma = float(np.mean(v)) / math.sqrt(math.pi / 2.0)
         rayleigh = 1.0 - math.exp(-(v_c**2) / (2.0 * sigma**2))
+        gamma_apriori = headon_gamma_theta(scene)
         # outcome against the head-on prediction, collision by collision
         agree = float(np.mean(stuck == (v < v_c)))
         rows.append(
@@ -56,6 +60,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 "stuck_fraction": float(stuck.mean()),
                 "P_below_vc_measured": below,
                 "P_below_vc_rayleigh": rayleigh,
+                "P_below_vc_gamma_calibrated": gamma_apriori,
                 "outcome_agreement": agree,
             }
         )
@@ -95,6 +100,14 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 0.25,
                 required=False,
                 note="the Gaussian relative-velocity assumption",
+            ),
+            Check(
+                f"a-priori Θ: gamma law at the calibrated ⟨v_cn⟩, Ad = {r.adhesion:g}",
+                gamma_apriori,
+                float(stuck.mean()),
+                0.10,
+                required=bool(np.isfinite(gamma_apriori)),
+                note="no DNS input beyond the kernel calibration",
             ),
         ]
     frame = pd.DataFrame(rows)
