@@ -25,6 +25,7 @@ gelation caveat (the fraction in agglomerates is then a lower bound). A forced `
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import logging
 import math
@@ -59,10 +60,12 @@ __all__ = [
     "GROWN_SIZE_RANGE",
     "SOLVERS",
     "DesignInputs",
+    "DesignPoint",
     "DesignResult",
     "DesignSolution",
     "check_kernel_model",
     "design_call",
+    "design_point",
     "effective_kernel_ratio",
     "kappa_from_number",
     "plot_distributions",
@@ -80,6 +83,8 @@ TAIL_CUTOFF = 3e-3
 SOLVERS = ("auto", "discrete", "sectional", "fast")
 #: Largest N the ``auto`` choice gives to the dense discrete solver.
 DENSE_SIZE_LIMIT = 2000
+#: Largest N whose discrete kernel matrix is kept for the next call (8 of them: 2.6 MB).
+CACHED_MATRIX_SIZES = 200
 #: Largest N the discrete solver accepts: its kernel matrix, Jacobian and Newton matrices take
 #: about 5 N² doubles (10⁴ sizes: 4 GB).
 DISCRETE_SIZE_MAX = 10_000
@@ -490,19 +495,13 @@ class DesignSolution:
 
 
 @dataclass(frozen=True)
-class DesignResult:
-    """Output of :func:`design_call`.
+class DesignPoint:
+    """The numbers of a design call without its tables and plots (:func:`design_point`, what
+    a sweep point needs). :class:`DesignResult` adds the tables to the same numbers.
 
     Attributes
     ----------
     inputs : the :class:`DesignInputs`
-    timeseries : DataFrame over time (units in :data:`TIMESERIES_COLUMNS`): t_s, t_T0 (paper
-        scenes only), kappa, kappa_error (1σ), kappa_moment (:func:`kappa_from_number`), beta
-        (NaN at t = 0, where κ = 0), fit_rms_log_residual, fit_points, mean_size,
-        mass_mean_size, fraction_in_agglomerates, gamma_over_gamma0, theta, regime,
-        mass_defect, truncation_loss, truncation_flux_per_m3_s
-    distributions : tidy DataFrame at the snapshot times: t_s, (t_T0), size, n_over_n0, P and
-        the exponential fit n_fit_over_n0
     theta, regime, adhesion_normal, mean_normal_velocity : the sticking call (regime "given"
         when Θ was given)
     pbe : the :class:`DesignSolution` used
@@ -513,11 +512,13 @@ class DesignResult:
     model_error : the model error the validation against the DNS-DEM measured for this scene
         and configuration (:func:`smolagg.validity.model_error`), or "extrapolated" and why;
         None when Θ was given
+    columns : the time-series columns, name -> values over the output times ``columns["t_s"]``
+        (arrays; theta and regime are scalars); the columns of ``DesignResult.timeseries``
+    kappa_fits : the Eq. (14) fits at the output times
+        (:class:`~smolagg.distribution.KappaSeries`)
     """
 
     inputs: DesignInputs
-    timeseries: pd.DataFrame
-    distributions: pd.DataFrame
     theta: float
     regime: str
     adhesion_normal: float | None
@@ -528,6 +529,28 @@ class DesignResult:
     caveats: tuple[str, ...] = ()
     solver_notes: tuple[str, ...] = ()
     model_error: ModelErrorEstimate | None = None
+    columns: dict[str, Any] = field(default_factory=dict, repr=False)
+    kappa_fits: Any = field(default=None, repr=False)
+
+
+@dataclass(frozen=True)
+class DesignResult(DesignPoint):
+    """Output of :func:`design_call`: the :class:`DesignPoint` numbers and their tables.
+
+    Attributes
+    ----------
+    timeseries : DataFrame over time (units in :data:`TIMESERIES_COLUMNS`): t_s, t_T0 (paper
+        scenes only), kappa, kappa_error (1σ), kappa_moment (:func:`kappa_from_number`), beta
+        (NaN at t = 0, where κ = 0), fit_rms_log_residual, fit_points, mean_size,
+        mass_mean_size, fraction_in_agglomerates, gamma_over_gamma0, theta, regime,
+        mass_defect, truncation_loss, truncation_flux_per_m3_s
+    distributions : tidy DataFrame at the snapshot times: t_s, (t_T0), size, n_over_n0, P and
+        the exponential fit n_fit_over_n0
+    (the other attributes as in :class:`DesignPoint`)
+    """
+
+    timeseries: pd.DataFrame = field(kw_only=True)
+    distributions: pd.DataFrame = field(kw_only=True)
 
     def headline(self) -> str:
         """The answer at t_end in one paragraph for the terminal (with any caveat)."""
@@ -640,41 +663,68 @@ def effective_kernel_ratio(kernel_matrix: np.ndarray, n: np.ndarray, n0: float, 
 def _is_paper_scene(scene: Scene) -> bool:
     return (
         scene.particles.radius == PAPER_UNITS.particle_radius
-        and scene.turbulence == Turbulence.paper()
+        and scene.turbulence == _paper_turbulence()
     )
 
 
+@functools.lru_cache(maxsize=1)
+def _paper_turbulence() -> Turbulence:
+    return Turbulence.paper()
+
+
+class _NoProgress:
+    """Stands in for the tqdm bar when no progress is shown (a disabled bar costs ~0.1 ms)."""
+
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def set_postfix_str(self, text: str) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
 def _progress(enabled: bool, total: int):
+    if not enabled:
+        return _NoProgress()
     from tqdm.auto import tqdm
 
-    return tqdm(total=total, disable=not enabled, desc="design call", unit="stage", leave=False)
+    return tqdm(total=total, desc="design call", unit="stage", leave=False)
 
 
-def design_call(inputs: DesignInputs | None = None, *, progress: bool = False) -> DesignResult:
-    """Predict the agglomerate evolution for ``inputs`` (default: the paper scene).
+def design_point(inputs: DesignInputs | None = None, *, progress: bool = False) -> DesignPoint:
+    """The lean design call: the solve and the time-series numbers of :func:`design_call`
+    (same code, same numbers) without its tables, distributions and warnings; the caveats
+    are returned, not issued. ``progress`` shows the stages as a tqdm bar."""
+    inputs = _checked(inputs)
+    bar = _progress(progress, 6)
+    point = _design_point(inputs, bar)
+    bar.update(1)
+    bar.close()
+    return point
 
-    ``progress`` shows a tqdm bar over the stages (kernel, solve, error estimate, a grown
-    size range, κ fits). Solver warnings are gathered into the result (``warnings``,
-    ``caveats``); one :class:`~smolagg.pbe.GelationWarning` is issued when the answer carries
-    a gelation caveat.
-    """
-    from smolagg.distribution import exponential_distribution, fit_kappa_series
-    from smolagg.pbe import GelationWarning
+
+def _checked(inputs: DesignInputs | None) -> DesignInputs:
+    inputs = DesignInputs() if inputs is None else inputs
+    if not isinstance(inputs, DesignInputs):
+        raise ValueError("inputs must be a DesignInputs")
+    return inputs
+
+
+def _design_point(inputs: DesignInputs, bar) -> DesignPoint:
+    from smolagg.distribution import fit_kappa_series
     from smolagg.sticking import (
         adhesion_normal,
         mean_normal_collision_velocity,
         sticking_probability,
     )
 
-    inputs = DesignInputs() if inputs is None else inputs
-    if not isinstance(inputs, DesignInputs):
-        raise ValueError("inputs must be a DesignInputs")
     start = time.perf_counter()
     scene = inputs.scene
     notes = list(plausibility(scene))
     for note in notes:
         log.warning("input check: %s", note)
-    bar = _progress(progress, 6)
     kernel = inputs.kernel()
     if inputs.theta is None:
         v = inputs.mean_normal_velocity
@@ -700,8 +750,7 @@ def design_call(inputs: DesignInputs | None = None, *, progress: bool = False) -
     fits = fit_kappa_series(sol.t, n, n0)
     beta = np.where(fits.kappa > 0, fits.beta, np.nan)  # κ = 0 (t = 0): β is infinite
     cols: dict[str, Any] = {"t_s": sol.t}
-    paper = _is_paper_scene(scene)
-    if paper:
+    if _is_paper_scene(scene):
         cols["t_T0"] = _clean_times(sol.t / PAPER_UNITS.time)
     with np.errstate(invalid="ignore", divide="ignore"):
         cols.update(
@@ -723,42 +772,69 @@ def design_call(inputs: DesignInputs | None = None, *, progress: bool = False) -
                 "truncation_flux_per_m3_s": sol.truncation_flux,
             }
         )
-    ts = pd.DataFrame(cols)
-    rows = []
-    sizes = np.arange(1, inputs.sizes + 1)
-    for t_snap in inputs.output_snapshots:
-        k = int(np.argmin(np.abs(sol.t - t_snap)))
-        kappa = fits.kappa[k]
-        fit = exponential_distribution(sizes, kappa) if kappa > 0 else np.full(sizes.size, np.nan)
-        row = {"t_s": sol.t[k]}
-        if paper:
-            row["t_T0"] = cols["t_T0"][k]
-        row.update(
-            {"size": sizes, "n_over_n0": n[k] / n0, "P": sizes * n[k] / n0, "n_fit_over_n0": fit}
-        )
-        rows.append(pd.DataFrame(row))
-    dist = pd.concat(rows, ignore_index=True)
-    bar.update(1)
-    bar.close()
-    caveats = _caveats(inputs, sol, ts)
-    all_warnings = tuple(dict.fromkeys([*notes, *sol.warnings]))
-    validated = _model_error(inputs, ad_n)
-    result = DesignResult(
+    return DesignPoint(
         inputs=inputs,
-        timeseries=ts,
-        distributions=dist,
+        columns=cols,
+        kappa_fits=fits,
         theta=theta,
         regime=regime,
         adhesion_normal=ad_n,
         mean_normal_velocity=v,
         pbe=sol,
         run_time=time.perf_counter() - start,
-        warnings=all_warnings,
-        caveats=caveats,
+        warnings=tuple(dict.fromkeys([*notes, *sol.warnings])),
+        caveats=_caveats(inputs, sol, fits.kappa),
         solver_notes=tuple(solver_notes),
-        model_error=validated,
+        model_error=_model_error(inputs, ad_n),
     )
-    for c in caveats:
+
+
+def design_call(inputs: DesignInputs | None = None, *, progress: bool = False) -> DesignResult:
+    """Predict the agglomerate evolution for ``inputs`` (default: the paper scene).
+
+    ``progress`` shows a tqdm bar over the stages (kernel, solve, error estimate, a grown
+    size range, κ fits). Solver warnings are gathered into the result (``warnings``,
+    ``caveats``); one :class:`~smolagg.pbe.GelationWarning` is issued when the answer carries
+    a gelation caveat. The numbers come from :func:`design_point`, which a sweep calls alone.
+    """
+    from smolagg.distribution import exponential_distribution
+    from smolagg.pbe import GelationWarning
+
+    start = time.perf_counter()
+    inputs = _checked(inputs)
+    bar = _progress(progress, 6)
+    point = _design_point(inputs, bar)
+    inputs, sol, n0 = point.inputs, point.pbe, point.inputs.scene.number_density
+    cols, kappa = point.columns, point.kappa_fits.kappa
+    ts = pd.DataFrame(cols)
+    rows = []
+    sizes = np.arange(1, inputs.sizes + 1)
+    for t_snap in inputs.output_snapshots:
+        k = int(np.argmin(np.abs(sol.t - t_snap)))
+        fit = (
+            exponential_distribution(sizes, kappa[k])
+            if kappa[k] > 0
+            else np.full(sizes.size, np.nan)
+        )
+        row = {"t_s": sol.t[k]}
+        if "t_T0" in cols:
+            row["t_T0"] = cols["t_T0"][k]
+        row.update(
+            {
+                "size": sizes,
+                "n_over_n0": sol.n[k] / n0,
+                "P": sizes * sol.n[k] / n0,
+                "n_fit_over_n0": fit,
+            }
+        )
+        rows.append(pd.DataFrame(row))
+    dist = pd.concat(rows, ignore_index=True)
+    bar.update(1)
+    bar.close()
+    numbers = {f.name: getattr(point, f.name) for f in dataclasses.fields(point)}
+    numbers["run_time"] = time.perf_counter() - start
+    result = DesignResult(**numbers, timeseries=ts, distributions=dist)
+    for c in point.caveats:
         if c.startswith(("gelation", "truncation")):
             warnings.warn(c, GelationWarning, stacklevel=2)
     return result
@@ -768,16 +844,28 @@ def _model_error(inputs: DesignInputs, ad_n: float | None) -> ModelErrorEstimate
     """The validated model error for the call's configuration (None when Θ was given)."""
     if inputs.theta is not None or ad_n is None:
         return None
-    from smolagg.calibration import load_kernel_calibration
-
-    cal = load_kernel_calibration()
-    opts = {k: v for k, v in inputs.kernel_options.items() if k in cal.options}
-    kernel = "calibrated" if opts and opts == cal.options else "a-priori"
+    calibrated = _calibrated_options()
+    opts = {k: v for k, v in inputs.kernel_options.items() if k in calibrated}
+    kernel = "calibrated" if opts and opts == calibrated else "a-priori"
     source = "eq21-apriori" if inputs.mean_normal_velocity is None else "eq21-measured"
     return model_error(inputs.scene, inputs.t_end, ad_n, kernel=kernel, theta_source=source)
 
 
-def _caveats(inputs: DesignInputs, sol: DesignSolution, ts: pd.DataFrame) -> tuple[str, ...]:
+def _calibrated_options() -> dict[str, float]:
+    """The shipped kernel calibration's ZWW options (read again only when the file changes)."""
+    from smolagg.calibration import CALIBRATION_FILE
+
+    return _read_calibrated_options(str(CALIBRATION_FILE), CALIBRATION_FILE.stat().st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=2)
+def _read_calibrated_options(path: str, mtime_ns: int) -> dict[str, float]:
+    from smolagg.calibration import load_kernel_calibration
+
+    return dict(load_kernel_calibration(path).options)
+
+
+def _caveats(inputs: DesignInputs, sol: DesignSolution, kappa: np.ndarray) -> tuple[str, ...]:
     out = []
     loss = float(sol.truncation_loss[-1])
     if loss > inputs.loss_tolerance:
@@ -805,7 +893,7 @@ def _caveats(inputs: DesignInputs, sol: DesignSolution, ts: pd.DataFrame) -> tup
     err = sol.error_estimate
     if math.isfinite(err) and err > 1e-4:
         out.append(f"integration error estimate {err:.1e} exceeds 1e-4: tighten rtol/atol")
-    if ts["kappa"].isna().iloc[1:].any():
+    if np.isnan(kappa[1:]).any():
         out.append("kappa could not be fitted at some times (no size above the 0.3 % cut)")
     return tuple(out)
 
@@ -857,7 +945,22 @@ def _solve(inputs, kernel, theta, n0, g0, times, bar) -> tuple[DesignSolution, l
 
 
 def _discrete_matrix(kernel, size_count: int) -> np.ndarray:
+    """Γ(i, j) on 1..N [m³/s], read-only. Kept for the last few kernels up to
+    :data:`CACHED_MATRIX_SIZES`: the kernel does not involve γ, n0 or Θ, so a sweep over
+    those builds it once."""
+    if size_count <= CACHED_MATRIX_SIZES:
+        try:
+            return _cached_matrix(kernel, size_count)
+        except TypeError:  # a kernel with unhashable options
+            pass
     return kernel.matrix(size_count)
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_matrix(kernel, size_count: int) -> np.ndarray:
+    m = kernel.matrix(size_count)
+    m.setflags(write=False)
+    return m
 
 
 def _solve_discrete(inputs, kernel, theta, n0, g0, times) -> DesignSolution:

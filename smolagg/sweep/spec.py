@@ -63,6 +63,9 @@ TIME_QUANTITIES = (
 SCALAR_QUANTITIES = ("theta", "adhesion_normal", "mean_normal_velocity", "stokes", "adhesion")
 #: Largest number of design points a sweep file may ask for.
 MAX_POINTS = 10**7
+#: Version of the rows' layout, part of the fingerprint: a dataset written with other
+#: columns is not resumed into (2: the validated model-error columns).
+ROW_FORMAT = 2
 
 
 def saltelli_unit_sample(d: int, n: int, seed: int = 0) -> np.ndarray:
@@ -246,6 +249,7 @@ class SweepSpec:
                 "n": self.n,
                 "seed": self.seed,
                 "outputs": repr(self.outputs),
+                "row_format": ROW_FORMAT,
             },
             sort_keys=True,
         )

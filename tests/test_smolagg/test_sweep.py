@@ -4,6 +4,7 @@ analytic functions, serial sweeps with resume, the report and the command line."
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -311,6 +312,105 @@ def test_serial_sweep_resume_and_report(tmp_path):
     assert paths["plot_distributions"].stat().st_size > 1000
     text = paths["summary"].read_text()
     assert "## Output quantiles" in text and "`kappa@0.002s`" in text
+
+
+# -- the lean evaluation path and the model-error columns ---------------------------------
+LEAN_CASES = {
+    "paper, error estimate": DesignInputs.paper(n_times=6, sizes=20),
+    "given theta": DesignInputs.paper(n_times=4, sizes=12, theta=0.3, estimate_error=False),
+    "theta = 0": DesignInputs.paper(n_times=3, sizes=8, theta=0.0),
+    "grown range": DesignInputs.paper(sizes=3, n_times=5, estimate_error=False),
+}
+
+
+@pytest.mark.parametrize("case", sorted(LEAN_CASES))
+def test_design_point_gives_the_numbers_of_the_full_design_call(case):
+    from smolagg.design import design_call, design_point
+
+    inputs = LEAN_CASES[case]
+    lean = design_point(inputs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the grown case warns about its N = 3 first solve
+        full = design_call(inputs)
+    ts = full.timeseries
+    assert list(lean.columns) == list(ts.columns)
+    for name, values in lean.columns.items():
+        got = np.broadcast_to(np.asarray(values), (len(ts),))
+        want = ts[name].to_numpy()
+        if want.dtype.kind == "f":
+            assert np.array_equal(got, want, equal_nan=True), name  # bit for bit
+        else:
+            assert (got == want).all(), name
+    for attr in ("theta", "regime", "adhesion_normal", "mean_normal_velocity", "warnings"):
+        assert getattr(lean, attr) == getattr(full, attr), attr
+    assert lean.caveats == full.caveats and lean.solver_notes == full.solver_notes
+    assert lean.model_error == full.model_error
+    assert lean.pbe.solver == full.pbe.solver
+    assert lean.pbe.error_estimate == full.pbe.error_estimate or (
+        math.isnan(lean.pbe.error_estimate) and math.isnan(full.pbe.error_estimate)
+    )
+    if case == "grown range":
+        assert "sectional" in lean.pbe.solver and lean.solver_notes
+
+
+def test_sweep_rows_are_the_full_design_calls_outputs():
+    from smolagg.design import design_call
+    from smolagg.sweep.evaluate import evaluate_batch
+
+    spec = small_spec(outputs={**OUTPUTS, "quantities": ["kappa", "mean_size", "theta"]})
+    design = spec.design_matrix()
+    frame = evaluate_batch(
+        spec.design_base(),
+        spec.outputs,
+        spec.names,
+        design["point_id"].to_numpy(),
+        design[spec.names].to_numpy(),
+    )
+    for k, values in enumerate(design[spec.names].to_dict("records")):
+        full = design_call(apply_parameters(spec.design_base(), values))
+        ts = full.timeseries.set_index("t_s")  # the full call's own table
+        for t in spec.outputs.times:
+            for q in ("kappa", "mean_size"):
+                assert frame.loc[k, f"{q}@{t:g}s"] == ts.loc[t, q]  # exactly
+        assert frame.loc[k, "theta"] == full.theta and frame.loc[k, "regime"] == full.regime
+
+
+def test_sweep_rows_carry_the_validated_model_error():
+    from smolagg.sweep.evaluate import MODEL_ERROR_COLUMNS, evaluate_batch
+    from smolagg.validity import model_error
+
+    spec = small_spec(
+        parameters={"turbulence.dissipation_rate": {"values": [1.05e4, 1.0e5]}},
+    )
+    base = spec.design_base()
+    design = spec.design_matrix()
+    ids, values = design["point_id"].to_numpy(), design[spec.names].to_numpy()
+    frame = evaluate_batch(base, spec.outputs, spec.names, ids, values)
+    assert set(MODEL_ERROR_COLUMNS) <= set(frame.columns)
+    assert frame["status"].tolist() == ["ok", "ok"]
+    # the paper's ε: inside the validated region, with the errors of the nearest run
+    validated = frame.loc[0]
+    assert validated["model_validity"] == "validated"
+    inputs = apply_parameters(base, {"turbulence.dissipation_rate": 1.05e4})
+    from smolagg.design import design_point
+
+    ad_n = design_point(inputs).adhesion_normal
+    expected = model_error(inputs.scene, inputs.t_end, ad_n)
+    assert expected.inside
+    assert validated["model_error_kappa"] == expected.kappa_error
+    assert validated["model_error_kappa_m0"] == expected.kappa_m0_error
+    assert validated["model_error_agglomerated"] == expected.agglomerated_error
+    assert validated["model_error_basis"] == expected.basis
+    # ε ×10 moves St_k (and Re_λ) out of the validated range: no error, and why
+    far = frame.loc[1]
+    assert far["model_validity"] == "extrapolated" and "St_k" in far["model_error_basis"]
+    assert np.isnan(far[list(MODEL_ERROR_COLUMNS[:3])].to_numpy(dtype=float)).all()
+    # a given Θ has no validated model error
+    given = evaluate_batch(
+        apply_parameters(base, {"run.theta": 0.5}), spec.outputs, spec.names, ids[:1], values[:1]
+    )
+    assert given.loc[0, "model_validity"] == "none"
+    assert np.isnan(given.loc[0, "model_error_kappa"])
 
 
 def test_output_quantiles():
