@@ -43,7 +43,13 @@ from typing import Any
 
 from dnsdem.statistics import TABLE_I
 from smolagg._checks import choice, in_open_interval, non_negative, positive
-from smolagg.params import PAPER_ADHESION_NUMBERS, PAPER_STOKES_DENSITIES, Particles
+from smolagg.params import (
+    PAPER_ADHESION_NUMBERS,
+    PAPER_STOKES_DENSITIES,
+    Particles,
+    density_for_stokes,
+    stokes_number,
+)
 from smolagg.units import PAPER_UNITS
 
 __all__ = [
@@ -99,11 +105,7 @@ class SceneSection:
     @property
     def density(self) -> float:
         """ρ_p [M0/L0³] from St_k (module docstring)."""
-        if abs(self.radius / 0.01 - 1.0) < 1e-12:
-            for st, rho in PAPER_STOKES_DENSITIES.items():
-                if abs(self.St_k / st - 1.0) <= 0.03:
-                    return rho
-        return self.St_k * TAU_K * 9.0 * VISCOSITY / (2.0 * self.radius**2)
+        return density_for_stokes(self.St_k, self.radius, VISCOSITY, TAU_K, paper_radius=0.01)
 
     @property
     def surface_energy(self) -> float:
@@ -366,7 +368,7 @@ def preset(name: str, **sections: dict[str, Any]) -> SceneConfig:
         )
     st_exact = st
     if factor > 1:  # exact St_k of the paper density at r_p = 0.01, kept by ρ_p ∝ r_p^{-2}
-        st_exact = 2.0 * PAPER_STOKES_DENSITIES[st] * 0.01**2 / (9.0 * VISCOSITY) / TAU_K
+        st_exact = stokes_number(PAPER_STOKES_DENSITIES[st], 0.01, VISCOSITY, TAU_K)
     base = {
         "scene": {
             "name": name,

@@ -284,6 +284,37 @@ PAPER_STOKES_DENSITIES: dict[float, float] = {
 }
 #: The paper's adhesion numbers.
 PAPER_ADHESION_NUMBERS: tuple[float, ...] = (0.013, 1.3, 13.0, 64.0, 128.0, 256.0)
+#: A Stokes number within this relative distance of a quoted one picks the paper's density.
+PAPER_STOKES_MATCH = 0.03
+
+
+def stokes_number(
+    density: float, radius: float, dynamic_viscosity: float, kolmogorov_time: float
+) -> float:
+    """St_k = τ_p/τ_k = 2ρ_p r_p²/(9μ τ_k) [-] (Stokes drag; seed Sec. II) from ρ_p [kg/m³],
+    r_p [m], μ [Pa s] and τ_k [s] (or the same quantities in any consistent units)."""
+    return 2.0 * density * radius**2 / (9.0 * dynamic_viscosity * kolmogorov_time)
+
+
+def density_for_stokes(
+    stokes: float,
+    radius: float,
+    dynamic_viscosity: float,
+    kolmogorov_time: float,
+    *,
+    paper_radius: float | None = None,
+) -> float:
+    """ρ_p [kg/m³] for a Kolmogorov Stokes number St_k [-]: the inverse of :func:`stokes_number`.
+
+    With ``paper_radius`` given and ``radius`` equal to it, a St_k within
+    :data:`PAPER_STOKES_MATCH` of one the paper quotes returns the paper's density (the quoted
+    St_k are rounded: 5.8 stands for ρ_p = 80, St_k = 5.76)."""
+    st = positive("St_k", stokes)
+    if paper_radius is not None and abs(radius / paper_radius - 1.0) < 1e-12:
+        for st_paper, rho in PAPER_STOKES_DENSITIES.items():
+            if abs(st / st_paper - 1.0) <= PAPER_STOKES_MATCH:
+                return rho
+    return st * 9.0 * dynamic_viscosity * kolmogorov_time / (2.0 * radius**2)
 
 
 @dataclass(frozen=True)
@@ -343,13 +374,13 @@ class Scene:
         if particle_density is not None:
             rho_p = positive("particle_density", particle_density, "kg/m^3")
         else:
-            st = positive("St_k", St_k)
-            rho_p = None
-            for st_paper, rho in PAPER_STOKES_DENSITIES.items():
-                if abs(st / st_paper - 1.0) <= 0.03:
-                    rho_p = rho
-            if rho_p is None:
-                rho_p = st * turb.kolmogorov_time * 9.0 * fluid.dynamic_viscosity / (2.0 * r_p**2)
+            rho_p = density_for_stokes(
+                St_k,
+                r_p,
+                fluid.dynamic_viscosity,
+                turb.kolmogorov_time,
+                paper_radius=units.particle_radius,
+            )
         ad = non_negative("Ad", Ad)
         gamma = ad * rho_p * turb.u_rms**2 * r_p
         unknown = sorted(set(particle_overrides) - {f.name for f in dataclasses.fields(Particles)})

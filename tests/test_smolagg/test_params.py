@@ -168,3 +168,18 @@ def test_plausibility_of_the_engineers_scene_and_of_slips():
     assert "outside the model's range" in notes and "St_k" in notes
     with pytest.raises(ValueError, match="density"):
         Particles(density=True)
+
+
+def test_stokes_density_inversion_round_trip_and_paper_lookup():
+    from smolagg.params import PAPER_STOKES_DENSITIES, density_for_stokes, stokes_number
+
+    mu, tau_k, r = 1.8e-5, 2.5e-3, 7e-6
+    for st in (0.05, 1.0, 40.0):
+        rho = density_for_stokes(st, r, mu, tau_k)
+        assert stokes_number(rho, r, mu, tau_k) == pytest.approx(st, rel=1e-14)
+    # the paper's rounded St_k at its radius give its densities; elsewhere the exact inverse
+    for st, rho in PAPER_STOKES_DENSITIES.items():
+        assert density_for_stokes(st * 1.02, 0.01, 1e-3, 0.30, paper_radius=0.01) == rho
+        assert density_for_stokes(st, 0.02, 1e-3, 0.30, paper_radius=0.01) != rho
+    with pytest.raises(ValueError, match="St_k"):
+        density_for_stokes(-1.0, r, mu, tau_k)
