@@ -103,6 +103,19 @@ def build_models(scene: SceneConfig) -> tuple[ContactModel, FluidForceModel]:
     return contact, fluid
 
 
+#: Scene settings that change how a run is executed, not what it computes: a run may resume
+#: with other values (another thread count on a busier machine, another checkpoint interval).
+EXECUTION_SETTINGS = (("fluid", "threads"), ("scene", "checkpoint_seconds"))
+
+
+def _physics_of(scene: dict) -> dict:
+    out = {k: dict(v) if isinstance(v, dict) else v for k, v in scene.items()}
+    for section, key in EXECUTION_SETTINGS:
+        if isinstance(out.get(section), dict):
+            out[section].pop(key, None)
+    return out
+
+
 @dataclass(frozen=True)
 class RunResult:
     """Summary of a run (or of the part done in this call).
@@ -236,7 +249,8 @@ class Simulation:
         from dnsdem.io import load_checkpoint, restore_solver
 
         ck = load_checkpoint(self.out / CHECKPOINT)
-        if ck.attrs.get("scene") != json.loads(json.dumps(self.scene.as_dict())):
+        saved = _physics_of(ck.attrs.get("scene") or {})
+        if saved != _physics_of(json.loads(json.dumps(self.scene.as_dict()))):
             raise ValueError(f"the checkpoint in {self.out} belongs to a different scene")
         restore_solver(solver, ck)
         a = ck.arrays

@@ -82,6 +82,22 @@ def test_two_way_run_outputs_and_bit_identical_resume(tmp_path, cache):
         Simulation(_scene(lift=False), tmp_path / "a", cache_dir=cache, progress=False).run()
 
 
+def test_resume_may_change_threads_and_checkpoint_interval_only(tmp_path, cache):
+    sc = _scene()
+    Simulation(sc, tmp_path / "a", cache_dir=cache, progress=False).run()
+    Simulation(sc, tmp_path / "b", cache_dir=cache, progress=False).run(stop_after_steps=17)
+    d = sc.as_dict()
+    d["fluid"]["threads"], d["scene"]["checkpoint_seconds"] = 2, 1234.0
+    other = config.parse_scene(d)
+    assert Simulation(other, tmp_path / "b", cache_dir=cache, progress=False).run().complete
+    a, b = _arrays(tmp_path / "a"), _arrays(tmp_path / "b")
+    for k in a:
+        np.testing.assert_allclose(a[k], b[k], rtol=1e-9, atol=1e-12, err_msg=k)
+    d["scene"]["seed"] = 5
+    with pytest.raises(ValueError, match="different scene"):
+        Simulation(config.parse_scene(d), tmp_path / "b", cache_dir=cache, progress=False).run()
+
+
 def test_hit_and_stick_run_builds_rigid_agglomerates_and_resumes_bit_identically(tmp_path, cache):
     sc = _scene(contact="hit-and-stick")  # lubrication set off for this kind
     assert not sc.physics.lubrication
