@@ -136,6 +136,10 @@ def main(argv: list[str] | None = None) -> int:
     if not names:
         p.error("name at least one scene, or --all, or --list")
     for n in names:
-        dest = run_scene(SCENES[n], a.work, a.data, a.threads, not a.no_progress)
+        try:
+            dest = run_scene(SCENES[n], a.work, a.data, a.threads, not a.no_progress)
+        except (RuntimeError, ValueError) as exc:  # dnsdem has printed its own line
+            print(f"python -m validation refresh: {exc}", file=sys.stderr)
+            return 1
         print(f"{n}: committed to {dest}")
     return 0
