@@ -50,6 +50,10 @@ class ReferenceRun:
         return float(self.scene["scene"]["Ad"])
 
     @property
+    def seed(self) -> int:
+        return int(self.scene["scene"].get("seed", 1))
+
+    @property
     def contact(self) -> str:
         return str(self.scene["physics"]["contact"])
 
@@ -106,6 +110,8 @@ class ReferenceRun:
     @property
     def label(self) -> str:
         kind = "ghost" if self.contact == "ghost" else f"Ad = {self.adhesion:g}"
+        if self.contact == "hit-and-stick":
+            kind += ", rigid"
         return f"{self.grid}³ St_k = {self.stokes:g}, {kind}"
 
     # -- tables ------------------------------------------------------------------------------
@@ -192,9 +198,17 @@ def available_runs(data_dir: Path = DATA_DIR, prefix: str = "dem_") -> list[str]
     )
 
 
-def paper_runs(data_dir: Path = DATA_DIR) -> list[ReferenceRun]:
-    """The paper-size (128³) runs."""
-    return [load_run(n, data_dir) for n in available_runs(data_dir, "dem_paper128_")]
+#: Contact kinds of the paper's model (JKR) and of its kernel-ingredient runs (ghost); the
+#: hit-and-stick runs are a numerical shortcut, compared on their own (case ``rigid_vs_jkr``).
+MODEL_CONTACTS = ("jkr", "ghost")
+
+
+def paper_runs(
+    data_dir: Path = DATA_DIR, contacts: tuple[str, ...] = MODEL_CONTACTS
+) -> list[ReferenceRun]:
+    """The paper-size (128³) runs whose contact kind is in ``contacts``."""
+    runs = [load_run(n, data_dir) for n in available_runs(data_dir, "dem_paper128_")]
+    return [r for r in runs if r.contact in contacts]
 
 
 def smolagg_scene(run: ReferenceRun) -> Scene:

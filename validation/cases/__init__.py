@@ -23,6 +23,7 @@ ORDER = (
     "kernel_ingredients",
     "kernel_by_size",
     "breakage",
+    "rigid_vs_jkr",
     "error_vs_runtime",
 )
 
