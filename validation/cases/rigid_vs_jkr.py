@@ -47,13 +47,13 @@ def _pairs() -> list[tuple[ReferenceRun, ReferenceRun]]:
 
 def _structure(run: ReferenceRun) -> tuple[float, float]:
     fits = run.metadata.get("fractal_fits", {})
-    last = fits.get(str(int(round(run.t_end))), {})
+    last = fits.get(str(round(run.t_end)), {})
     return float(last.get("chi", math.nan)), float(last.get("D_f", math.nan))
 
 
 def _mean_size(run: ReferenceRun) -> float:
     # number-mean agglomerate size at t_end: n0 / Σ n(A) (mass conserved)
-    t, n = run.distribution_matrix()
+    _, n = run.distribution_matrix()
     return float(1.0 / n[-1].sum())
 
 
