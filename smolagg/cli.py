@@ -1,4 +1,4 @@
-"""Command-line interface: ``smolagg run | kernel | table | sticking | infer``.
+"""Command-line interface: ``smolagg run | kernel | table | sticking | infer | sweep``.
 
 Times are seconds unless they carry a unit (``--t-end 10s``, ``5ms``, ``20T0``). Bad input
 gives one line on stderr and exit code 2, never a traceback. ``-v`` shows progress bars and
@@ -76,14 +76,24 @@ def _unit_float(text: str) -> float:
     return x
 
 
-def _size(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {n}")
-    return n
+def _integer_at_least(low: int):
+    """An argparse type: a whole number >= ``low``."""
+
+    def integer(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if n < low:
+            raise argparse.ArgumentTypeError(f"must be >= {low}, got {n}")
+        return n
+
+    return integer
+
+
+#: argparse types of the commands: a whole number >= 1 (sizes, resamples) or >= 0 (workers).
+size_type = _integer_at_least(1)
+count_type = _integer_at_least(0)
 
 
 def _time(text: str) -> float:
@@ -187,7 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", type=Path, help="TOML scene file (SI; see README)")
     p.add_argument("--St", type=_positive_float, help="paper preset: Kolmogorov Stokes number")
     p.add_argument("--Ad", type=_nonneg_float, help="paper preset: adhesion number (Eq. 9)")
-    p.add_argument("--sizes", type=_size, help="largest size N (default 50, the paper's i_C)")
+    p.add_argument("--sizes", type=size_type, help="largest size N (default 50, the paper's i_C)")
     p.add_argument(
         "--t-end",
         type=str,
@@ -230,7 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--sizes",
-        type=_size,
+        type=size_type,
         default=50,
         help=f"largest agglomerate size N (<= {KERNEL_TABLE_MAX_SIZES})",
     )
@@ -247,7 +257,7 @@ def build_parser() -> argparse.ArgumentParser:
         "metadata and measured interpolation error (.npz or .h5).",
     )
     p.add_argument("--scene", type=Path, help="TOML scene file: its particles, fluid, ε, ν")
-    p.add_argument("--sizes", type=_size, default=50, help="largest agglomerate size N")
+    p.add_argument("--sizes", type=size_type, default=50, help="largest agglomerate size N")
     p.add_argument("--theta", type=_unit_float, default=1.0, help="Θ in (0, 1]")
     p.add_argument(
         "--St-range",
@@ -291,14 +301,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="head-on: damping α (default: the particles' 0.2)",
     )
 
-    # sweep: its own parser in smolagg.sweep.cli (main() hands the arguments over) ---------------
-    sub.add_parser(
-        "sweep",
-        add_help=False,
-        help="design sweeps, uncertainty and Sobol sensitivity, serial or on Dask "
-        "(smolagg sweep --help)",
-    )
-
     # infer -----------------------------------------------------------------------------------
     p = sub.add_parser(
         "infer",
@@ -327,10 +329,22 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="use snapshots up to this time (seconds or with a unit)",
     )
-    p.add_argument("--sizes", type=_size, default=50, help="largest size N of the PBE")
-    p.add_argument("--bootstrap", type=_size, default=200, help="bootstrap resamples")
+    p.add_argument("--sizes", type=size_type, default=50, help="largest size N of the PBE")
+    p.add_argument("--bootstrap", type=size_type, default=200, help="bootstrap resamples")
     p.add_argument("--seed", type=int, default=0, help="random seed of the bootstrap")
     p.add_argument("--out", type=Path, default=None, help="write κ(t), Θ(t) as .csv/.parquet")
+
+    # sweep -----------------------------------------------------------------------------------
+    from smolagg.sweep.cli import add_arguments as add_sweep_arguments
+
+    p = sub.add_parser(
+        "sweep",
+        help="design sweeps, uncertainty and Sobol sensitivity, serial or on Dask",
+        description="Run a design sweep (grid, Sobol, Latin-hypercube or Saltelli sample) "
+        "serially or on Dask; results go to a parquet dataset that a rerun resumes; then "
+        "write the report (quantiles, Sobol indices, plots, summary).",
+    )
+    add_sweep_arguments(p)
     return parser
 
 
@@ -502,13 +516,42 @@ def _cmd_infer(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from smolagg.sweep.cli import run_command
+
+    return run_command(args)
+
+
 COMMANDS = {
     "run": _cmd_run,
     "kernel": _cmd_kernel,
     "table": _cmd_table,
     "sticking": _cmd_sticking,
     "infer": _cmd_infer,
+    "sweep": _cmd_sweep,
 }
+
+
+class _QuietDask(logging.Filter):
+    """Keep Dask's cluster chatter (workers starting, closing, retiring) off the terminal."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not record.name.startswith("distributed") or record.levelno >= logging.ERROR
+
+
+def _configure_logging(verbose: bool) -> None:
+    """Log to stderr at INFO with ``-v``, else WARNING (Dask's below ERROR dropped); a host
+    application's logging (a root logger with handlers) is left alone."""
+    root = logging.getLogger()
+    if root.handlers:
+        return
+    level = logging.INFO if verbose else logging.WARNING
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(name)s: %(message)s"))
+    if not verbose:
+        handler.addFilter(_QuietDask())
+    root.addHandler(handler)
+    root.setLevel(level)
 
 
 def _first_line(exc: BaseException) -> str:
@@ -520,17 +563,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``smolagg`` console script; returns the exit code."""
     from tqdm.contrib.logging import logging_redirect_tqdm
 
-    given = list(sys.argv[1:] if argv is None else argv)
-    if given[:1] == ["sweep"]:
-        from smolagg.sweep.cli import main as sweep_main
-
-        return sweep_main(given[1:])
     parser = build_parser()
-    args = parser.parse_args(given)
-    logging.basicConfig(
-        level=logging.INFO if args.verbose else logging.WARNING,
-        format="%(name)s: %(message)s",
-    )
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    _configure_logging(args.verbose)
     name = f"smolagg {args.command}"
     with warnings.catch_warnings(record=True) as caught, logging_redirect_tqdm():
         warnings.simplefilter("always")
