@@ -1,26 +1,37 @@
-"""Design-sweep throughput: design calls per second of the paper scene (N = 50) serially and
-on a local Dask cluster of 1 and 2 worker processes, the cost of one Dask task, and the
-throughput a cluster would give from the measured per-point cost.
+"""Design-sweep throughput: design points per second of the paper scene (N = 50) serially and
+on a local Dask cluster of 1 and 2 worker processes, against the full design call measured in
+the same run, the cost of one Dask task, and the throughput a cluster would give from the
+measured per-point cost.
 
-Run alone with ``.venv/bin/python -m benchmarks.run bench_sweep`` (about 2 minutes). The
-cluster rows are steady-state rates: workers are started and warmed (imports, compiled
-kernels) before the clock starts; cluster start-up is quoted on its own.
+Run alone with ``.venv/bin/python -m benchmarks.run bench_sweep`` (about 1 minute). The
+serial paths are timed in alternating rounds, and the 1- and 2-worker rates in alternating
+rounds on one warmed cluster, so that a change of the machine's load between them shows as
+noise, not as a ratio. The cluster rows are steady-state rates: workers are started and warmed
+(imports, compiled kernels) before the clock starts; cluster start-up is quoted on its own.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import os
 import time
+import warnings
 
+from smolagg.design import design_call
 from smolagg.sweep.engine import MIN_TASK_SECONDS, choose_batch_size
-from smolagg.sweep.evaluate import evaluate_batch
+from smolagg.sweep.evaluate import _collected_logs, evaluate_batch, result_outputs
+from smolagg.sweep.parameters import apply_parameters
 from smolagg.sweep.spec import SweepSpec
 
 #: Points of the benchmark sweep (a Sobol sample of γ and n0 around the paper scene).
-N_POINTS = 96
+N_POINTS = 128
+#: Alternating rounds of each timing.
+ROUNDS = 3
 #: Trivial tasks timed for the per-task overhead.
-N_NOOP = 2000
+N_NOOP = 400
+#: The goal: this many points in ``GOAL_SECONDS`` on two cores.
+GOAL_POINTS, GOAL_SECONDS = 10_000, 60.0
 
 
 def paper_spec(n: int, solver_error: bool) -> SweepSpec:
@@ -53,12 +64,44 @@ def _args(spec: SweepSpec, design, rows=slice(None)):
     )
 
 
-def serial_rate(spec: SweepSpec, design) -> float:
-    """Design points per second in this process (after one warm-up point)."""
-    evaluate_batch(*_args(spec, design, slice(0, 1)))
-    start = time.perf_counter()
-    evaluate_batch(*_args(spec, design))
-    return len(design) / (time.perf_counter() - start)
+def full_design_calls(spec: SweepSpec, design) -> None:
+    """The baseline: each point through the full design call (tables, distributions) with
+    its warnings and log gathered, as a sweep point cost before the lean path."""
+    base = spec.design_base()
+    for values in design[spec.names].to_dict("records"):
+        with warnings.catch_warnings(record=True), _collected_logs():
+            warnings.simplefilter("always")
+            result_outputs(design_call(apply_parameters(base, values)), spec.outputs)
+
+
+def _timed_batch(*args):
+    """evaluate_batch and the CPU seconds it took in the worker."""
+    start = time.process_time()
+    frame = evaluate_batch(*args)
+    return frame, time.process_time() - start
+
+
+def serial_costs(specs: dict[str, SweepSpec]) -> dict[str, tuple[float, float]]:
+    """Wall and CPU seconds per point of each path, timed in ``ROUNDS`` alternating rounds
+    over the same points (after one warm-up point each)."""
+    paths = {}
+    for label, spec in specs.items():
+        design = spec.design_matrix()
+        if label == "full design call":
+            paths[label] = (lambda s=spec, d=design: full_design_calls(s, d), len(design))
+        else:
+            paths[label] = (lambda s=spec, d=design: evaluate_batch(*_args(s, d)), len(design))
+        evaluate_batch(*_args(spec, design, slice(0, 1)))
+    totals = {label: [0.0, 0.0, 0] for label in paths}
+    for _ in range(ROUNDS):
+        for label, (run, n) in paths.items():
+            w0, c0 = time.perf_counter(), time.process_time()
+            run()
+            acc = totals[label]
+            acc[0] += time.perf_counter() - w0
+            acc[1] += time.process_time() - c0
+            acc[2] += n
+    return {label: (w / n, c / n) for label, (w, c, n) in totals.items()}
 
 
 def _noop(x):
@@ -67,8 +110,8 @@ def _noop(x):
 
 def cluster_rates(spec: SweepSpec, design, batch: int) -> dict[str, float]:
     """Steady-state points per second on one warmed local cluster of two worker processes:
-    with every task pinned to one worker, then spread over both; and the cost of one empty
-    task (2000 of them on one worker)."""
+    with every task pinned to one worker, then spread over both (alternating, ``ROUNDS``
+    times each); and the cost of one empty task (``N_NOOP`` of them on one worker)."""
     from distributed import Client, LocalCluster, wait
 
     start = time.perf_counter()
@@ -86,58 +129,77 @@ def cluster_rates(spec: SweepSpec, design, batch: int) -> dict[str, float]:
         client.run(evaluate_batch, *_args(spec, design, slice(0, 1)))  # imports, kernels
         startup = time.perf_counter() - start
         first = sorted(client.scheduler_info()["workers"])[:1]
-        rates = {}
-        for label, where in (("one", first), ("two", None)):
-            t0 = time.perf_counter()
-            futures = [
-                client.submit(
-                    evaluate_batch,
-                    *_args(spec, design, slice(k, k + batch)),
-                    pure=False,
-                    workers=where,
-                )
-                for k in range(0, len(design), batch)
-            ]
-            wait(futures)
-            rates[label] = len(design) / (time.perf_counter() - t0)
-            del futures
+        seconds = {"one": 0.0, "two": 0.0}
+        cpu = {"one": 0.0, "two": 0.0}
+        for _ in range(ROUNDS):
+            for label, where in (("one", first), ("two", None)):
+                t0 = time.perf_counter()
+                futures = [
+                    client.submit(
+                        _timed_batch,
+                        *_args(spec, design, slice(k, k + batch)),
+                        pure=False,
+                        workers=where,
+                    )
+                    for k in range(0, len(design), batch)
+                ]
+                wait(futures)
+                seconds[label] += time.perf_counter() - t0
+                cpu[label] += sum(c for _, c in client.gather(futures))
+                del futures
         t0 = time.perf_counter()
         wait(client.map(_noop, range(N_NOOP), pure=False, workers=first))
         overhead = (time.perf_counter() - t0) / N_NOOP
-    return {**rates, "overhead": overhead, "startup": startup}
+    n = ROUNDS * len(design)
+    rates = {k: n / v for k, v in seconds.items()}
+    cpu_costs = {f"cpu_{k}": v / n for k, v in cpu.items()}
+    return {**rates, **cpu_costs, "overhead": overhead, "startup": startup}
 
 
 def main() -> None:
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
     print(
         f"Design sweep of the paper scene (N = 50, outputs at 1 and 2 ms), {N_POINTS} points "
-        "of a Sobol sample of gamma and n0"
+        f"of a Sobol sample of gamma and n0; load average {load:.1f} on {os.cpu_count()} cores "
+        "at the start (other jobs share the machine: compare ratios, not absolute rates)"
     )
-    results = {}
-    for solver_error in (False, True):
-        spec = paper_spec(N_POINTS, solver_error)
-        design = spec.design_matrix()
-        results[solver_error] = serial_rate(spec, design)
-    rate0 = results[False]
+    specs = {
+        "full design call": paper_spec(N_POINTS, False),
+        "lean (sweep) path": paper_spec(N_POINTS, False),
+        "lean, solver error": paper_spec(N_POINTS, True),
+    }
+    costs = serial_costs(specs)
+    base_wall = costs["full design call"][0]
+    print("  serial, in process          calls/s   ms/point (wall, CPU)   speed-up")
+    for label, (wall, cpu) in costs.items():
+        print(
+            f"  {label:26s} {1 / wall:8.1f}   {wall * 1e3:6.1f}  {cpu * 1e3:6.1f}"
+            f"            {base_wall / wall:4.2f}"
+        )
+    print("  (solver error: one extra solve at 10x tighter tolerance)")
+    rate0 = 1.0 / costs["lean (sweep) path"][0]
     cost = 1.0 / rate0
-    print(f"  serial, in process        : {rate0:7.1f} design calls/s ({cost * 1e3:.1f} ms each)")
-    print(
-        f"  serial, with solver error : {results[True]:7.1f} design calls/s "
-        f"(extra solve at 10x tighter tolerance)"
-    )
-    spec = paper_spec(N_POINTS, False)
+    spec = specs["lean (sweep) path"]
     design = spec.design_matrix()
     batch = choose_batch_size(cost, N_POINTS, 2)
     r = cluster_rates(spec, design, batch)
     for workers, key in ((1, "one"), (2, "two")):
         print(
-            f"  Dask, {workers} local worker{'s' if workers > 1 else ' '}    : "
+            f"  Dask, {workers} local worker{'s' if workers > 1 else ' '}      : "
             f"{r[key]:7.1f} design calls/s   ratio to serial {r[key] / rate0:4.2f}   "
-            f"({batch} points per task)"
+            f"({batch} points per task; {r['cpu_' + key] * 1e3:.1f} ms CPU per point in the "
+            "workers)"
         )
     print(f"  (cluster of 2 worker processes started and warmed in {r['startup']:.1f} s)")
     eff = r["two"] / (2 * r["one"])
     overhead = r["overhead"]
     print(f"  parallel efficiency 1 -> 2 workers: {eff:.0%} (goal >= 80 %)")
+    print(
+        f"  {GOAL_POINTS} points on the 2 workers: {GOAL_POINTS / r['two']:.0f} s as measured "
+        f"(goal <= {GOAL_SECONDS:.0f} s); "
+        f"{GOAL_POINTS * cost / 2 / min(eff, 1.0):.0f} s from the serial cost and the "
+        "measured efficiency"
+    )
     print(
         f"  Dask cost of one empty task: {overhead * 1e3:.2f} ms "
         f"({overhead / MIN_TASK_SECONDS:.1%} of a {MIN_TASK_SECONDS * 1e3:.0f} ms task)"
