@@ -40,24 +40,23 @@ def write_report(spec: SweepSpec, results: pd.DataFrame, out: str | Path) -> dic
 
 
 def _grid(n: int):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """A figure of n panels, made without pyplot (the user's backend is never touched)."""
+    from matplotlib.figure import Figure
 
     cols = min(n, 3)
     rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    fig = Figure(figsize=(4.2 * cols, 3.2 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax in axes.flat[n:]:
         ax.set_visible(False)
-    return plt, fig, axes.flat
+    return fig, axes.flat
 
 
 def plot_distributions(results: pd.DataFrame, columns: list[str], path: Path) -> Path:
     """Histograms of the outputs over the points, with the median and the 5–95 % band."""
     columns = columns[:MAX_PANELS]
     ok = results[results["status"] == "ok"]
-    plt, fig, axes = _grid(len(columns))
+    fig, axes = _grid(len(columns))
     for ax, col in zip(axes, columns, strict=False):
         x = ok[col].to_numpy(dtype=float)
         x = x[np.isfinite(x)]
@@ -73,14 +72,13 @@ def plot_distributions(results: pd.DataFrame, columns: list[str], path: Path) ->
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
 def plot_sensitivity(sobol: pd.DataFrame, path: Path) -> Path:
     """Bar chart of first-order and total Sobol indices with their confidence intervals."""
     outputs = list(dict.fromkeys(sobol["output"]))[:MAX_PANELS]
-    plt, fig, axes = _grid(len(outputs))
+    fig, axes = _grid(len(outputs))
     for ax, name in zip(axes, outputs, strict=False):
         s = sobol[sobol["output"] == name]
         y = np.arange(len(s))
@@ -95,7 +93,6 @@ def plot_sensitivity(sobol: pd.DataFrame, path: Path) -> Path:
     fig.suptitle("Sobol sensitivity indices (bars: 95 % confidence)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
@@ -165,6 +162,7 @@ def summary_markdown(
                 for r in s.itertuples()
             ]
             lines.append(f"| `{name}` | " + " | ".join(cells) + " |")
+    lines += _model_error_lines(results)
     if len(failed):
         lines += ["", "## Failed points", ""]
         for r in failed.head(10).itertuples():
@@ -178,3 +176,35 @@ def summary_markdown(
     if sobol is not None:
         lines += ["", "![Sobol indices](sensitivity.png)"]
     return "\n".join(lines) + "\n"
+
+
+def _model_error_lines(results: pd.DataFrame) -> list[str]:
+    """Where the points stand against the validation (the rows' model-error columns)."""
+    if "model_validity" not in results:
+        return []
+    ok = results[results["status"] == "ok"]
+    validity = ok["model_validity"].value_counts()
+    inside = ok[ok["model_validity"] == "validated"]
+    lines = [
+        "",
+        "## Validated model error",
+        "",
+        f"{validity.get('validated', 0)} of {len(ok)} points lie in the region validated "
+        f"against the DNS-DEM, {validity.get('extrapolated', 0)} are extrapolated, "
+        f"{validity.get('none', 0)} have a given Θ (no model error).",
+    ]
+    if len(inside):
+        lines.append(
+            f"Inside: the κ error (Eq. 14 fit) of the nearest validated run is up to "
+            f"{inside['model_error_kappa'].max():.0%}, that of the agglomerated fraction up to "
+            f"{inside['model_error_agglomerated'].abs().max():.0%} (columns `model_error_*`)."
+        )
+    reasons = ok.loc[ok["model_validity"] == "extrapolated", "model_error_basis"]
+    if len(reasons):
+        first = reasons.str.split("; ").explode().str.split(" = ").str[0].value_counts()
+        lines.append(
+            "Extrapolated in: "
+            + ", ".join(f"{name} ({count} points)" for name, count in first.items())
+            + " (column `model_error_basis`)."
+        )
+    return lines

@@ -375,7 +375,9 @@ def test_sweep_rows_are_the_full_design_calls_outputs():
         assert frame.loc[k, "theta"] == full.theta and frame.loc[k, "regime"] == full.regime
 
 
-def test_sweep_rows_carry_the_validated_model_error():
+def test_sweep_rows_carry_the_validated_model_error(tmp_path, monkeypatch):
+    import matplotlib
+
     from smolagg.sweep.evaluate import MODEL_ERROR_COLUMNS, evaluate_batch
     from smolagg.validity import model_error
 
@@ -411,6 +413,15 @@ def test_sweep_rows_carry_the_validated_model_error():
     )
     assert given.loc[0, "model_validity"] == "none"
     assert np.isnan(given.loc[0, "model_error_kappa"])
+    # the report says where the points stand, and leaves the user's matplotlib backend alone
+
+    def no_backend_change(*args, **kwargs):
+        raise AssertionError("the report changed the matplotlib backend")
+
+    monkeypatch.setattr(matplotlib, "use", no_backend_change)
+    text = write_report(spec, frame, tmp_path)["summary"].read_text()
+    assert "1 of 2 points lie in the region validated" in text
+    assert f"up to {expected.kappa_error:.0%}" in text and "St_k (1 points)" in text
 
 
 def test_output_quantiles():
