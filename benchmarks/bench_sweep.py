@@ -122,7 +122,7 @@ def cluster_rates(spec: SweepSpec, design, batch: int) -> dict[str, float]:
             processes=True,
             host="127.0.0.1",
             dashboard_address=None,
-            silence_logs=logging.ERROR,
+            silence_logs=logging.CRITICAL,  # no heartbeat tracebacks at shutdown
         ) as cluster,
         Client(cluster) as client,
     ):
@@ -194,6 +194,12 @@ def main() -> None:
     eff = r["two"] / (2 * r["one"])
     overhead = r["overhead"]
     print(f"  parallel efficiency 1 -> 2 workers: {eff:.0%} (goal >= 80 %)")
+    share = {k: r[k] * r[f"cpu_{k}"] for k in ("one", "two")}
+    print(
+        f"  CPU the workers got: {share['one']:.2f} core with 1 worker, {share['two']:.2f} "
+        f"cores with 2 (of {os.cpu_count()}); CPU per point 2 vs 1 worker: "
+        f"{r['cpu_two'] / r['cpu_one']:.2f} (1.00: Dask adds no work per point)"
+    )
     print(
         f"  {GOAL_POINTS} points on the 2 workers: {GOAL_POINTS / r['two']:.0f} s as measured "
         f"(goal <= {GOAL_SECONDS:.0f} s); "
