@@ -325,3 +325,18 @@ def test_output_folder_is_replaced_whole_with_column_units(paper_result, tmp_pat
 def test_progress_bar(capsys):
     design_call(DesignInputs.paper(sizes=5, n_times=5, estimate_error=False), progress=True)
     assert "design call" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_auto_moves_past_the_dense_limit_to_the_low_rank_solver_and_says_so():
+    from smolagg.design import DENSE_SIZE_LIMIT, design_point
+
+    inp = DesignInputs.paper(
+        sizes=DENSE_SIZE_LIMIT + 1, n_times=5, t_end=2 * T0, estimate_error=False
+    )
+    r = design_point(inp)
+    assert r.pbe.solver.startswith("fast") and "low-rank large-N solver" in r.solver_notes[0]
+    small = design_point(dataclasses.replace(inp, sizes=50))
+    assert small.pbe.solver == "discrete" and not small.solver_notes
+    for column in ("fraction_in_agglomerates", "kappa"):  # nothing reaches size 50 by 2 T0
+        np.testing.assert_allclose(r.columns[column], small.columns[column], rtol=1e-6)
