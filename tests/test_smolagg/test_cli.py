@@ -88,8 +88,20 @@ def test_help_lists_commands():
         [sys.executable, "-m", "smolagg", "--help"], capture_output=True, text=True, check=False
     )
     assert proc.returncode == 0
-    for cmd in ("run", "kernel", "table", "sticking"):
+    for cmd in ("run", "kernel", "table", "sticking", "infer", "sweep"):
         assert cmd in proc.stdout
+
+
+def test_sweep_is_a_subcommand_of_the_one_parser():
+    from smolagg.cli import build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(["sweep", "f.toml", "--workers", "0", "--batch-size", "3"])
+    assert args.command == "sweep" and args.workers == 0 and args.batch_size == 3
+    # -v after the command (as `python -m smolagg.sweep FILE -v`) or before it
+    assert parser.parse_args(["sweep", "f.toml", "-v"]).verbose
+    assert parser.parse_args(["-v", "sweep", "f.toml"]).verbose
+    assert not parser.parse_args(["sweep", "f.toml"]).verbose
 
 
 ENGINEER = """
