@@ -49,6 +49,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -616,6 +617,17 @@ def critical_collision_parameter(
         200_000,
         out,
     )
+    # the bracket's lower end, B_c(0) 2^-200, still stuck: no rebound at any resolvable B
+    floor = critical_collision_parameter_undamped(rule) * 2.0**-199
+    if np.any(out <= floor):
+        worst = float(af[out <= floor].min())
+        warnings.warn(
+            f"damping α = {worst:g} (and any larger) is past the range where a head-on "
+            f"collision can rebound: B_c < {floor:.2g}, the bisection floor, is returned as an "
+            f"upper bound and every head-on collision sticks (break_rule {rule!r})",
+            UserWarning,
+            stacklevel=2,
+        )
     if al.ndim == 0:
         return float(out[0])
     return out.reshape(al.shape)

@@ -72,7 +72,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from smolagg._checks import positive
+from smolagg._checks import integer, positive
 from smolagg.fftplan import RealConvolutionPlan
 from smolagg.pbe.newton import LowerSolver, LowRankPreconditioner, NewtonSolver
 from smolagg.pbe.result import PBEResult
@@ -150,6 +150,14 @@ def _skeleton(n: int, dense_up_to: int, points: int) -> np.ndarray:
     return np.unique(np.concatenate((head, tail, [n])))
 
 
+def _size_count(size_count: object) -> int:
+    """N as an int: a whole number >= 2 (2000.5 is refused, not truncated)."""
+    try:
+        return integer("size_count", size_count, 2)
+    except ValueError:
+        raise ValueError(f"size_count must be an integer N >= 2, got {size_count!r}") from None
+
+
 def low_rank_kernel(
     kernel: KernelFunction,
     size_count: int,
@@ -163,9 +171,7 @@ def low_rank_kernel(
 ) -> LowRankKernel:
     """Low-rank factors of Γ(i, j) [m³/s] on sizes 1..N from the callable ``kernel(i, j)``
     (arrays of sizes, broadcast), never forming N×N for large N. See the module docstring."""
-    n = int(size_count)
-    if n < 2:
-        raise ValueError(f"size_count must be >= 2, got {size_count!r}")
+    n = _size_count(size_count)
     tol = positive("tol", tol)
     sizes = np.arange(1, n + 1, dtype=float)
     diag = np.asarray(kernel(sizes, sizes), dtype=float)
@@ -390,9 +396,7 @@ def solve_fast(
         with ``scheme = "low-rank"``, the kernel's ``rank`` and ``kernel_rel_error``, the
         FFT count ``nfft`` and ``fft_backend``.
     """
-    n = int(size_count)
-    if n < 2:
-        raise ValueError(f"size_count must be N >= 2, got {size_count!r}")
+    n = _size_count(size_count)
     t = check_output_times(t_eval)
     rtol, atol = check_solver_options(
         integrator, rtol, atol, max_steps, max_order, INTEGRATORS, name="integrator"

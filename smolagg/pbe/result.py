@@ -260,11 +260,13 @@ def make_result(
     m2_peak = float(np.max(mom[finite, 2])) if np.any(finite) else math.nan
     m2_growth = m2_peak / mom[0, 2] if mom[0, 2] > 0 else math.nan
     loss_time = None if raw.s_loss is None else float(raw.s_loss * system.time_scale)
+    collision_time = float(getattr(system, "collision_time", system.time_scale))
     msgs: list[str] = []
     if loss_time is not None:
         msg = (
             f"primaries {system.loss_phrase} passed {LOSS_WARNING_LEVEL:.0%} at "
-            f"t = {loss_time:.4g} (= {raw.s_loss:.4g} collision times 1/(Γ_s n_s)); at "
+            f"t = {loss_time:.4g} (= {loss_time / collision_time:.4g} collision times "
+            f"1/(Γ_s n_s)); at "
             f"t_end = {t[-1]:.4g} they are {np.nanmax(beyond):.2%}, and M2 grew up to "
             f"{m2_growth:.4g}x its value at t = {t[0]:.4g}: past that time the result is not the "
             "untruncated Eq. (11)'s (gelation, or the size range is too small)"
@@ -303,6 +305,6 @@ def make_result(
         success=raw.success,
         message=raw.message,
         warnings=tuple(msgs),
-        time_scale=system.time_scale,
+        time_scale=collision_time,
         **extra,  # type: ignore[arg-type]
     )

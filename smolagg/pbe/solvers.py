@@ -35,16 +35,22 @@ import numpy as np
 import scipy.integrate as si
 from scipy.optimize import brentq
 
-from smolagg._checks import choice, positive
+from smolagg._checks import choice, in_open_interval, integer, positive
 from smolagg.pbe.base import PBESolver
 from smolagg.pbe.cvode import CVODEAdamsSolver, CVODEKrylovSolver, CVODESolver
 from smolagg.pbe.result import LOSS_WARNING_LEVEL, PBEResult, RawSolution, make_result
-from smolagg.pbe.system import PopulationSystem
+from smolagg.pbe.system import (
+    MIN_COLLISION_TIMES,
+    PopulationSystem,
+    StretchedTime,
+    check_horizon,
+)
 
 __all__ = [
     "DEFAULT_ATOL",
     "DEFAULT_MAX_STEPS",
     "DEFAULT_RTOL",
+    "MAX_RTOL",
     "METHODS",
     "BDFFDSolver",
     "BDFSolver",
@@ -62,6 +68,8 @@ DEFAULT_RTOL: float = 1e-8
 DEFAULT_ATOL: float = 1e-14
 #: Total internal step limit of one solve.
 DEFAULT_MAX_STEPS: int = 1_000_000
+#: rtol must lie in (0, MAX_RTOL).
+MAX_RTOL: float = 0.1
 
 
 class ScipySolver(PBESolver):
@@ -200,15 +208,19 @@ def check_solver_options(
     ``methods``: the method names this front end accepts (default: all of :data:`METHODS`).
     """
     choice(name, method, METHODS if methods is None else methods)  # type: ignore[arg-type]
-    rtol = positive("rtol", rtol)
+    # above 0.1 the step-size control has nothing to hold on to (rtol = 10 gave NaN)
+    rtol = in_open_interval("rtol", rtol, 0.0, MAX_RTOL)
     atol = positive("atol", atol)
-    if int(max_steps) < 1:
-        raise ValueError(f"max_steps must be >= 1, got {max_steps!r}")
+    integer("max_steps", max_steps, 1)  # 2.5 is refused, not truncated
     if max_order is not None:
         if not METHODS[method].has_order_limit:
             raise ValueError(f"max_order applies to the BDF cvode methods only, not {method!r}")
-        if not 1 <= int(max_order) <= 5:
-            raise ValueError(f"max_order must be in [1, 5], got {max_order!r}")
+        try:
+            integer("max_order", max_order, 1, 5)
+        except ValueError:
+            raise ValueError(
+                f"max_order must be in [1, 5], an integer; got {max_order!r}"
+            ) from None
     return rtol, atol
 
 
@@ -232,6 +244,9 @@ def integrate(
     ``solver_options``: attributes set on the integrator (e.g. ``krylov_dim``); ``extra``:
     further result fields; ``stacklevel`` points the warnings at the user's call.
     """
+    horizon = check_horizon(system, float(t[-1]))
+    if horizon < MIN_COLLISION_TIMES:
+        system = StretchedTime(system, float(t[-1]))  # type: ignore[assignment]
     s_eval = t / system.time_scale
 
     def make(rtol: float, atol: float) -> PBESolver:

@@ -26,11 +26,15 @@ import numpy as np
 from smolagg._checks import positive
 
 __all__ = [
+    "MAX_COLLISION_TIMES",
+    "MIN_COLLISION_TIMES",
     "STIFF_RATE_SPREAD",
     "NewtonPreconditioner",
     "PopulationSystem",
     "ScaledSystem",
+    "StretchedTime",
     "bdf_order_limit",
+    "check_horizon",
     "check_output_times",
     "initial_distribution",
     "moments",
@@ -42,6 +46,15 @@ __all__ = [
 #: path: 478 evaluations and 137 s at order 3 against 907 and 242 s at order 5, same result;
 #: the low-rank solver's measurements are in :mod:`smolagg.pbe.lowrank`.
 STIFF_RATE_SPREAD: float = 1e4
+
+
+#: Longest horizon t_end/t_s that is integrated [collision times]. The mean size grows about
+#: as t/t_s (constant kernel), so far past any resolved range; CVODE and scipy returned NaN
+#: from 1e20–1e50 on.
+MAX_COLLISION_TIMES: float = 1e15
+#: Horizons shorter than this [collision times] are integrated in τ = t/t_end
+#: (:class:`StretchedTime`): CVODE refused tstop = 1e-200 as "behind t = 0".
+MIN_COLLISION_TIMES: float = 1e-6
 
 
 def bdf_order_limit(gamma_n1: float, gamma_11: float) -> int:
@@ -194,8 +207,9 @@ class ScaledSystem:
 
     @property
     def time_scale(self) -> float:
-        """1/(Γ_s n_s) [s]: one unit of scaled time."""
-        return 1.0 / (self.rate_scale * self.n_scale)
+        """1/(Γ_s n_s) [s]: one unit of scaled time (inf if Γ_s n_s underflows to 0)."""
+        rate = self.rate_scale * self.n_scale
+        return 1.0 / rate if rate > 0 else math.inf
 
     @property
     def loss_phrase(self) -> str:
@@ -232,3 +246,81 @@ class ScaledSystem:
         """1 − (Σ x_i u_i + beyond): the integrator's violation of mass conservation [-]."""
         y = np.atleast_2d(y)
         return 1.0 - (y[:, : self.size_count] @ self.sizes + self.beyond(y))
+
+
+# ---------------------------------------------------------------------------------------------
+def check_horizon(system: PopulationSystem, t_end: float) -> float:
+    """The horizon t_end/t_s [collision times] of a solve; ValueError past
+    :data:`MAX_COLLISION_TIMES` (almost always a unit slip in the kernel, n0 or t_eval)."""
+    with np.errstate(divide="ignore", over="ignore"):
+        horizon = float(np.float64(t_end) / np.float64(system.time_scale))
+    if not horizon <= MAX_COLLISION_TIMES:
+        rate = getattr(system, "rate_scale", math.nan)
+        raise ValueError(
+            f"t_eval[-1] = {t_end:g} s is {horizon:.3g} collision times 1/(Γ_s n_s) (Γ_s = "
+            f"{rate:.3g} m^3/s, the start's mean kernel; n_s = {system.n_scale:.3g} 1/m^3, the "
+            f"start's primaries from n0, n_init or density): the horizon must be in (0, "
+            f"{MAX_COLLISION_TIMES:g}] collision times; check the units of the kernel, n0 and "
+            "t_eval"
+        )
+    return horizon
+
+
+class StretchedTime:
+    """A system integrated in τ = t/t_end instead of s = t/t_s, for horizons t_end/t_s below
+    :data:`MIN_COLLISION_TIMES` (e.g. a kernel of 1e-300 m³/s over 1 s): dy/dτ = σ dy/ds with
+    σ = t_end/t_s, so the integrator always sees the horizon 1. Everything else is the wrapped
+    system's (same states, tolerances and bookkeeping)."""
+
+    def __init__(self, system: PopulationSystem, t_end: float) -> None:
+        self.inner = system
+        self.stretch = float(np.float64(t_end) / np.float64(system.time_scale))  # may be 0
+        self._t_end = float(t_end)
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self.inner, name)
+
+    @property
+    def time_scale(self) -> float:
+        """t_end [s]: one unit of τ."""
+        return self._t_end
+
+    @property
+    def collision_time(self) -> float:
+        """The wrapped system's 1/(Γ_s n_s) [s]."""
+        return self.inner.time_scale
+
+    def rhs(self, y: np.ndarray, out: np.ndarray) -> None:
+        """dy/dτ into ``out``."""
+        self.inner.rhs(y, out)
+        out *= self.stretch
+
+    def jacobian(self, y: np.ndarray, out: np.ndarray) -> None:
+        """σ J into ``out``."""
+        self.inner.jacobian(y, out)
+        out *= self.stretch
+
+    def jvp(self, y: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
+        """σ J v into ``out``."""
+        self.inner.jvp(y, v, out)
+        out *= self.stretch
+
+    def jacobian_diagonal(self, y: np.ndarray) -> np.ndarray:
+        """σ diag J."""
+        return self.stretch * self.inner.jacobian_diagonal(y)
+
+    def newton_preconditioner(self) -> NewtonPreconditioner | None:
+        """The wrapped system's, with γ scaled by σ: I − γ σ J."""
+        own = self.inner.newton_preconditioner()
+        if own is None:
+            return None
+        stretch = self.stretch
+
+        class _Scaled:
+            def setup(self, y: np.ndarray) -> None:
+                own.setup(y)
+
+            def solve(self, y: np.ndarray, r: np.ndarray, gamma: float, out: np.ndarray) -> None:
+                own.solve(y, r, gamma * stretch, out)
+
+        return _Scaled()

@@ -1,9 +1,7 @@
 """Zero escapes on bad input: a table of bad command lines and bad API calls.
 
 Every CLI case must exit with code 2 and one line on stderr (no traceback); every API case
-must raise a ``ValueError`` whose message names the parameter. Cases marked ``xfail`` are
-escapes in modules this table does not own (kept here so that the count stays honest; they
-pass once those modules are fixed).
+must raise a ``ValueError`` whose message names the parameter. No case is marked ``xfail``.
 """
 
 from __future__ import annotations
@@ -411,7 +409,7 @@ def test_a_good_table_still_loads(table, tmp_path):
 
 
 # --------------------------------------------------------------------------------------------
-# Escapes in the solver and contact modules (owned elsewhere): listed so they stay visible.
+# The population-balance solvers and the head-on contact model
 K = np.ones((5, 5))
 
 
@@ -423,76 +421,92 @@ def _solvers():
     return solve_pbe, solve_fast, solve_sectional, hybrid_grid
 
 
+def _pbe(kernel=K, n0=1.0, **kw):
+    return _solvers()[0](kernel, n0, [0.0, 1.0], **kw)
+
+
 def _fast(**kw):
     _, solve_fast, _, _ = _solvers()
-    return solve_fast(lambda i, j: 1.0 + 0 * i * j, kw.pop("n", 2000), 1.0, [0.0, 1.0], **kw)
+    kernel = kw.pop("kernel", lambda i, j: 1.0 + 0 * i * j)
+    return solve_fast(kernel, kw.pop("n", 2000), kw.pop("n0", 1.0), [0.0, 1.0], **kw)
 
 
-ELSEWHERE = [
-    ("solve-pbe-rtol-10", lambda: _solvers()[0](K, 1.0, [0.0, 1.0], rtol=10), "rtol"),
-    (
-        "solve-pbe-max-order-2.7",
-        lambda: _solvers()[0](K, 1.0, [0.0, 1.0], max_order=2.7),
-        "max_order",
-    ),
-    (
-        "solve-pbe-max-steps-2.5",
-        lambda: _solvers()[0](K, 1.0, [0.0, 1.0], max_steps=2.5),
-        "max_steps",
-    ),
-    ("solve-pbe-kernel-1e-300", lambda: _solvers()[0](K * 1e-300, 1.0, [0.0, 1.0]), "kernel"),
+def _sectional(**kw):
+    _, _, solve_sectional, hybrid_grid = _solvers()
+    kernel = kw.pop("kernel", lambda u, v: 1.0 + 0 * u * v)
+    if "n_init" not in kw:
+        kw["n0"] = 1.0
+    return solve_sectional(kernel, hybrid_grid(100.0), [0.0, 1.0], **kw)
+
+
+SOLVER_CASES = [
+    ("solve-pbe-rtol-10", lambda: _pbe(rtol=10), "rtol"),
+    ("solve-pbe-rtol-0", lambda: _pbe(rtol=0.0), "rtol"),
+    ("solve-pbe-rtol-nan", lambda: _pbe(rtol=math.nan), "rtol"),
+    ("solve-pbe-max-order-2.7", lambda: _pbe(max_order=2.7), "max_order"),
+    ("solve-pbe-max-order-true", lambda: _pbe(max_order=True), "max_order"),
+    ("solve-pbe-max-steps-2.5", lambda: _pbe(max_steps=2.5), "max_steps"),
+    ("solve-pbe-max-steps-0", lambda: _pbe(max_steps=0), "max_steps"),
+    ("solve-pbe-kernel-1e300", lambda: _pbe(K * 1e300), "kernel"),
+    ("solve-pbe-n0-1e300", lambda: _pbe(n0=1e300), "n0"),
+    ("solve-pbe-t-1e300", lambda: _solvers()[0](K, 1.0, [0.0, 1e300]), "t_eval"),
     ("solve-fast-size-2.5", lambda: _fast(n=2000.5), "size_count"),
+    ("solve-fast-kernel-1e300", lambda: _fast(kernel=lambda i, j: 1e300 + 0 * i * j), "kernel"),
+    ("solve-fast-rtol-10", lambda: _fast(rtol=10), "rtol"),
+    (
+        "solve-sectional-kernel-1e300",
+        lambda: _sectional(kernel=lambda u, v: 1e300 + 0 * u),
+        "kernel",
+    ),
+    ("solve-sectional-max-steps-2.5", lambda: _sectional(max_steps=2.5), "max_steps"),
     (
         "solve-sectional-nan-start",
-        lambda: _solvers()[2](
-            lambda u, v: 1.0 + 0 * u * v,
-            _solvers()[3](100.0),
-            [0.0, 1.0],
-            n_init=np.full(_solvers()[3](100.0).size, np.nan),
-        ),
+        lambda: _sectional(n_init=np.full(_solvers()[3](100.0).size, np.nan)),
         "n_init",
     ),
     ("solve-fast-nan-start", lambda: _fast(n_init=np.full(2000, np.nan)), "n_init"),
 ]
 
 
-def _owned_elsewhere(call) -> bool:
-    """True while the call still escapes (returns without a ValueError)."""
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            call()
-        except ValueError:
-            return False
-        except Exception:  # an escape of another kind
-            return True
-    return True
-
-
-@pytest.mark.parametrize(("call", "words"), [pytest.param(c, w, id=i) for i, c, w in ELSEWHERE])
+@pytest.mark.parametrize(("call", "words"), [pytest.param(c, w, id=i) for i, c, w in SOLVER_CASES])
 def test_solver_bad_input(call, words):
-    if _owned_elsewhere(call):
-        pytest.xfail("escape in a solver module owned elsewhere (reported)")
     with pytest.raises(ValueError) as err:
         call()
-    assert words.lower() in str(err.value).lower()
+    assert words.lower() in str(err.value).lower(), str(err.value)
 
 
-def test_critical_collision_parameter_past_its_range():
-    import warnings
+#: Tiny horizons t_end Γ_s n_s are no error: the solvers integrate them in τ = t/t_end and
+#: return the start plus the first collisions, n(2) = n(1)² Γ t/2 (the docs promise any units).
+TINY_HORIZONS = [
+    ("solve-pbe-kernel-1e-300", lambda: _pbe(K * 1e-300), 1e-300),
+    ("solve-pbe-n0-1e-300", lambda: _pbe(n0=1e-300), 1e-300),
+    ("solve-fast-kernel-1e-300", lambda: _fast(kernel=lambda i, j: 1e-300 + 0 * i * j), 1e-300),
+    (
+        "solve-sectional-kernel-1e-300",
+        lambda: _sectional(kernel=lambda u, v: 1e-300 + 0 * u),
+        1e-300,
+    ),
+]
 
+
+@pytest.mark.parametrize(
+    ("call", "horizon"), [pytest.param(c, h, id=i) for i, c, h in TINY_HORIZONS]
+)
+def test_tiny_horizons_return_the_start(call, horizon):
+    res = call()
+    assert res.success and np.all(np.isfinite(res.n))
+    u = res.n[-1] / res.n_scale
+    assert u[0] == pytest.approx(1.0, rel=1e-12)
+    assert u[1] == pytest.approx(horizon / 2, rel=1e-6)  # ½ Γ n0² t, scaled
+    assert res.time_scale == pytest.approx(1.0 / horizon, rel=1e-12)
+
+
+def test_critical_collision_parameter_past_its_range_warns():
     from smolagg.collision import critical_collision_parameter
 
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            value = critical_collision_parameter(2.6)
-        except ValueError:
-            return
-    if not caught:
-        pytest.xfail(f"returns {value:.3g} (its bisection floor) silently; owned elsewhere")
+    with pytest.warns(UserWarning, match="damping"):
+        value = critical_collision_parameter(2.6)
+    assert 0 < value < 1e-59  # the floor, an upper bound of B_c: every collision sticks
 
 
 def count_cases() -> int:
@@ -503,6 +517,7 @@ def count_cases() -> int:
         + len(API_CASES)
         + len(TABLE_CASES)
         + len(LOAD_CASES)
-        + len(ELSEWHERE)
+        + len(SOLVER_CASES)
+        + len(TINY_HORIZONS)
         + 1
     )
