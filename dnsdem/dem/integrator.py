@@ -68,6 +68,7 @@ class StepCounters:
     collision_particle_substeps: int = 0
     collision_pair_substeps: int = 0
     agglomerate_steps: int = 0
+    isolated_particle_steps: int = 0
     formations: int = 0
     breaks: int = 0
     wall_kernel: float = 0.0
@@ -85,7 +86,8 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
     coefficients, fluid coefficients, m, I, L), steps = (dt_p, dt_F/dt_p, dt_p/dt_C, t0,
     flag_gap, min_contact_steps), the event buffers of :func:`dnsdem.dem.events.event_buffers`
     and the counters (particle steps, free particle steps, collision particle sub-steps,
-    collision pair sub-steps, agglomerate steps); it returns (events, error code, next id).
+    collision pair sub-steps, agglomerate steps, isolated particle steps); it returns (events,
+    error code, next id).
     """
     if kind == C.KIND_STICK:
         return make_rigid_step_kernel(fluid_on, saffman, magnus)
@@ -185,7 +187,7 @@ class DEMIntegrator:
         self.counters = StepCounters()
         self._check_bond_resolution()
         self._ev = event_buffers(self.event_capacity)
-        self._cnt = np.zeros(5, np.int64)
+        self._cnt = np.zeros(6, np.int64)
 
     def _check_bond_resolution(self) -> None:
         c = self.contact
@@ -273,6 +275,7 @@ class DEMIntegrator:
         c.collision_particle_substeps += int(cnt[2])
         c.collision_pair_substeps += int(cnt[3])
         c.agglomerate_steps += int(cnt[4])
+        c.isolated_particle_steps += int(cnt[5])
         if err != ERR_OK:
             raise IntegrationError(
                 f"{ERROR_TEXT[int(err)]} in the fluid step starting at t = {t0:g}"

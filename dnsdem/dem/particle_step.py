@@ -27,6 +27,7 @@ __all__ = [
     "all_finite",
     "commit_flight",
     "flight_buffers",
+    "isolated_flight",
     "step_opening",
     "step_setup",
 ]
@@ -117,19 +118,59 @@ def step_opening(
     locality); each update is independent of the others.
     """
     field, h, kcode, ksup, order, _every = fluid
-    uo, ff, fm, xt, vt, wt, cdrag, grad, _xr, _ur = buf
+    uo, _ff, _fm, _xt, _vt, _wt, _cd, grad, _xr, _ur = buf
     if fresh:
         interpolate_chunk(field, x, order, lo, hi, h, kcode, ksup, uo, grad, taylor)
     for k in range(lo, hi):
-        q = order[k]
-        fcrowd = _fluid_force(q, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf, box)
+        _particle_opening(
+            order[k], fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p,
+            inv_m, inv_i, force_avg,
+        )  # fmt: skip
+
+
+@numba.extending.register_jitable
+def _particle_opening(
+    q, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i,
+    force_avg,
+):  # fmt: skip
+    # particle q's fluid force, linear drag coefficient and trial free flight (u, ω interpolated)
+    _uo, ff, fm, xt, vt, wt, cdrag, _g, _xr, _ur = buf
+    fcrowd = _fluid_force(q, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf, box)
+    if fluid_on:
+        cdrag[q] = linear_drag_coefficient(pf, fcrowd)
+    for c in range(3):
+        force_avg[q, c] += ff[q, c] / n_p
+        vt[q, c] = v[q, c] + dt_p * ff[q, c] * inv_m
+        wt[q, c] = w[q, c] + dt_p * fm[q, c] * inv_i
+        xt[q, c] = x[q, c] + dt_p * vt[q, c]
+
+
+@numba.extending.register_jitable
+def isolated_flight(
+    lo, hi, fluid, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box, dt_p, n_p, inv_m,
+    inv_i, force_avg,
+):  # fmt: skip
+    """All n_p particle steps of the fluid step for the particles ``fluid[4][lo:hi]``, which
+    have no pair in the neighbour list and so can meet nobody within the fluid step.
+
+    Each particle runs its steps back to back (its state stays in registers and cache), with
+    u, ω (and ∇u) interpolated for the whole chunk at the same steps as the step-by-step loop
+    (every ``interp_every``) and at the same positions. Step by step, each particle sees the
+    arithmetic of :func:`step_opening` followed by :func:`commit_flight`, in the same order, so
+    the result is bit for bit that of the step-by-step loop."""
+    field, h, kcode, ksup, order, every = fluid
+    uo, _ff, _fm, _xt, _vt, _wt, _cd, grad, _xr, _ur = buf
+    for s0 in range(0, n_p, every):
         if fluid_on:
-            cdrag[q] = linear_drag_coefficient(pf, fcrowd)
-        for c in range(3):
-            force_avg[q, c] += ff[q, c] / n_p
-            vt[q, c] = v[q, c] + dt_p * ff[q, c] * inv_m
-            wt[q, c] = w[q, c] + dt_p * fm[q, c] * inv_i
-            xt[q, c] = x[q, c] + dt_p * vt[q, c]
+            interpolate_chunk(field, x, order, lo, hi, h, kcode, ksup, uo, grad, taylor)
+        for k in range(lo, hi):
+            q = order[k]
+            for s in range(s0, min(s0 + every, n_p)):
+                _particle_opening(
+                    q, fluid_on, saffman, magnus, taylor, fluid_on and s == s0, pf, x, v, w, buf,
+                    box, dt_p, n_p, inv_m, inv_i, force_avg,
+                )  # fmt: skip
+                commit_flight(q, buf, x, v, w, box)
 
 
 @numba.extending.register_jitable

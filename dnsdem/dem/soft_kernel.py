@@ -48,7 +48,13 @@ from dnsdem.dem.events import (
 )
 from dnsdem.dem.fluid_forces import rotational_drag_coefficient
 from dnsdem.dem.neighbors import minimum_image
-from dnsdem.dem.particle_step import all_finite, commit_flight, step_opening, step_setup
+from dnsdem.dem.particle_step import (
+    all_finite,
+    commit_flight,
+    isolated_flight,
+    step_opening,
+    step_setup,
+)
 from dnsdem.dem.state import H_EVENT, H_VCN
 from smolagg import jkr
 from smolagg._jit import cache_key
@@ -356,14 +362,56 @@ def make_soft_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, m
         err = ERR_OK
         rp = pc[PRM_RADIUS]
         cap = ev[0].shape[0]
+        # --- particles without a listed pair: the whole fluid step at once -------------------
+        field, h, kcode, ksup, order, _every = fluid
+        paired = np.zeros(n, np.bool_)
+        for k in range(m):
+            paired[pi[k]] = True
+            paired[pj[k]] = True
+        n_rest = 0
+        for q in range(n):
+            if paired[q]:
+                n_rest += 1
+        n_iso = n - n_rest
+        order_iso = np.empty(n_iso, np.int64)
+        order_rest = np.empty(n_rest, np.int64)
+        rest = np.empty(n_rest, np.int64)  # ascending: the commit order of the step loop
+        a = 0
+        b = 0
+        for k in range(n):
+            q = order[k]
+            if paired[q]:
+                order_rest[b] = q
+                b += 1
+            else:
+                order_iso[a] = q
+                a += 1
+        b = 0
+        for q in range(n):
+            if paired[q]:
+                rest[b] = q
+                b += 1
+        fluid_iso = (field, h, kcode, ksup, order_iso, interp_every)
+        fluid_rest = (field, h, kcode, ksup, order_rest, interp_every)
+        ich = max(1, min(n_threads, n_iso // 512))
+        for ch in numba.prange(ich):
+            isolated_flight(
+                ch * n_iso // ich, (ch + 1) * n_iso // ich, fluid_iso, fluid_on, saffman, magnus,
+                taylor, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg,
+            )  # fmt: skip
+        counters[0] += n_iso * n_p
+        counters[1] += n_iso * n_p
+        counters[5] += n_iso * n_p
+        rch = max(1, min(nchunk, n_rest // 512))
         for s in range(n_p):
             t = t0 + s * dt_p
-            # --- free flight of every particle -------------------------------------------------
+            # --- free flight of the particles with listed pairs ---------------------------------
             fresh = fluid_on and s % interp_every == 0
-            for ch in numba.prange(nchunk):
+            for ch in numba.prange(rch):
                 step_opening(
-                    ch * n // nchunk, (ch + 1) * n // nchunk, fluid, fluid_on, saffman, magnus,
-                    taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg,
+                    ch * n_rest // rch, (ch + 1) * n_rest // rch, fluid_rest, fluid_on, saffman,
+                    magnus, taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i,
+                    force_avg,
                 )  # fmt: skip
             flag[:] = False
             # --- who meets whom within the step -------------------------------------------------
@@ -414,14 +462,15 @@ def make_soft_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, m
                 break
             # --- commit the free flights ---------------------------------------------------------
             nf = 0
-            for q in range(n):
+            for r in range(n_rest):
+                q = rest[r]
                 if flag[q]:
                     members[nf] = q
                     nf += 1
                 else:
                     commit_flight(q, buf, x, v, w, box)
-            counters[0] += n
-            counters[1] += n - nf
+            counters[0] += n_rest
+            counters[1] += n_rest - nf
             # --- roll back the interacting groups and re-integrate with dt_C --------------------
             if nf > 0 and not ghost:
                 _gather_group(

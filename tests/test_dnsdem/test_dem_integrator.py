@@ -237,3 +237,55 @@ def test_parallel_pair_halves_conserve_momentum_and_ignore_threads(rng):
     assert np.array_equal(out[0].position, out[1].position)
     assert np.array_equal(out[0].velocity, out[1].velocity)
     np.testing.assert_allclose(out[0].velocity.sum(axis=0), v.sum(axis=0), atol=1e-12)
+
+
+def _reference_free_flights(integ, p, field, force_avg):
+    # plain step-by-step loop of the free flight (step opening of every particle, then commit)
+    from dnsdem.dem.particle_step import commit_flight, step_opening, step_setup
+    from dnsdem.interpolation import KERNELS, cell_order
+
+    code, sup = KERNELS[integ.kernel]
+    h = integ.box / field.shape[1]
+    order = cell_order(p.position, h, field.shape[1])
+    fluid = (field, h, code, sup, order, integ.interpolate_every)
+    x, v, w = p.position, p.velocity, p.angular_velocity
+    taylor, buf, inv_m, inv_i, _ = step_setup(
+        x, integ.interpolate_every, integ.contact.mass, integ.contact.moment_of_inertia, 1
+    )
+    n = x.shape[0]
+    for s in range(integ.n_particle):
+        fresh = s % integ.interpolate_every == 0
+        step_opening(
+            0, n, fluid, True, True, True, taylor, fresh, integ._pf, x, v, w, buf, integ.box,
+            integ.dt_particle, integ.n_particle, inv_m, inv_i, force_avg,
+        )  # fmt: skip
+        for q in range(n):
+            commit_flight(q, buf, x, v, w, integ.box)
+
+
+@pytest.mark.parametrize("every", [1, 5, 20])
+def test_particles_without_neighbours_take_the_fluid_step_at_once_bit_identically(rng, every):
+    # dilute particles (no pair in the neighbour list) in a smooth frozen flow: the compiled
+    # kernel runs each one's n_p steps back to back; the step-by-step loop must agree exactly
+    n = 8
+    g = np.arange(n) * 2 * math.pi / n
+    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
+    field = np.zeros((6, n, n, n))
+    for c in range(6):
+        field[c] = 0.3 * np.sin((c + 1) * X + Y) * np.cos(Z - c)
+    x = S.random_positions(40, RP, 2 * math.pi, seed=8, gap=0.3)
+    v = rng.normal(0.0, 0.3, (40, 3))
+    integ = I.DEMIntegrator(_model(), FluidForceModel(), interpolate_every=every)
+    p = S.ParticleState(x.copy(), v.copy(), np.zeros((40, 3)))
+    ref = p.copy()
+    fa, fa_ref = np.zeros((40, 3)), np.zeros((40, 3))
+    pairs = integ.pairs(p)
+    assert len(pairs.i) == 0
+    integ.fluid_step(p, pairs, field, 0.0, fa)
+    _reference_free_flights(integ, ref, field, fa_ref)
+    for a, b in ((p.position, ref.position), (p.velocity, ref.velocity),
+                 (p.angular_velocity, ref.angular_velocity), (fa, fa_ref)):  # fmt: skip
+        assert np.array_equal(a, b)
+    assert np.max(np.abs(p.velocity - v)) > 1e-4  # the flow acted
+    c = integ.counters
+    assert c.isolated_particle_steps == c.particle_steps == c.free_particle_steps == 40 * 20

@@ -184,9 +184,10 @@ def test_rigid_comparison_is_zero_for_a_run_against_itself_and_fails_across_adhe
 
     runs = {r.adhesion: r for r in paper_runs(contacts=("jkr",))}
     row, checks = compare(runs[64.0], runs[64.0], Settings())
-    assert row["max_dev_kappa_m0"] == 0.0 and row["gamma_over_gamma0_rigid"] == row[
-        "gamma_over_gamma0_jkr"
-    ]
+    assert (
+        row["max_dev_kappa_m0"] == 0.0
+        and row["gamma_over_gamma0_rigid"] == row["gamma_over_gamma0_jkr"]
+    )
     assert not [c.name for c in checks if c.required and not c.passed]
     assert 0.0 < row["counting_noise_kappa"] < 0.05
     # Ad = 13 sticks 84 % of its collisions: far outside the counting noise of Ad = 64
