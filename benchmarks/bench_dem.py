@@ -3,7 +3,8 @@
 Prints, in one run:
 
 * free flight: cost per particle per particle step (interpolation of u, ω with the Roma kernel
-  from a 128³ field + fluid forces + update + the neighbour check), 40 000 particles;
+  from a 128³ field + fluid forces + update + the neighbour check), 40 000 particles, and the
+  isolated particles' back-to-back flights against stepping all particles together (1 thread);
 * contacts: cost per contact per collision step (JKR with sliding, twisting, rolling and
   lubrication, plus the updates of the two particles), on 2 000 bonded doublets;
 * the neighbour list (per fluid step) and the spreading of f_P (per fluid step);
@@ -21,13 +22,15 @@ from __future__ import annotations
 import math
 import time
 
+import numba
 import numpy as np
 
 from dnsdem.config import preset
 from dnsdem.dem import state as S
 from dnsdem.dem.integrator import DEMIntegrator
+from dnsdem.dem.particle_step import commit_flight, step_opening, step_setup
 from dnsdem.dem.simulation import build_models
-from dnsdem.interpolation import spread
+from dnsdem.interpolation import KERNELS, cell_order, spread
 from smolagg import jkr
 
 BOX = 2.0 * math.pi
@@ -53,6 +56,53 @@ def _free_flight(contact, fluid, field, n, interpolate_every=1):
         spread(force, p.position, field.shape[1])
         t_sp = min(t_sp, time.perf_counter() - t0)
     return per, t_nb, t_sp
+
+
+@numba.njit(cache=False)
+def _step_by_step_flights(fluid, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg):
+    # every particle advanced together, one particle step after the other (the loop that the
+    # kernel runs for particles with listed pairs), for the same work as isolated_flight
+    n = x.shape[0]
+    taylor = fluid[5] > 1
+    for s in range(n_p):
+        fresh = s % fluid[5] == 0
+        step_opening(0, n, fluid, True, True, True, taylor, fresh, pf, x, v, w, buf, box, dt_p,
+                     n_p, inv_m, inv_i, force_avg)  # fmt: skip
+        for q in range(n):
+            commit_flight(q, buf, x, v, w, box)
+
+
+def _flight_order_cost(contact, fluid, field, n, interpolate_every=20, repeat=3):
+    """(back-to-back, step-by-step) free-flight cost per particle step [s], one thread, the
+    same particles and field: the kernel's isolated path against the all-together loop."""
+    integ = DEMIntegrator(contact, fluid, box=BOX, interpolate_every=interpolate_every, threads=1)
+    x = S.random_positions(n, contact.radius, BOX, seed=5, gap=0.05)
+    code, sup = KERNELS[integ.kernel]
+    h = BOX / field.shape[1]
+    fld = (field, h, code, sup, cell_order(x, h, field.shape[1]), interpolate_every)
+    _taylor, buf, inv_m, inv_i, _ = step_setup(
+        x, interpolate_every, contact.mass, contact.moment_of_inertia, 1
+    )
+    steps = integ.n_particle
+    best_ref = math.inf
+    for k in range(repeat + 1):
+        p = S.ParticleState(x.copy(), np.zeros((n, 3)), np.zeros((n, 3)))
+        t0 = time.perf_counter()
+        _step_by_step_flights(
+            fld, integ._pf, p.position, p.velocity, p.angular_velocity, buf, BOX,
+            integ.dt_particle, steps, inv_m, inv_i, np.zeros((n, 3)),
+        )  # fmt: skip
+        if k:  # the first call compiles
+            best_ref = min(best_ref, time.perf_counter() - t0)
+    p = S.ParticleState(x.copy(), np.zeros((n, 3)), np.zeros((n, 3)))
+    pairs = integ.pairs(p)
+    integ.fluid_step(p, pairs, field, 0.0)
+    best = math.inf
+    for k in range(repeat):
+        k0 = integ.counters.wall_kernel
+        integ.fluid_step(p, pairs, field, 0.005 * (k + 1))
+        best = min(best, integ.counters.wall_kernel - k0)
+    return best / (n * steps), best_ref / (n * steps)
 
 
 def bonded_doublets(contact, n_pairs: int) -> tuple[np.ndarray, np.ndarray]:
@@ -106,6 +156,7 @@ def main() -> None:
     c_free, t_nb, t_sp = _free_flight(contact, fluid, field, n)
     c_free20, _, _ = _free_flight(contact, fluid, field, n, interpolate_every=20)
     c_pair, n_bonds = _contacts(contact, fluid, field, 2000)
+    c_iso, c_stepwise = _flight_order_cost(contact, fluid, field, n)
     dt_f, dt_p = 0.005, 2.5e-4
     t_end = 20.0
     n_f = t_end / dt_f
@@ -122,6 +173,11 @@ def main() -> None:
     print(
         f"  ... interpolating once per fluid step  : {c_free20 * 1e9:8.1f} ns  "
         f"(ratio {c_free / c_free20:.1f}x)"
+    )
+    print(
+        f"  free flight back to back (1 thread)    : {c_iso * 1e9:8.1f} ns  against "
+        f"{c_stepwise * 1e9:.1f} ns stepping all particles together (ratio "
+        f"{c_stepwise / c_iso:.2f}x)"
     )
     print(
         f"  contact / pair / collision step        : {c_pair * 1e9:8.1f} ns  "
