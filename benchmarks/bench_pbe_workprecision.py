@@ -12,7 +12,8 @@ aliasing error of up to ~1 % that finer cells do not remove monotonically.
 
 Then the continuous Golovin problem (additive kernel, exponential start, τ = b N0 X0 t = 5,
 mean mass ×150): the relative L2 error of dM/d ln R on 20 bins per decade of radius for the
-cell-average and fixed-pivot schemes, against the goal 1e-3 in 1 s.
+three-moment, cell-average and fixed-pivot schemes (best wall time of 3 runs), against the
+goal 1e-3 in 1 s.
 
 Writes the table to ``output/bench_pbe_workprecision.csv`` and the diagrams to
 ``output/bench_pbe_workprecision.png``. Times on a shared machine vary by ±20–50 %.
@@ -96,7 +97,7 @@ def work_precision() -> list[dict]:
                     )
                 )
                 rows.append(_row(name, f"low-rank {integ}", f"rtol {rtol:g}", wall, res, bins, ref))
-        for scheme in ("cell-average", "fixed-pivot"):
+        for scheme in ("three-moment", "cell-average", "fixed-pivot"):
             for ratio in RATIOS:
                 x = hybrid_grid(N, ratio=ratio, discrete_up_to=16)
                 wall, res = _timed(
@@ -121,6 +122,22 @@ def _row(problem, solver, knob, wall, res, bins, ref) -> dict:
     }
 
 
+#: Golovin runs: (scheme, numbers of cells); best wall time of REPEAT runs
+GOLOVIN_RUNS = (
+    ("three-moment", (100, 150, 200, 300)),
+    ("cell-average", (150, 300, 600)),
+    ("fixed-pivot", (150, 300)),
+)
+REPEAT = 3
+
+
+def _best_of(repeat: int, fn):
+    best, res = _timed(fn)
+    for _ in range(repeat - 1):
+        best = min(best, _timed(fn)[0])
+    return best, res
+
+
 def golovin() -> list[dict]:
     tau = 5.0
     bins = np.geomspace(1e-3, 1e7, 68)  # 20 per decade of radius
@@ -128,17 +145,18 @@ def golovin() -> list[dict]:
     exact /= np.diff(np.log(bins)) / 3.0
     hold = exact > 1e-6 * exact.max()
     rows = []
-    # compile the kernels outside the timings
-    solve_sectional(lambda u, v: u + v, geometric_grid(1e7, 40, 1e-3), [0, tau], n0=None,
-                    density=lambda v: np.exp(-v))  # fmt: skip
-    for scheme, sizes in (("cell-average", (150, 300, 600)), ("fixed-pivot", (150, 300))):
+    for scheme, sizes in GOLOVIN_RUNS:
+        # compile the kernels outside the timings
+        solve_sectional(lambda u, v: u + v, geometric_grid(1e7, 40, 1e-3), [0, tau], n0=None,
+                        density=lambda v: np.exp(-v), scheme=scheme)  # fmt: skip
         for m in sizes:
             x = geometric_grid(1e7, m, x_min=1e-3)
-            wall, res = _timed(
+            wall, res = _best_of(
+                REPEAT,
                 lambda x=x, scheme=scheme: solve_sectional(
                     lambda u, v: u + v, x, [0.0, tau], density=lambda v: np.exp(-v),
                     scheme=scheme, rtol=1e-5, atol=1e-9,
-                )
+                ),
             )  # fmt: skip
             got = res.mass_per_log_radius(bins)[-1]
             err = _rel_l2(got[hold], exact[hold])
@@ -146,6 +164,20 @@ def golovin() -> list[dict]:
                          "setting": f"M = {m}", "wall_s": wall, "rel_l2_error": err,
                          "nfev": res.nfev})  # fmt: skip
     return rows
+
+
+def golovin_summary(rows: list[dict]) -> str:
+    """One line: the fastest Golovin run within the goal's error, else the most accurate."""
+    gol = [r for r in rows if r["problem"] == "golovin"]
+    good = [r for r in gol if r["rel_l2_error"] <= 1e-3]
+    best = (
+        min(good, key=lambda r: r["wall_s"]) if good else min(gol, key=lambda r: r["rel_l2_error"])
+    )
+    met = best["rel_l2_error"] <= 1e-3 and best["wall_s"] <= 1.0
+    return (
+        f"Golovin goal (1e-3 in 1 s): {best['solver']} {best['rel_l2_error']:.2e} in "
+        f"{best['wall_s']:.2f} s ({best['setting']}); goal " + ("met" if met else "NOT met")
+    )
 
 
 def _plot(rows: list[dict], path: Path) -> None:
@@ -187,13 +219,7 @@ def main() -> None:
             f"{r['problem']:<9} {r['solver']:<24} {r['setting']:<26} {r['wall_s']:8.3f} "
             f"{r['rel_l2_error']:11.2e} {r['nfev']:>6}"
         )
-    gol = [r for r in rows if r["problem"] == "golovin" and r["solver"].endswith("cell-average")]
-    best = min(gol, key=lambda r: r["rel_l2_error"])
-    print(
-        f"Golovin goal (1e-3 in 1 s): best cell-average {best['rel_l2_error']:.2e} in "
-        f"{best['wall_s']:.2f} s ({best['setting']}); goal "
-        + ("met" if best["rel_l2_error"] <= 1e-3 and best["wall_s"] <= 1.0 else "NOT met")
-    )
+    print(golovin_summary(rows))
     OUT.mkdir(exist_ok=True)
     with open(OUT / "bench_pbe_workprecision.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))

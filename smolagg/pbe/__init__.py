@@ -7,9 +7,10 @@ The modules, in the order they build on each other:
     scaling (:class:`ScaledSystem`)
 ``discrete``
     Eq. (11) for sizes 1..N with a dense kernel matrix (:func:`solve_pbe`)
-``sectional``, ``grids``
-    sections on geometric grids: the fixed-pivot and the cell-average schemes
-    (:func:`solve_sectional`), grids and the placing of continuous starts
+``sectional``, ``sections``, ``cellaverage``, ``grids``
+    sections on geometric grids: the front end :func:`solve_sectional` and its schemes
+    (fixed-pivot; cell-average with two-pivot or three-moment sharing), grids and the
+    placing of continuous starts
 ``lowrank``, ``newton``
     Eq. (11) for 10³ … 2²⁰ sizes with a low-rank kernel and FFT convolutions
     (:func:`solve_fast`), and the exact Newton preconditioner of that form

@@ -48,9 +48,26 @@ class PBESolver(abc.ABC):
             return int(self.max_order)
         return bdf_order_limit(self.system.rate_spread, 1.0)
 
+    #: a progress bar (tqdm) over the scaled time, or None: see :meth:`_tick`
+    progress: object | None = None
+    #: ticks of a full bar
+    PROGRESS_TICKS: int = 1000
+
     def solve(self, s_eval: np.ndarray) -> RawSolution:
         """Integrate to every scaled output time ``s_eval`` (increasing, s_eval[-1] > 0)."""
-        return self._solve(np.asarray(s_eval, dtype=float))
+        s_eval = np.asarray(s_eval, dtype=float)
+        self._s_end = float(s_eval[-1])
+        return self._solve(s_eval)
+
+    def _tick(self, s: float) -> None:
+        """Move the progress bar to the scaled time s (called from the integrators' loops; one
+        attribute test when there is no bar)."""
+        bar = self.progress
+        if bar is None:
+            return
+        done = int(min(s / self._s_end, 1.0) * self.PROGRESS_TICKS)
+        if done > bar.n:  # type: ignore[attr-defined]
+            bar.update(done - bar.n)  # type: ignore[attr-defined]
 
     @abc.abstractmethod
     def _solve(self, s_eval: np.ndarray) -> RawSolution:

@@ -158,7 +158,10 @@ class CVODESolver(PBESolver):
         m = system.n_states
         last = m - 1  # the primaries beyond the range are the last state of every system
 
+        tick = self._tick
+
         def rhsfn(t: float, y: np.ndarray, yp: np.ndarray) -> None:
+            tick(t)
             system.rhs(y, yp)
 
         def eventsfn(t: float, y: np.ndarray, events: np.ndarray) -> None:

@@ -147,12 +147,6 @@ class PBESystem(ScaledSystem):
         return 1 if self.truncation == "drop" else 2
 
     @property
-    def rate_spread(self) -> float:
-        """Γ(N, 1)/Γ(1, 1)."""
-        k = self.kernel
-        return float(k[-1, 0] / k[0, 0]) if k[0, 0] != 0 else np.inf
-
-    @property
     def loss_phrase(self) -> str:
         """Where the primaries past N go."""
         where = "lost past N" if self.truncation == "drop" else "in the overflow bin past N"
@@ -261,6 +255,7 @@ def solve_pbe(
     estimate_error: bool = False,
     max_steps: int = DEFAULT_MAX_STEPS,
     max_order: int | None = None,
+    progress: bool = False,
 ) -> PBEResult:
     """Integrate the discrete Smoluchowski equation, seed Eq. (11), for sizes 1..N.
 
@@ -278,6 +273,7 @@ def solve_pbe(
     max_steps : total internal step limit
     max_order : highest BDF order of the ``cvode`` BDF methods (1 … 5); default: 3 for stiff
         kernels, Γ(N, 1)/Γ(1, 1) > :data:`smolagg.pbe.system.STIFF_RATE_SPREAD`, else 5
+    progress : show a tqdm bar over the simulated time (for long solves)
 
     Returns
     -------
@@ -290,7 +286,7 @@ def solve_pbe(
     kernel = check_kernel_matrix(kernel_matrix)
     n_start = initial_distribution(kernel.shape[0], n0=n0, n_init=n_init)
     t = check_output_times(t_eval)
-    rtol, atol = check_solver_options(method, rtol, atol, max_steps, max_order)
+    rtol, atol = check_solver_options(method, rtol, atol, max_steps, max_order, progress=progress)
     t0 = time.perf_counter()
     system = PBESystem(kernel, n_start, truncation)
     setup = time.perf_counter() - t0
@@ -302,6 +298,7 @@ def solve_pbe(
         atol,
         max_steps,
         max_order=max_order,
+        progress=progress,
         estimate_error=estimate_error,
         setup_time=setup,
     )

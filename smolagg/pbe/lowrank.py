@@ -367,6 +367,7 @@ def solve_fast(
     max_steps: int = 1_000_000,
     max_order: int | None = None,
     planner_effort: str = "auto",
+    progress: bool = False,
 ) -> PBEResult:
     """Integrate Eq. (11) for sizes 1..N (``drop`` truncation) with the low-rank FFT method.
 
@@ -389,6 +390,7 @@ def solve_fast(
     planner_effort : FFTW planner flag of the transforms, or ``"auto"`` (default): measured
         plans from the wisdom, measured and stored for long transforms without wisdom
         (:class:`smolagg.fftplan.RealConvolutionPlan`)
+    progress : show a tqdm bar over the simulated time (N = 4096 and more take minutes)
 
     Returns
     -------
@@ -399,7 +401,14 @@ def solve_fast(
     n = _size_count(size_count)
     t = check_output_times(t_eval)
     rtol, atol = check_solver_options(
-        integrator, rtol, atol, max_steps, max_order, INTEGRATORS, name="integrator"
+        integrator,
+        rtol,
+        atol,
+        max_steps,
+        max_order,
+        INTEGRATORS,
+        name="integrator",
+        progress=progress,
     )
     start = initial_distribution(n, n0=n0, n_init=n_init)
     # one FFT thread unless asked: on a shared 2-core machine 2 threads were 50x slower at
@@ -424,6 +433,7 @@ def solve_fast(
         atol,
         max_steps,
         max_order=max_order,
+        progress=progress,
         solver_options={"krylov_dim": int(krylov_dim)},
         scheme="low-rank",
         setup_time=setup,

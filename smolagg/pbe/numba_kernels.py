@@ -193,18 +193,17 @@ def near_pair_births(
     cell: np.ndarray,
     j: np.ndarray,
     k: np.ndarray,
-    rate_b: np.ndarray,
-    rate_v: np.ndarray,
-    b: np.ndarray,
-    v: np.ndarray,
+    rates: np.ndarray,
+    out: np.ndarray,
 ) -> None:
-    """b[c] += Σ rate_b u_j u_k and v[c] += Σ rate_v u_j u_k over the listed pairs (j, k) that
-    form products in cell c (reference: ``np.bincount``)."""
+    """out[q, c] += Σ rates[q, p] u_j u_k over the listed pairs p = (j, k) that form products
+    in cell c, for every moment q of the births (reference: ``np.bincount``)."""
+    moments = rates.shape[0]
     for p in range(cell.shape[0]):
         prod = u[j[p]] * u[k[p]]
         c = cell[p]
-        b[c] += rate_b[p] * prod
-        v[c] += rate_v[p] * prod
+        for q in range(moments):
+            out[q, c] += rates[q, p] * prod
 
 
 @numba.jit(**_JIT)

@@ -35,7 +35,7 @@ import numpy as np
 import scipy.integrate as si
 from scipy.optimize import brentq
 
-from smolagg._checks import choice, in_open_interval, integer, positive
+from smolagg._checks import boolean, choice, in_open_interval, integer, positive
 from smolagg.pbe.base import PBESolver
 from smolagg.pbe.cvode import CVODEAdamsSolver, CVODEKrylovSolver, CVODESolver
 from smolagg.pbe.result import LOSS_WARNING_LEVEL, PBEResult, RawSolution, make_result
@@ -98,6 +98,7 @@ class ScipySolver(PBESolver):
         while k < s_eval.size:
             msg = ode.step()
             nsteps += 1
+            self._tick(ode.t)
             if ode.status == "failed" or not np.all(np.isfinite(ode.y)):
                 success, message = False, f"{self.name} failed at s = {ode.t:.6g}: {msg}"
                 ys[k:] = np.nan
@@ -202,12 +203,14 @@ def check_solver_options(
     max_order: int | None,
     methods: object = None,
     name: str = "method",
+    progress: bool = False,
 ) -> tuple[float, float]:
     """Validate the integrator options shared by every front end; return (rtol, atol).
 
     ``methods``: the method names this front end accepts (default: all of :data:`METHODS`).
     """
     choice(name, method, METHODS if methods is None else methods)  # type: ignore[arg-type]
+    boolean("progress", progress)
     # above 0.1 the step-size control has nothing to hold on to (rtol = 10 gave NaN)
     rtol = in_open_interval("rtol", rtol, 0.0, MAX_RTOL)
     atol = positive("atol", atol)
@@ -224,6 +227,25 @@ def check_solver_options(
     return rtol, atol
 
 
+def _with_progress(solver: PBESolver, s_eval: np.ndarray, progress: bool, label: str):
+    """``solver.solve(s_eval)``, with a tqdm bar over the simulated time if ``progress``."""
+    if not progress:
+        return solver.solve(s_eval)
+    from tqdm.auto import tqdm
+
+    with tqdm(
+        total=solver.PROGRESS_TICKS,
+        desc=label,
+        leave=False,
+        bar_format="{desc}: {percentage:3.0f}% of t_end|{bar}| {elapsed}<{remaining}",
+    ) as bar:
+        solver.progress = bar
+        try:
+            return solver.solve(s_eval)
+        finally:
+            solver.progress = None
+
+
 def integrate(
     system: PopulationSystem,
     t: np.ndarray,
@@ -235,14 +257,16 @@ def integrate(
     max_order: int | None = None,
     estimate_error: bool = False,
     solver_options: dict | None = None,
+    progress: bool = False,
     stacklevel: int = 4,
     **extra: object,
 ) -> PBEResult:
     """Integrate ``system`` to the output times ``t`` [s] with ``METHODS[method]`` and build
     its result (options checked by the caller with :func:`check_solver_options`).
 
-    ``solver_options``: attributes set on the integrator (e.g. ``krylov_dim``); ``extra``:
-    further result fields; ``stacklevel`` points the warnings at the user's call.
+    ``solver_options``: attributes set on the integrator (e.g. ``krylov_dim``); ``progress``:
+    a tqdm bar over the simulated time of each solve; ``extra``: further result fields;
+    ``stacklevel`` points the warnings at the user's call.
     """
     horizon = check_horizon(system, float(t[-1]))
     if horizon < MIN_COLLISION_TIMES:
@@ -258,11 +282,11 @@ def integrate(
 
     solver = make(rtol, atol)
     t0 = time.perf_counter()
-    raw = solver.solve(s_eval)
+    raw = _with_progress(solver, s_eval, progress, f"{method} M={system.size_count}")
     wall = time.perf_counter() - t0
     err = {}
     if estimate_error:
-        ref = make(rtol / 10, atol / 10).solve(s_eval)
+        ref = _with_progress(make(rtol / 10, atol / 10), s_eval, progress, "error estimate")
         m = system.size_count
         err = {
             "error_estimate": float(np.nanmax(np.abs(raw.y[:, :m] - ref.y[:, :m]))),

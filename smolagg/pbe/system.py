@@ -212,6 +212,13 @@ class ScaledSystem:
         return 1.0 / rate if rate > 0 else math.inf
 
     @property
+    def rate_spread(self) -> float:
+        """Γ(x_last, x_first)/Γ(x_first, x_first) of a dense kernel matrix ``kernel`` on the
+        resolved sizes (Γ(N, 1)/Γ(1, 1) for the discrete sizes); inf if Γ(x_first, x_first) = 0."""
+        k = self.kernel  # type: ignore[attr-defined]
+        return float(k[-1, 0] / k[0, 0]) if k[0, 0] != 0 else math.inf
+
+    @property
     def loss_phrase(self) -> str:
         """Where the beyond-range primaries go (used in warnings)."""
         return f"lost past N = {self.size_count}"

@@ -1,4 +1,5 @@
-"""The cell-average sectional scheme: compiled kernels, Jacobian, Golovin convergence, bins."""
+"""The cell-average sectional schemes (two-pivot and three-moment sharing): compiled kernels,
+Jacobians, Golovin convergence, bins."""
 
 import numpy as np
 import pytest
@@ -6,7 +7,12 @@ import pytest
 from smolagg.pbe import numba_kernels as kern
 from smolagg.pbe.analytic import golovin_solution
 from smolagg.pbe.grids import geometric_grid, integrate_density
-from smolagg.pbe.sectional import CellAverageSystem, low_rank_factors, solve_sectional
+from smolagg.pbe.sectional import (
+    CellAverageSystem,
+    ThreeMomentSystem,
+    low_rank_factors,
+    solve_sectional,
+)
 
 RNG = np.random.default_rng(11)
 
@@ -21,9 +27,9 @@ def ballistic(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return (a + b) ** 2 * np.abs(a - b) + 1e-3
 
 
-def _system(kernel, m: int = 120) -> tuple[CellAverageSystem, np.ndarray]:
+def _system(kernel, m: int = 120, cls=CellAverageSystem) -> tuple[CellAverageSystem, np.ndarray]:
     x = geometric_grid(1e6, m, x_min=1e-2)
-    sys_ = CellAverageSystem(kernel(x[:, None], x[None, :]), x, np.exp(-x) * x)
+    sys_ = cls(kernel(x[:, None], x[None, :]), x, np.exp(-x) * x)
     u = RNG.random(m) * np.exp(-x / 1e3)
     return sys_, u
 
@@ -70,9 +76,49 @@ def test_rhs_keeps_number_and_mass_of_every_collision_inside_the_grid() -> None:
     assert out[-1] == pytest.approx(0.0, abs=1e-12 * (sys_.pivots @ loss))
 
 
+@pytest.mark.numba
 @pytest.mark.parametrize("kernel", [additive, ballistic])
-def test_jacobian_is_the_derivative_of_the_rhs(kernel) -> None:
-    sys_, _ = _system(kernel, m=40)
+def test_three_moment_births_match_the_pair_table(kernel) -> None:
+    sys_, u = _system(kernel, cls=ThreeMomentSystem)
+    prod = u[sys_._pair_j] * u[sys_._pair_k]
+    offset = sys_.pivots[sys_._pair_j] + sys_.pivots[sys_._pair_k] - sys_.pivots[sys_._cell]
+    got = sys_.birth_moments(u)
+    for q in range(3):
+        ref = np.bincount(
+            sys_._cell, weights=sys_._rate_b * offset**q * prod, minlength=u.size
+        )  # moment q of the births about the pivot of their cell
+        np.testing.assert_allclose(got[q], ref, rtol=1e-10, atol=1e-13 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("kernel", [additive, ballistic])
+def test_three_moment_sharing_keeps_number_mass_and_second_moment(kernel) -> None:
+    sys_, u = _system(kernel, cls=ThreeMomentSystem)
+    u[-20:] = 0.0  # no pair reaches past the grid or into the last cell
+    u[0] = 0.0  # nor into the first
+    mom = sys_.birth_moments(u)
+    x = sys_.pivots
+    raw = [
+        np.sum(mom[0]),
+        np.sum(mom[1] + x * mom[0]),
+        np.sum(mom[2] + 2 * x * mom[1] + x**2 * mom[0]),
+    ]
+    three = sys_._shared(sys_._three, mom)  # the unlimited three-pivot share
+    for q, total in enumerate(raw):
+        assert np.sum(three * x**q) == pytest.approx(total, rel=1e-9)
+    # the limited share (empty neighbours here) keeps number and mass, and no weight it puts
+    # on an empty cell is negative
+    limited = sys_._shared(sys_.share_coefficients(mom, u), mom)
+    for q, total in enumerate(raw[:2]):
+        assert np.sum(limited * x**q) == pytest.approx(total, rel=1e-9)
+    assert np.all(limited[u == 0.0] >= -1e-15 * np.abs(limited).max())
+    assert np.any(three[u == 0.0] < 0.0)
+
+
+@pytest.mark.parametrize("cls", [CellAverageSystem, ThreeMomentSystem])
+@pytest.mark.parametrize("kernel", [additive, ballistic])
+def test_jacobian_is_the_derivative_of_the_rhs(kernel, cls) -> None:
+    sys_, _ = _system(kernel, m=40, cls=cls)
+    sys_.LIMIT = 1e-12  # the limiter (held in the Jacobian) off: θ = 1 − O(1e-12)
     u = 0.1 + np.random.default_rng(3).random(40)  # every cell occupied, no branch switch
     y = np.r_[u, 0.0]
     jac = np.empty((y.size, y.size))
@@ -107,7 +153,13 @@ def _golovin_error(res) -> float:
 
 def test_golovin_second_order_and_far_better_than_fixed_pivot() -> None:
     errs = {}
-    for scheme, m in (("cell-average", 150), ("cell-average", 300), ("fixed-pivot", 150)):
+    for scheme, m in (
+        ("three-moment", 75),
+        ("three-moment", 150),
+        ("cell-average", 150),
+        ("cell-average", 300),
+        ("fixed-pivot", 150),
+    ):
         x = geometric_grid(1e7, m, x_min=1e-3)
         res = solve_sectional(
             additive, x, [0.0, TAU], density=lambda v: np.exp(-v), scheme=scheme,
@@ -115,7 +167,11 @@ def test_golovin_second_order_and_far_better_than_fixed_pivot() -> None:
         )  # fmt: skip
         assert res.success and res.scheme == scheme
         errs[scheme, m] = _golovin_error(res)
-    # measured: 4.1e-2, 8.1e-3 (order 2.3) and 0.124 for the fixed pivot
+    # measured: three-moment 9.3e-3 (75 cells) and 1.0e-3 (150); cell-average 4.1e-2 and
+    # 8.1e-3 (order 2.3); fixed pivot 0.124
+    assert errs["three-moment", 150] <= 1.5e-3
+    assert np.log2(errs["three-moment", 75] / errs["three-moment", 150]) >= 2.0
+    assert errs["cell-average", 150] >= 10 * errs["three-moment", 150]
     assert errs["cell-average", 300] <= 1e-2
     assert np.log2(errs["cell-average", 150] / errs["cell-average", 300]) >= 2.0
     assert errs["fixed-pivot", 150] >= 2.5 * errs["cell-average", 150]

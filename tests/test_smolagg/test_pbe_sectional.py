@@ -1,4 +1,4 @@
-"""Fixed-pivot sectional solver: discrete equivalence, Golovin, large agglomerates."""
+"""Sectional solvers (all schemes): discrete equivalence, Golovin, large agglomerates."""
 
 from itertools import pairwise
 
@@ -29,7 +29,7 @@ def gyration(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return 11 * 3.3555e-10 * ((rg(u) + rg(v)) / 2) ** 3
 
 
-SCHEMES = ["cell-average", "fixed-pivot"]
+SCHEMES = ["three-moment", "cell-average", "fixed-pivot"]
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)

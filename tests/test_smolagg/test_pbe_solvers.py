@@ -2,6 +2,7 @@
 
 import dataclasses
 import warnings
+from typing import ClassVar
 
 import numpy as np
 import pytest
@@ -240,3 +241,41 @@ def test_no_warning_on_a_clean_run() -> None:
         warnings.simplefilter("error")
         res = solve_pbe(gyration_kernel(50), N0_PAPER, np.linspace(0, 1e-3, 11))
     assert not res.gelation_suspected and res.warnings == ()
+
+
+class _Bar:
+    """Records what a tqdm bar is told."""
+
+    made: ClassVar[list] = []
+
+    def __init__(self, total: int, desc: str, **kw) -> None:
+        self.total, self.desc, self.n = total, desc, 0
+        _Bar.made.append(self)
+
+    def update(self, k: int) -> None:
+        assert k > 0
+        self.n += k
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+
+@pytest.mark.parametrize("method", ["cvode", "rk45"])
+def test_progress_bar_runs_to_the_end_and_changes_nothing(method: str, monkeypatch) -> None:
+    import tqdm.auto
+
+    monkeypatch.setattr(tqdm.auto, "tqdm", _Bar)
+    _Bar.made.clear()
+    k = np.ones((50, 50))
+    t = [0.0, 1.0, 5.0]
+    quiet = solve_pbe(k, 1.0, t, method=method, rtol=1e-8)
+    assert not _Bar.made
+    shown = solve_pbe(k, 1.0, t, method=method, rtol=1e-8, progress=True, estimate_error=True)
+    assert [b.desc for b in _Bar.made] == [f"{method} M=50", "error estimate"]
+    assert all(b.n == b.total for b in _Bar.made)  # up to t_end, in steps forward only
+    np.testing.assert_array_equal(shown.n, quiet.n)
+    with pytest.raises(ValueError, match="progress"):
+        solve_pbe(k, 1.0, t, progress="yes")
