@@ -146,9 +146,11 @@ def golovin() -> list[dict]:
     hold = exact > 1e-6 * exact.max()
     rows = []
     for scheme, sizes in GOLOVIN_RUNS:
-        # compile the kernels outside the timings
-        solve_sectional(lambda u, v: u + v, geometric_grid(1e7, 40, 1e-3), [0, tau], n0=None,
-                        density=lambda v: np.exp(-v), scheme=scheme)  # fmt: skip
+        # compile the kernels outside the timings (40 cells lose 2 % past the grid: no matter)
+        _timed(lambda scheme=scheme: solve_sectional(
+            lambda u, v: u + v, geometric_grid(1e7, 40, 1e-3), [0, tau], n0=None,
+            density=lambda v: np.exp(-v), scheme=scheme,
+        ))  # fmt: skip
         for m in sizes:
             x = geometric_grid(1e7, m, x_min=1e-3)
             wall, res = _best_of(
