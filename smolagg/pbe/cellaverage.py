@@ -185,8 +185,7 @@ class ThreeMomentSystem(CellAverageSystem):
         below zero); θ = 0 in the end cells."""
         two = np.where(moments[1] >= 0.0, self._up2, self._down2)
         taken = np.maximum(-np.einsum("tqc,qc->tc", self._three, moments), 0.0)
-        u = np.maximum(u, 0.0)
-        turnover = u * np.abs(self.kernel_times(u))  # collisions per unit s in each cell
+        turnover = self._turnover(u)
         theta = np.ones(self.size_count)
         for row, held in ((0, np.r_[0.0, turnover[:-1]]), (2, np.r_[turnover[1:], 0.0])):
             lim = taken[row] > 0.0
@@ -194,6 +193,11 @@ class ThreeMomentSystem(CellAverageSystem):
             theta[lim] *= np.divide(held[lim], scale, out=np.zeros(scale.size), where=scale > 0)
         theta[[0, -1]] = 0.0
         return two + theta * (self._three - two)
+
+    def _turnover(self, u: np.ndarray) -> np.ndarray:
+        """Collisions per unit s in each cell, u_i Σ_k Γ(x_i, x_k) u_k / Γ_s (u clipped at 0)."""
+        u = np.maximum(u, 0.0)
+        return u * np.abs(self.kernel_times(u))
 
     def _shared(self, share: np.ndarray, moments: np.ndarray) -> np.ndarray:
         parts = np.einsum("tqc,qc...->tc...", share, moments)
@@ -205,8 +209,17 @@ class ThreeMomentSystem(CellAverageSystem):
     def rhs(self, y: np.ndarray, out: np.ndarray) -> None:
         """dy/ds into ``out``."""
         u = y[: self.size_count]
-        mom = self.birth_moments(u)
-        self._finish(self._shared(self.share_coefficients(mom, u), mom), u, out)
+        du = np.zeros(self.size_count)
+        kern.three_moment_share(
+            self.birth_moments(u),
+            self._turnover(u),
+            self._three,
+            self._up2,
+            self._down2,
+            self.LIMIT,
+            du,
+        )
+        self._finish(du, u, out)
 
     def jacobian(self, y: np.ndarray, out: np.ndarray) -> None:
         """Dense Jacobian into ``out`` ((M + 1) × (M + 1)): analytic for the sharing, which is

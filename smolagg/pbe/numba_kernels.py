@@ -23,6 +23,7 @@ __all__ = [
     "lower_solve_block",
     "near_pair_births",
     "prefix_factor_sums",
+    "three_moment_share",
 ]
 
 _JIT = {"nopython": True, "cache": True, "fastmath": False}
@@ -249,3 +250,46 @@ def cell_average_share(b: np.ndarray, v: np.ndarray, x: np.ndarray, out: np.ndar
             out[c - 1] += (x[c] * bc - vc) * w
         else:
             out[c] += vc / x[c]
+
+
+@numba.jit(**_JIT)
+def three_moment_share(
+    moments: np.ndarray,
+    turnover: np.ndarray,
+    three: np.ndarray,
+    up: np.ndarray,
+    down: np.ndarray,
+    limit: float,
+    out: np.ndarray,
+) -> None:
+    """out[:M] += the births of every cell c (moments (3, M) about x_c) shared on the pivots
+    c − 1, c, c + 1 with two-pivot + θ_c (three-pivot − two-pivot) weights (``three``, ``up``,
+    ``down``: (3 targets, 3 moments, M)); θ_c limits what the three-pivot weights take from a
+    neighbour against its ``turnover``. Reference:
+    ``ThreeMomentSystem._shared(ThreeMomentSystem.share_coefficients(...), moments)``."""
+    m = moments.shape[1]
+    w2 = np.empty(3)
+    w3 = np.empty(3)
+    for c in range(m):
+        two = up if moments[1, c] >= 0.0 else down
+        for t in range(3):
+            a = 0.0
+            b = 0.0
+            for q in range(3):
+                a += three[t, q, c] * moments[q, c]
+                b += two[t, q, c] * moments[q, c]
+            w3[t] = a
+            w2[t] = b
+        theta = 0.0
+        if 0 < c < m - 1:
+            theta = 1.0
+            for t in (0, 2):
+                taken = -w3[t]
+                if taken > 0.0:
+                    held = turnover[c + t - 1]
+                    scale = held + limit * taken
+                    theta *= held / scale if scale > 0.0 else 0.0
+        for t in range(3):
+            target = c + t - 1
+            if 0 <= target < m:
+                out[target] += w2[t] + theta * (w3[t] - w2[t])

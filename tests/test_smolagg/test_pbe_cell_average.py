@@ -90,6 +90,20 @@ def test_three_moment_births_match_the_pair_table(kernel) -> None:
         np.testing.assert_allclose(got[q], ref, rtol=1e-10, atol=1e-13 * np.abs(ref).max())
 
 
+@pytest.mark.numba
+@pytest.mark.parametrize("kernel", [additive, ballistic])
+def test_compiled_three_moment_share_matches_its_reference(kernel) -> None:
+    sys_, u = _system(kernel, cls=ThreeMomentSystem)
+    u[70:] = 0.0  # an empty region: the limiter is active at its edge
+    u[::7] *= 1e-6  # and nearly empty cells inside
+    out = np.empty(u.size + 1)
+    sys_.rhs(np.r_[u, 0.0], out)
+    mom = sys_.birth_moments(u)
+    ref = sys_._shared(sys_.share_coefficients(mom, u), mom) - u * sys_.kernel_times(u)
+    np.testing.assert_allclose(out[:-1], ref, rtol=1e-10, atol=1e-13 * np.abs(ref).max())
+    assert np.all(out[:-1][u == 0.0] >= -1e-13 * np.abs(ref).max())  # no push below zero
+
+
 @pytest.mark.parametrize("kernel", [additive, ballistic])
 def test_three_moment_sharing_keeps_number_mass_and_second_moment(kernel) -> None:
     sys_, u = _system(kernel, cls=ThreeMomentSystem)
