@@ -181,7 +181,7 @@ def test_golovin_second_order_and_far_better_than_fixed_pivot() -> None:
         )  # fmt: skip
         assert res.success and res.scheme == scheme
         errs[scheme, m] = _golovin_error(res)
-    # measured: three-moment 9.3e-3 (75 cells) and 1.0e-3 (150); cell-average 4.1e-2 and
+    # measured: three-moment 8.6e-3 (75 cells) and 1.0e-3 (150); cell-average 4.1e-2 and
     # 8.1e-3 (order 2.3); fixed pivot 0.124
     assert errs["three-moment", 150] <= 1.5e-3
     assert np.log2(errs["three-moment", 75] / errs["three-moment", 150]) >= 2.0

@@ -94,8 +94,8 @@ def test_agrees_with_discrete_solver_on_the_gyration_kernel() -> None:
 def test_cell_average_agrees_with_discrete_solver_in_bins_of_integers() -> None:
     # a cell of the geometric part holds several integer sizes, so compare what is well
     # defined: the primaries in bins whose edges fall between integers. On this steep tail
-    # (homogeneity 1.8) the ratio 2^(1/8) gave 23 % in the last bin (fixed pivot: 80 %),
-    # 2^(1/16) gives 3.7 % (fixed pivot: 21 %)
+    # (homogeneity 1.8), in the last bin: ratio 2^(1/8) three-moment (the default) 4.2 %,
+    # two-pivot cell-average 23 %, fixed pivot 80 %; 2^(1/16): 0.4 %, 3.7 %, 21 %
     n0 = 1.6126e11
     t = [0.0, 1e-3, 2e-3]
     dis = solve_pbe(gyration(*np.meshgrid(np.arange(1.0, 401), np.arange(1.0, 401))), n0, t)
@@ -106,7 +106,7 @@ def test_cell_average_agrees_with_discrete_solver_in_bins_of_integers() -> None:
     a = np.arange(1.0, 401)
     ref = np.array([np.sum((a * dis.n[-1])[(a > lo) & (a < hi)]) for lo, hi in pairwise(bins)])
     got = sec.bin_mass(bins)[-1]
-    assert np.max(np.abs(got / ref - 1.0)) <= 0.05
+    assert np.max(np.abs(got / ref - 1.0)) <= 0.01
 
 
 def test_outputs_on_any_grid_and_discretisation() -> None:
