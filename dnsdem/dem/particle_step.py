@@ -28,6 +28,7 @@ __all__ = [
     "commit_flight",
     "flight_buffers",
     "isolated_flight",
+    "split_isolated",
     "step_opening",
     "step_setup",
 ]
@@ -191,3 +192,36 @@ def all_finite(x, v, w):
         if not (math.isfinite(s) and math.isfinite(x[q, 0] + x[q, 1] + x[q, 2])):
             return ERR_NAN
     return ERR_OK
+
+
+@numba.extending.register_jitable
+def split_isolated(pi, pj, order, n):
+    """(isolated, paired in cell order, paired ascending): the particles with no pair in the
+    neighbour list (``pi``, ``pj``), taken from the cell order ``order``, and the others."""
+    paired = np.zeros(n, np.bool_)
+    for k in range(pi.shape[0]):
+        paired[pi[k]] = True
+        paired[pj[k]] = True
+    n_rest = 0
+    for q in range(n):
+        if paired[q]:
+            n_rest += 1
+    order_iso = np.empty(n - n_rest, np.int64)
+    order_rest = np.empty(n_rest, np.int64)
+    rest = np.empty(n_rest, np.int64)
+    a = 0
+    b = 0
+    for k in range(n):
+        q = order[k]
+        if paired[q]:
+            order_rest[b] = q
+            b += 1
+        else:
+            order_iso[a] = q
+            a += 1
+    b = 0
+    for q in range(n):
+        if paired[q]:
+            rest[b] = q
+            b += 1
+    return order_iso, order_rest, rest

@@ -52,7 +52,14 @@ from dnsdem.dem.events import (
     record_event,
 )
 from dnsdem.dem.neighbors import minimum_image
-from dnsdem.dem.particle_step import all_finite, commit_flight, step_opening, step_setup
+from dnsdem.dem.particle_step import (
+    all_finite,
+    commit_flight,
+    isolated_flight,
+    split_isolated,
+    step_opening,
+    step_setup,
+)
 from dnsdem.dem.state import H_EVENT
 from smolagg._jit import cache_key
 
@@ -449,14 +456,32 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool):
         dist = 2.0 * pc[PRM_RADIUS]
         half = 0.5 * box
         cap = ev[0].shape[0]
+        # --- particles without a listed pair: the whole fluid step at once -------------------
+        field, h, kcode, ksup, order, every = fluid
+        order_iso, order_rest, rest = split_isolated(pi, pj, order, n)
+        n_iso = order_iso.shape[0]
+        n_rest = order_rest.shape[0]
+        fluid_iso = (field, h, kcode, ksup, order_iso, every)
+        fluid_rest = (field, h, kcode, ksup, order_rest, every)
+        ich = max(1, min(n_threads, n_iso // 512))
+        for ch in numba.prange(ich):
+            isolated_flight(
+                ch * n_iso // ich, (ch + 1) * n_iso // ich, fluid_iso, fluid_on, saffman, magnus,
+                taylor, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg,
+            )  # fmt: skip
+        counters[0] += n_iso * n_p
+        counters[1] += n_iso * n_p
+        counters[5] += n_iso * n_p
+        rch = max(1, min(nchunk, n_rest // 512))
         for s in range(n_p):
             t = t0 + s * dt_p
-            # --- fluid forces; free flight of every particle ------------------------------------
-            fresh = fluid_on and s % fluid[5] == 0
-            for ch in numba.prange(nchunk):
+            # --- fluid forces; free flight of the particles with listed pairs ------------------
+            fresh = fluid_on and s % every == 0
+            for ch in numba.prange(rch):
                 step_opening(
-                    ch * n // nchunk, (ch + 1) * n // nchunk, fluid, fluid_on, saffman, magnus,
-                    taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg,
+                    ch * n_rest // rch, (ch + 1) * n_rest // rch, fluid_rest, fluid_on, saffman,
+                    magnus, taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i,
+                    force_avg,
                 )  # fmt: skip
             # --- agglomerates move as rigid bodies (overwriting their members' free flight) ----
             nb = 0
@@ -517,11 +542,11 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool):
             if err != ERR_OK:
                 break
             # --- commit ------------------------------------------------------------------------
-            for ch in numba.prange(nchunk):
-                for q in range(ch * n // nchunk, (ch + 1) * n // nchunk):
-                    commit_flight(q, buf, x, v, w, box)
-            counters[0] += n
-            counters[1] += n - in_bodies
+            for ch in numba.prange(rch):
+                for r in range(ch * n_rest // rch, (ch + 1) * n_rest // rch):
+                    commit_flight(rest[r], buf, x, v, w, box)
+            counters[0] += n_rest
+            counters[1] += n_rest - in_bodies
             counters[4] += nb
         if err == ERR_OK:
             err = all_finite(x, v, w)

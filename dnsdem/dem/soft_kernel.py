@@ -52,6 +52,7 @@ from dnsdem.dem.particle_step import (
     all_finite,
     commit_flight,
     isolated_flight,
+    split_isolated,
     step_opening,
     step_setup,
 )
@@ -364,33 +365,9 @@ def make_soft_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, m
         cap = ev[0].shape[0]
         # --- particles without a listed pair: the whole fluid step at once -------------------
         field, h, kcode, ksup, order, _every = fluid
-        paired = np.zeros(n, np.bool_)
-        for k in range(m):
-            paired[pi[k]] = True
-            paired[pj[k]] = True
-        n_rest = 0
-        for q in range(n):
-            if paired[q]:
-                n_rest += 1
-        n_iso = n - n_rest
-        order_iso = np.empty(n_iso, np.int64)
-        order_rest = np.empty(n_rest, np.int64)
-        rest = np.empty(n_rest, np.int64)  # ascending: the commit order of the step loop
-        a = 0
-        b = 0
-        for k in range(n):
-            q = order[k]
-            if paired[q]:
-                order_rest[b] = q
-                b += 1
-            else:
-                order_iso[a] = q
-                a += 1
-        b = 0
-        for q in range(n):
-            if paired[q]:
-                rest[b] = q
-                b += 1
+        order_iso, order_rest, rest = split_isolated(pi, pj, order, n)
+        n_iso = order_iso.shape[0]
+        n_rest = order_rest.shape[0]
         fluid_iso = (field, h, kcode, ksup, order_iso, interp_every)
         fluid_rest = (field, h, kcode, ksup, order_rest, interp_every)
         ich = max(1, min(n_threads, n_iso // 512))

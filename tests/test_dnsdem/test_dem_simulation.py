@@ -114,6 +114,8 @@ def test_hit_and_stick_run_builds_rigid_agglomerates_and_resumes_bit_identically
     meta = json.loads((tmp_path / "a" / "metadata.json").read_text())
     c = meta["counters"]
     assert c["agglomerate_steps"] > 0 and c["collision_particle_substeps"] == 0
+    # most particles have no listed pair and take each fluid step back to back
+    assert 0.5 * c["particle_steps"] < c["isolated_particle_steps"] < c["particle_steps"]
     assert c["breaks"] == 0
 
 
