@@ -19,11 +19,14 @@ The particle loops use numba's pool (2 threads here), the fluid step 2 FFTW thre
 
 from __future__ import annotations
 
+import json
 import math
 import time
+from pathlib import Path
 
 import numba
 import numpy as np
+import pandas as pd
 
 from dnsdem.config import preset
 from dnsdem.dem import state as S
@@ -147,6 +150,55 @@ def _fluid_step(n_grid, threads):
     return (time.perf_counter() - t0) / 3, solver
 
 
+DATA = Path(__file__).resolve().parents[1] / "dnsdem" / "data"
+#: Committed runs whose work counts stand for each class of matrix scene.
+WORK_OF_CLASS = {
+    "weak": "dem_paper128_St5.8_Ad1.3",
+    "reduced": "dem_paper128_St5.8_Ad13",
+    "strong": "dem_paper128_St5.8_Ad64",
+    "ghost": "dem_paper128_St5.8_ghost",
+}
+
+
+def _scene_class(cfg) -> str:
+    if cfg.physics.contact in ("ghost", "hit-and-stick"):
+        return "ghost"  # no sub-steps: particle steps only
+    if cfg.physics.stiffness_scale < 1.0:
+        return "strong" if cfg.scene.Ad >= 64 else "reduced"
+    return "weak"
+
+
+def matrix_projection(t_fluid_step: float, c_free: float, c_pair: float) -> pd.DataFrame:
+    """Projected wall time [min] of every reference scene: its fluid steps at ``t_fluid_step``
+    [s] (fluid + neighbour list + spreading), and the free particle steps and collision pair
+    sub-steps of the committed St_k = 5.8 run of its class (weak adhesion at full stiffness,
+    λ = 1/32 below and from Ad = 64, contact-free) at ``c_free`` and ``c_pair`` [s] each. The
+    Stokes number's effect on the collision rate is not modelled."""
+    from validation.matrix import SCENES
+
+    work = {}
+    for cls, folder in WORK_OF_CLASS.items():
+        c = json.loads((DATA / folder / "metadata.json").read_text())["counters"]
+        work[cls] = (float(c["free_particle_steps"]), float(c["collision_pair_substeps"]))
+    rows = []
+    for name, scene in SCENES.items():
+        cfg = scene.config()
+        cls = _scene_class(cfg)
+        free, pair = work[cls]
+        n_f = cfg.scene.t_end / cfg.numerics.dt_fluid
+        rows.append(
+            {
+                "scene": name,
+                "class": cls,
+                "fluid_min": n_f * t_fluid_step / 60.0,
+                "particles_min": (free * c_free + pair * c_pair) / 60.0,
+            }
+        )
+    df = pd.DataFrame(rows)
+    df["total_min"] = df["fluid_min"] + df["particles_min"]
+    return df
+
+
 def main() -> None:
     scene = preset("paper-St5.8-Ad64")
     contact, fluid = build_models(scene)
@@ -211,6 +263,23 @@ def main() -> None:
         "with 114 steps\n"
         "      (the paper's dt_C resolves the λ = 1 material with 285); the cost per pair and "
         "step does not depend on λ"
+    )
+    m = matrix_projection(t_fluid + t_nb + t_sp, c_iso, c_pair)
+    print(
+        f"Projected wall time of the reference matrix ({len(m)} scenes, one after the other, "
+        "2 threads; work counts of the committed St_k = 5.8 run of each class):"
+    )
+    by = m.groupby("class")[["fluid_min", "particles_min", "total_min"]].agg(["count", "sum"])
+    for cls in by.index:
+        print(
+            f"  {cls:8s} {int(by.loc[cls, ('total_min', 'count')]):2d} scenes: "
+            f"fluid {by.loc[cls, ('fluid_min', 'sum')]:7.0f}  particles "
+            f"{by.loc[cls, ('particles_min', 'sum')]:7.0f}  total "
+            f"{by.loc[cls, ('total_min', 'sum')]:7.0f} min"
+        )
+    print(
+        f"  whole matrix: {m['total_min'].sum() / 60:.1f} h (goal 4 h; the fluid alone "
+        f"{m['fluid_min'].sum() / 60:.1f} h at this machine's FFT floor)"
     )
 
 
