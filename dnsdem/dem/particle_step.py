@@ -28,6 +28,7 @@ __all__ = [
     "commit_flight",
     "flight_buffers",
     "isolated_flight",
+    "isolated_flights",
     "split_isolated",
     "step_opening",
     "step_setup",
@@ -195,33 +196,44 @@ def all_finite(x, v, w):
 
 
 @numba.extending.register_jitable
-def split_isolated(pi, pj, order, n):
-    """(isolated, paired in cell order, paired ascending): the particles with no pair in the
-    neighbour list (``pi``, ``pj``), taken from the cell order ``order``, and the others."""
+def split_isolated(pi, pj, fluid, n, n_p, n_threads, counters):
+    """The particles with no pair in the neighbour list (``pi``, ``pj``) and the others: returns
+    (``fluid`` with the isolated ones in cell order, ``fluid`` with the others in cell order,
+    the others ascending, the number of chunks for the isolated flights), and counts the
+    isolated particles' steps as particle, free and isolated steps."""
+    field, h, kcode, ksup, order, every = fluid
     paired = np.zeros(n, np.bool_)
     for k in range(pi.shape[0]):
         paired[pi[k]] = True
         paired[pj[k]] = True
-    n_rest = 0
-    for q in range(n):
-        if paired[q]:
-            n_rest += 1
-    order_iso = np.empty(n - n_rest, np.int64)
-    order_rest = np.empty(n_rest, np.int64)
-    rest = np.empty(n_rest, np.int64)
-    a = 0
-    b = 0
-    for k in range(n):
-        q = order[k]
-        if paired[q]:
-            order_rest[b] = q
-            b += 1
-        else:
-            order_iso[a] = q
-            a += 1
-    b = 0
-    for q in range(n):
-        if paired[q]:
-            rest[b] = q
-            b += 1
-    return order_iso, order_rest, rest
+    in_list = paired[order]
+    order_iso = order[~in_list]
+    n_iso = order_iso.shape[0]
+    counters[0] += n_iso * n_p
+    counters[1] += n_iso * n_p
+    counters[5] += n_iso * n_p
+    return (
+        (field, h, kcode, ksup, order_iso, every),
+        (field, h, kcode, ksup, order[in_list], every),
+        np.nonzero(paired)[0],
+        max(1, min(n_threads, n_iso // 512)),
+    )
+
+
+@numba.njit(nogil=True, fastmath=False, cache=True, parallel=True)
+def isolated_flights(
+    pi, pj, fluid, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box, dt_p, n_p, inv_m,
+    inv_i, force_avg, counters, n_threads,
+):  # fmt: skip  # pragma: no cover - compiled
+    """The isolated particles' whole fluid step (:func:`split_isolated`, then
+    :func:`isolated_flight` in one chunk per thread); returns (``fluid`` of the others, the
+    others ascending)."""
+    fluid_iso, fluid_rest, rest, ich = split_isolated(pi, pj, fluid, x.shape[0], n_p, n_threads,
+                                                      counters)  # fmt: skip
+    n_iso = fluid_iso[4].shape[0]
+    for ch in numba.prange(ich):
+        isolated_flight(
+            ch * n_iso // ich, (ch + 1) * n_iso // ich, fluid_iso, fluid_on, saffman, magnus,
+            taylor, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg,
+        )  # fmt: skip
+    return fluid_rest, rest

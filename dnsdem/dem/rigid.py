@@ -55,8 +55,7 @@ from dnsdem.dem.neighbors import minimum_image
 from dnsdem.dem.particle_step import (
     all_finite,
     commit_flight,
-    isolated_flight,
-    split_isolated,
+    isolated_flights,
     step_opening,
     step_setup,
 )
@@ -457,26 +456,16 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool):
         half = 0.5 * box
         cap = ev[0].shape[0]
         # --- particles without a listed pair: the whole fluid step at once -------------------
-        field, h, kcode, ksup, order, every = fluid
-        order_iso, order_rest, rest = split_isolated(pi, pj, order, n)
-        n_iso = order_iso.shape[0]
-        n_rest = order_rest.shape[0]
-        fluid_iso = (field, h, kcode, ksup, order_iso, every)
-        fluid_rest = (field, h, kcode, ksup, order_rest, every)
-        ich = max(1, min(n_threads, n_iso // 512))
-        for ch in numba.prange(ich):
-            isolated_flight(
-                ch * n_iso // ich, (ch + 1) * n_iso // ich, fluid_iso, fluid_on, saffman, magnus,
-                taylor, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg,
-            )  # fmt: skip
-        counters[0] += n_iso * n_p
-        counters[1] += n_iso * n_p
-        counters[5] += n_iso * n_p
+        fluid_rest, rest = isolated_flights(
+            pi, pj, fluid, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box, dt_p, n_p,
+            inv_m, inv_i, force_avg, counters, n_threads,
+        )  # fmt: skip
+        n_rest = rest.shape[0]
         rch = max(1, min(nchunk, n_rest // 512))
         for s in range(n_p):
             t = t0 + s * dt_p
             # --- fluid forces; free flight of the particles with listed pairs ------------------
-            fresh = fluid_on and s % every == 0
+            fresh = fluid_on and s % fluid[5] == 0
             for ch in numba.prange(rch):
                 step_opening(
                     ch * n_rest // rch, (ch + 1) * n_rest // rch, fluid_rest, fluid_on, saffman,
