@@ -95,7 +95,8 @@ class PBEResult:
     success, message : whether the integrator reached the last output time
     warnings : messages of the warnings issued
     time_scale : 1/(Γ_s n_s) [s], the collision time the solver scales with
-    scheme : ``"discrete"``, ``"fixed-pivot"``, ``"cell-average"`` or ``"low-rank"``
+    scheme : ``"discrete"``, ``"fixed-pivot"``, ``"cell-average"``, ``"three-moment"`` or
+        ``"low-rank"``
     setup_time : seconds spent building the system (kernel tables, low-rank factors)
     max_order : the BDF order limit used (None: not a BDF method)
     rank, kernel_rel_error, nfft, fft_backend : low-rank solver only (rank of the kernel, its
