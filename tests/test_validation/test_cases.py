@@ -53,7 +53,9 @@ def test_reference_scene_keeps_gamma0_and_time_origin():
         assert scene.saffman_turner_kernel == pytest.approx(g0_si, rel=1e-9)
         if run.contact != "ghost":
             assert scene.adhesion == pytest.approx(run.adhesion, rel=1e-9)
-            assert scene.stokes == pytest.approx(run.stokes, rel=0.01)
+            assert scene.particles.density == pytest.approx(run.density, rel=1e-12)
+            # the quoted St_k are rounded (12 stands for ρ_p = 160, St_k = 11.6)
+            assert scene.stokes == pytest.approx(run.stokes, rel=0.04)
     with pytest.raises(FileNotFoundError, match="not a DNS-DEM run folder"):
         load_run("no_such_run")
 

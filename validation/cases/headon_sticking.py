@@ -31,6 +31,7 @@ TITLE = "Head-on sticking: the DNS-DEM's collisions against the critical velocit
 class Settings:
     stationary_from: float = 2.0
     max_adhesion: float = 20.0  # runs where not every collision sticks
+    established_stokes: float = 5.8  # where the head-on rule is a promise, not a measurement
     fast: bool = False
 
 
@@ -79,22 +80,27 @@ def run(settings: Settings = Settings()) -> CaseResult:
                     }
                 )
         panels.append((r, v / v_c, stuck))
+        # the rule was established at St_k = 5.8; at other Stokes numbers it is measured
+        established = abs(r.stokes / settings.established_stokes - 1.0) < 0.05
+        where = f"St_k = {r.stokes:g}, Ad = {r.adhesion:g}"
         checks += [
             Check(
-                f"collisions whose outcome the head-on v_c predicts, Ad = {r.adhesion:g}",
+                f"collisions whose outcome the head-on v_c predicts, {where}",
                 agree,
                 1.0,
                 0.05,
+                required=established,
                 note="stick iff v_cn < v_c (Eq. 18 with the run's material)",
             ),
             Check(
-                f"sticking fraction = P(v_cn < v_c) of the measured speeds, Ad = {r.adhesion:g}",
+                f"sticking fraction = P(v_cn < v_c) of the measured speeds, {where}",
                 below,
                 float(stuck.mean()),
                 0.10,
+                required=established,
             ),
             Check(
-                f"P(v_cn < v_c) of a Rayleigh law with the measured mean, Ad = {r.adhesion:g}",
+                f"P(v_cn < v_c) of a Rayleigh law with the measured mean, {where}",
                 rayleigh,
                 float(stuck.mean()),
                 0.25,
@@ -102,7 +108,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 note="the Gaussian relative-velocity assumption",
             ),
             Check(
-                f"a-priori Θ: gamma law at the calibrated ⟨v_cn⟩, Ad = {r.adhesion:g}",
+                f"a-priori Θ: gamma law at the calibrated ⟨v_cn⟩, {where}",
                 gamma_apriori,
                 float(stuck.mean()),
                 0.10,
@@ -117,7 +123,11 @@ def run(settings: Settings = Settings()) -> CaseResult:
         sub = bins[bins["run"] == r.label]
         mid = 0.5 * (sub["v_over_vc_from"] + sub["v_over_vc_to"])
         ax.semilogx(
-            mid, sub["stuck_fraction"], "o-", color=f"C{k}", label=f"DNS-DEM Ad = {r.adhesion:g}"
+            mid,
+            sub["stuck_fraction"],
+            "o-",
+            color=f"C{k}",
+            label=f"DNS-DEM St_k = {r.stokes:g}, Ad = {r.adhesion:g}",
         )
     ax.axvline(1.0, color="k", ls=":", label="head-on v_c (Eq. 18)")
     ax.set_xlabel("v_cn / v_c")
