@@ -917,12 +917,14 @@ def _solve(inputs, kernel, theta, n0, g0, times, bar) -> tuple[DesignSolution, l
             notes.append(
                 f"N = {inputs.sizes} > {DENSE_SIZE_LIMIT}: the low-rank large-N solver is used"
             )
-    sol = _SOLVE[choice_](inputs, kernel, theta, n0, g0, times)
+    # the long solves (sectional, low-rank) show their own bar over the simulated time
+    show = not isinstance(bar, _NoProgress)
+    sol = _SOLVE[choice_](inputs, kernel, theta, n0, g0, times, progress=show)
     bar.update(2)
     loss = float(sol.truncation_loss[-1])
     if inputs.solver == "auto" and loss > inputs.loss_tolerance and inputs.truncation == "drop":
         bar.set_postfix_str("growing the size range")
-        grown = _solve_sectional(inputs, kernel, theta, n0, g0, times)
+        grown = _solve_sectional(inputs, kernel, theta, n0, g0, times, progress=show)
         f_before = 1.0 - sol.n[-1, 0] / n0
         f_after = 1.0 - grown.n[-1, 0] / n0
         msg = (
@@ -963,7 +965,8 @@ def _cached_matrix(kernel, size_count: int) -> np.ndarray:
     return m
 
 
-def _solve_discrete(inputs, kernel, theta, n0, g0, times) -> DesignSolution:
+def _solve_discrete(inputs, kernel, theta, n0, g0, times, progress=False) -> DesignSolution:
+    # ``progress`` is not passed on: a dense solve up to the dense size limit takes milliseconds
     from smolagg.solvers import solve_pbe
 
     gamma = _discrete_matrix(kernel, inputs.sizes)
@@ -1026,7 +1029,7 @@ def _per_size(number: np.ndarray, pivots: np.ndarray, size_count: int) -> np.nda
     return out
 
 
-def _solve_sectional(inputs, kernel, theta, n0, g0, times) -> DesignSolution:
+def _solve_sectional(inputs, kernel, theta, n0, g0, times, progress=False) -> DesignSolution:
     from smolagg.sectional import hybrid_grid, solve_sectional
 
     top = max(GROWN_SIZE_RANGE, 4.0 * inputs.sizes)
@@ -1055,6 +1058,7 @@ def _solve_sectional(inputs, kernel, theta, n0, g0, times) -> DesignSolution:
             method=inputs.method,
             rtol=rtol,
             atol=atol,
+            progress=progress,
             **extra,
         )
 
@@ -1100,14 +1104,20 @@ def _solve_sectional(inputs, kernel, theta, n0, g0, times) -> DesignSolution:
     )
 
 
-def _solve_fast(inputs, kernel, theta, n0, g0, times) -> DesignSolution:
+def _solve_fast(inputs, kernel, theta, n0, g0, times, progress=False) -> DesignSolution:
     from smolagg.fastpbe import solve_fast
 
     def gamma_a(u, w):
         return theta * kernel(u, w)
 
     res, msgs = _gathered(
-        solve_fast, gamma_a, inputs.sizes, n0, times, rtol=max(inputs.rtol, 1e-10)
+        solve_fast,
+        gamma_a,
+        inputs.sizes,
+        n0,
+        times,
+        rtol=max(inputs.rtol, 1e-10),
+        progress=progress,
     )
     sizes = np.arange(1, inputs.sizes + 1, dtype=float)
     # Γ(t)/Γ0 from the low-rank factors would need them here; sum over the resolved part

@@ -268,7 +268,7 @@ def test_auto_grows_the_size_range_and_carries_the_gelation_caveat():
     assert f_grown >= d.timeseries.fraction_in_agglomerates.iloc[-1]
 
 
-def test_auto_growth_removes_a_truncation_loss_that_is_not_gelation():
+def test_auto_growth_removes_a_truncation_loss_that_is_not_gelation(capsys):
     inp = DesignInputs.paper(sizes=3, n_times=21, estimate_error=False)
     with pytest.warns(GelationWarning):
         forced = design_call(dataclasses.replace(inp, solver="discrete"))
@@ -277,6 +277,10 @@ def test_auto_growth_removes_a_truncation_loss_that_is_not_gelation():
     r = design_call(inp)
     assert r.pbe.truncation_loss[-1] < inp.loss_tolerance and not r.caveats
     assert r.solver_notes and "sectional" in r.pbe.solver
+    # with progress, the grown (sectional) solve shows its own bar and changes nothing
+    shown = design_call(inp, progress=True)
+    assert "of t_end" in capsys.readouterr().err and shown.pbe.solver == r.pbe.solver
+    np.testing.assert_array_equal(shown.pbe.n, r.pbe.n)
     full = design_call(DesignInputs.paper(n_times=21, estimate_error=False))
     np.testing.assert_allclose(  # the grown solve agrees with the discrete N = 50 answer
         r.timeseries.fraction_in_agglomerates,
