@@ -21,6 +21,7 @@ from dnsdem.dem.events import ERR_NAN, ERR_OK
 from dnsdem.dem.fluid_forces import linear_drag_coefficient, particle_fluid_force
 from dnsdem.dem.neighbors import minimum_image
 from dnsdem.interpolation import interpolate_chunk
+from smolagg._jit import JIT
 
 __all__ = [
     "FlightBuffers",
@@ -220,7 +221,7 @@ def split_isolated(pi, pj, fluid, n, n_p, n_threads, counters):
     )
 
 
-@numba.njit(nogil=True, fastmath=False, cache=True, parallel=True)
+@numba.njit(parallel=True, **JIT)
 def isolated_flights(
     pi, pj, fluid, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box, dt_p, n_p, inv_m,
     inv_i, force_avg, counters, n_threads,
