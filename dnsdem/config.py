@@ -6,8 +6,10 @@ an error::
     [scene]       name, St_k, Ad, n_particles, radius, seed, t_end, output_every,
                   checkpoint_seconds
     [physics]     coupling ("one-way" | "two-way"), lift, lubrication, lubrication_in_contact,
-                  contact ("jkr" | "hit-and-stick" | "elastic" | "ghost"), stiffness_scale
-                  (hit-and-stick: rigid agglomerates, no lubrication; see PhysicsSection)
+                  contact ("jkr" | "hit-and-stick" | "elastic" | "ghost"), stiffness_scale,
+                  motion ("inertial" | "tracer")
+                  (hit-and-stick: rigid agglomerates, no lubrication; tracer: ghosts that move
+                  with the fluid; see PhysicsSection)
     [material]    youngs_modulus, poisson_ratio, damping, friction, rolling_angle,
                   rolling_damping ("critical" | "none"), log_base ("ln" | "log10")
     [fluid]       N, mode ("dynamic" | "frozen"), spinup_steps, average_steps, threads,
@@ -113,6 +115,16 @@ class SceneSection:
         return self.Ad * self.density * U_RMS**2 * self.radius
 
 
+#: The physics switches a tracer scene must have (PhysicsSection).
+TRACER_PHYSICS: dict[str, Any] = {
+    "contact": "ghost",
+    "coupling": "one-way",
+    "lift": False,
+    "lubrication": False,
+    "lubrication_in_contact": False,
+}
+
+
 @dataclass(frozen=True)
 class PhysicsSection:
     """[physics]: the switches; see :mod:`dnsdem.dem.contact` for the contact kinds and for
@@ -122,6 +134,12 @@ class PhysicsSection:
     resolve the approach of a pair (:mod:`dnsdem.dem.rigid`), so lubrication does not act:
     ``lubrication`` and ``lubrication_in_contact`` must be false. In a TOML table or a preset
     override that omits ``lubrication``, :func:`parse_scene` sets it to false for this kind.
+
+    ``motion = "tracer"`` replaces the particle equations by dX/dt = u(X) (the St_k → 0 limit,
+    :mod:`dnsdem.dem.tracers`): tracers are counted as ghosts, exert no force and feel no lift
+    or lubrication, so the scene must have ``contact = "ghost"``, ``coupling = "one-way"`` and
+    ``lift``, ``lubrication`` false; :func:`parse_scene` sets the omitted ones. St_k and Ad of
+    the [scene] table do not act on tracers.
     """
 
     coupling: str = "two-way"
@@ -130,9 +148,22 @@ class PhysicsSection:
     lubrication_in_contact: bool = False
     contact: str = "jkr"
     stiffness_scale: float = 1.0
+    motion: str = "inertial"
 
     def __post_init__(self) -> None:
         choice("coupling", self.coupling, ("one-way", "two-way"))
+        choice("motion", self.motion, ("inertial", "tracer"))
+        if self.motion == "tracer":
+            wrong = [
+                f"{k} = {getattr(self, k)!r}"
+                for k, ok in TRACER_PHYSICS.items()
+                if getattr(self, k) != ok
+            ]
+            if wrong:
+                raise ValueError(
+                    "motion = 'tracer' needs contact = 'ghost', coupling = 'one-way', lift, "
+                    f"lubrication and lubrication_in_contact false; got {', '.join(wrong)}"
+                )
         _bool("lift", self.lift)
         _bool("lubrication", self.lubrication)
         _bool("lubrication_in_contact", self.lubrication_in_contact)
@@ -250,7 +281,7 @@ class SceneConfig:
                 f"4u'dt_F/dx = {cfl:.3g} exceeds {self.MAX_CFL:g}"
             )
         tau_p = 2.0 * s.density * s.radius**2 / (9.0 * VISCOSITY)
-        if not num.dt_particle < tau_p:
+        if self.physics.motion == "inertial" and not num.dt_particle < tau_p:
             raise ValueError(
                 f"dt_particle = {num.dt_particle:g} must be below the particle response time "
                 f"tau_p = {tau_p:.3g} (explicit drag)"
@@ -323,6 +354,9 @@ def parse_scene(data: dict[str, Any]) -> SceneConfig:
             conv[k] = v
         if name == "physics" and conv.get("contact") == "hit-and-stick":
             conv.setdefault("lubrication", False)  # not resolved by this kind (PhysicsSection)
+        if name == "physics" and conv.get("motion") == "tracer":
+            for k, v in TRACER_PHYSICS.items():
+                conv.setdefault(k, v)
         parts[name] = cls(**conv)
     return SceneConfig(**parts)
 

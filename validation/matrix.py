@@ -7,6 +7,9 @@ dt_C = 6.25e-5 (it keeps the collision parameter B and the head-on outcome, and 
 contact 4×). Ghost scenes count overlaps without contact forces or lubrication. The rigid
 scene replaces the JKR contact mechanics by hit-and-stick rigid agglomerates (no lubrication,
 no sub-steps) on the strong-adhesion scene, where every JKR collision sticks and no bond breaks.
+The tracer scene moves 80 000 ghosts of the paper's radius with the fluid (St_k → 0, one-way):
+their Γ/Γ0 is the Saffman–Turner limit 1; twice the paper's particle count quadruples the
+collisions, for a 1 % counting error.
 """
 
 from __future__ import annotations
@@ -70,11 +73,24 @@ def _rigid(st: float, ad: float) -> ReferenceScene:
     )
 
 
+TRACER_COUNT = 80_000
+
+
+def _tracer() -> ReferenceScene:
+    return ReferenceScene(
+        "paper128_tracer",
+        "paper-St0.72-Ad1.3",
+        {"physics": {"motion": "tracer"}, "scene": {"n_particles": TRACER_COUNT}},
+        "Saffman–Turner limit: tracers (St_k → 0) counted as ghosts, Γ/Γ0 = 1",
+    )
+
+
 def _build() -> dict[str, ReferenceScene]:
     scenes = [_adhesive(5.8, ad, "Fig. 5(a)") for ad in (0.013, 1.3, 13, 64, 128, 256)]
     scenes += [_adhesive(st, ad, "Figs. 5(b), 6") for st in (2.9, 12, 23) for ad in (1.3, 13, 64)]
     scenes.append(_adhesive(0.72, 64, "Fig. 3, strong adhesion at low inertia"))
     scenes += [_ghost(st) for st in (0.72, 2.9, 5.8, 12, 23)]
+    scenes.append(_tracer())
     scenes += [_adhesive(5.8, 13, "seed ensemble", scene={"seed": s}) for s in (2, 3)]
     scenes.append(_rigid(5.8, 64))
     return {s.name: s for s in scenes}

@@ -58,6 +58,11 @@ class ReferenceRun:
         return str(self.scene["physics"]["contact"])
 
     @property
+    def motion(self) -> str:
+        """``"inertial"`` particles or fluid ``"tracer"`` s (St_k → 0; St_k, Ad unused)."""
+        return str(self.scene["physics"].get("motion", "inertial"))
+
+    @property
     def grid(self) -> int:
         return int(self.scene["fluid"]["N"])
 
@@ -109,6 +114,8 @@ class ReferenceRun:
 
     @property
     def label(self) -> str:
+        if self.motion == "tracer":
+            return f"{self.grid}³ tracers"
         kind = "ghost" if self.contact == "ghost" else f"Ad = {self.adhesion:g}"
         if self.contact == "hit-and-stick":
             kind += ", rigid"
@@ -204,11 +211,15 @@ MODEL_CONTACTS = ("jkr", "ghost")
 
 
 def paper_runs(
-    data_dir: Path = DATA_DIR, contacts: tuple[str, ...] = MODEL_CONTACTS
+    data_dir: Path = DATA_DIR,
+    contacts: tuple[str, ...] = MODEL_CONTACTS,
+    motions: tuple[str, ...] = ("inertial",),
 ) -> list[ReferenceRun]:
-    """The paper-size (128³) runs whose contact kind is in ``contacts``."""
+    """The paper-size (128³) runs whose contact kind is in ``contacts`` and particle motion in
+    ``motions`` (the tracer run, ``("tracer",)``, is compared on its own: case
+    ``tracer_limit``)."""
     runs = [load_run(n, data_dir) for n in available_runs(data_dir, "dem_paper128_")]
-    return [r for r in runs if r.contact in contacts]
+    return [r for r in runs if r.contact in contacts and r.motion in motions]
 
 
 def smolagg_scene(run: ReferenceRun) -> Scene:

@@ -43,7 +43,7 @@ import numpy as np
 import pandas as pd
 
 from dnsdem import __version__
-from dnsdem.config import SceneConfig
+from dnsdem.config import SceneConfig, parse_scene
 from dnsdem.dem import agglomerates as ag
 from dnsdem.dem.collisions import (
     CollisionLog,
@@ -62,6 +62,7 @@ from dnsdem.dem.contact import (
 from dnsdem.dem.fluid_forces import FluidForceModel
 from dnsdem.dem.integrator import DEMIntegrator
 from dnsdem.dem.state import PairTable, ParticleState, random_positions
+from dnsdem.dem.tracers import TracerIntegrator
 from dnsdem.interpolation import interpolate, spread
 from dnsdem.io import check_folder, checkpoint_bytes
 
@@ -109,6 +110,11 @@ EXECUTION_SETTINGS = (("fluid", "threads"), ("scene", "checkpoint_seconds"))
 
 
 def _physics_of(scene: dict) -> dict:
+    # through parse_scene, so that a key added later with its default compares equal
+    try:
+        scene = parse_scene(json.loads(json.dumps(scene))).as_dict()
+    except ValueError:  # not a scene of this version: compared as stored, so it differs
+        pass
     out = {k: dict(v) if isinstance(v, dict) else v for k, v in scene.items()}
     for section, key in EXECUTION_SETTINGS:
         if isinstance(out.get(section), dict):
@@ -170,7 +176,27 @@ class Simulation:
         self.progress = progress
         self.contact, self.fluid = build_models(scene)
         num = scene.numerics
-        self.integrator = DEMIntegrator(
+        self.integrator: DEMIntegrator | TracerIntegrator
+        if scene.physics.motion == "tracer":
+            self.integrator = TracerIntegrator(
+                scene.scene.radius,
+                box=BOX,
+                dt_fluid=num.dt_fluid,
+                kernel=num.kernel,
+                v_max=num.v_max,
+            )
+        else:
+            self.integrator = self._dem_integrator(scene)
+        self.fluid_config = FluidConfig(N=scene.fluid.N, dt=num.dt_fluid)
+        self.spinup_settings = SpinupSettings(
+            steps=scene.fluid.spinup_steps, average_steps=scene.fluid.average_steps
+        )
+        self.n_steps = scene.n_fluid_steps
+        self.output_stride = max(1, round(scene.scene.output_every / num.dt_fluid))
+
+    def _dem_integrator(self, scene: SceneConfig) -> DEMIntegrator:
+        num = scene.numerics
+        return DEMIntegrator(
             self.contact,
             self.fluid,
             box=BOX,
@@ -184,12 +210,6 @@ class Simulation:
             interpolate_every=num.interpolate_every,
             threads=scene.fluid.threads,
         )
-        self.fluid_config = FluidConfig(N=scene.fluid.N, dt=num.dt_fluid)
-        self.spinup_settings = SpinupSettings(
-            steps=scene.fluid.spinup_steps, average_steps=scene.fluid.average_steps
-        )
-        self.n_steps = scene.n_fluid_steps
-        self.output_stride = max(1, round(scene.scene.output_every / num.dt_fluid))
 
     # --- set-up -------------------------------------------------------------------------------
     def _fluid_solver(self):
@@ -250,7 +270,7 @@ class Simulation:
 
         ck = load_checkpoint(self.out / CHECKPOINT)
         saved = _physics_of(ck.attrs.get("scene") or {})
-        if saved != _physics_of(json.loads(json.dumps(self.scene.as_dict()))):
+        if saved != _physics_of(self.scene.as_dict()):
             raise ValueError(f"the checkpoint in {self.out} belongs to a different scene")
         restore_solver(solver, ck)
         a = ck.arrays
@@ -455,9 +475,9 @@ class Simulation:
             out / "kernel.parquet", index=False
         )
         if pstats:
-            pd.DataFrame(
-                pstats, columns=["time", "g_contact", "mean_abs_wr", "n_pairs"]
-            ).to_parquet(out / "pair_statistics.parquet", index=False)
+            ps = pd.DataFrame(pstats, columns=["time", "g_contact", "mean_abs_wr", "n_pairs"])
+            ps["n_pairs"] = ps["n_pairs"].astype("int64")  # a resumed run reads them as floats
+            ps.to_parquet(out / "pair_statistics.parquet", index=False)
         fits, kappas = {}, {}
         for t in sorted(set(sn["time"])):
             sel = sn[sn["time"] == t]

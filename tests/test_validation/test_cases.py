@@ -195,3 +195,16 @@ def test_rigid_comparison_is_zero_for_a_run_against_itself_and_fails_across_adhe
     # Ad = 13 sticks 84 % of its collisions: far outside the counting noise of Ad = 64
     _, checks = compare(runs[13.0], runs[64.0], Settings())
     assert [c.name for c in checks if c.required and not c.passed]
+
+
+def test_tracer_limit_measures_the_saffman_turner_ratio_and_fails_on_inertial_ghosts():
+    from validation.cases.tracer_limit import measure, saffman_turner_radial_speed
+
+    # (2/(15π))^{1/2} R/τ_η at R = 2, ε = ν = 1
+    assert math.isclose(saffman_turner_radial_speed(1.0, 1.0, 1.0), 2 * (2 / (15 * math.pi)) ** 0.5)
+    (ghost,) = [r for r in paper_runs() if r.contact == "ghost" and r.stokes == 5.8]
+    row, checks = measure(ghost)
+    # inertial ghosts at St_k = 5.8 collide ~10× more often than tracers: the check fails
+    assert row["gamma_over_gamma0"] > 5 and not checks[0].passed and checks[1].passed
+    assert 0 < row["counting_error"] < 0.02
+    assert all(r.motion == "inertial" for r in paper_runs())

@@ -21,6 +21,7 @@ ORDER = (
     "sec3e_collision_velocity",
     "headon_sticking",
     "kernel_ingredients",
+    "tracer_limit",
     "kernel_by_size",
     "breakage",
     "rigid_vs_jkr",
