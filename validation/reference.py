@@ -214,12 +214,18 @@ def paper_runs(
     data_dir: Path = DATA_DIR,
     contacts: tuple[str, ...] = MODEL_CONTACTS,
     motions: tuple[str, ...] = ("inertial",),
+    seeds: tuple[int, ...] | None = (1,),
 ) -> list[ReferenceRun]:
-    """The paper-size (128³) runs whose contact kind is in ``contacts`` and particle motion in
-    ``motions`` (the tracer run, ``("tracer",)``, is compared on its own: case
-    ``tracer_limit``)."""
+    """The paper-size (128³) runs whose contact kind is in ``contacts``, particle motion in
+    ``motions`` and particle seed in ``seeds`` (None: every seed). The tracer run
+    (``motions=("tracer",)``) and the seed ensemble (``seeds=None``) are compared on their own
+    (cases ``tracer_limit``, ``seed_spread``); every other case sees one run per scene."""
     runs = [load_run(n, data_dir) for n in available_runs(data_dir, "dem_paper128_")]
-    return [r for r in runs if r.contact in contacts and r.motion in motions]
+    return [
+        r
+        for r in runs
+        if r.contact in contacts and r.motion in motions and (seeds is None or r.seed in seeds)
+    ]
 
 
 def smolagg_scene(run: ReferenceRun) -> Scene:

@@ -1,5 +1,6 @@
 """Every validation case runs on the committed data and keeps its required checks."""
 
+import json
 import math
 
 import numpy as np
@@ -208,3 +209,26 @@ def test_tracer_limit_measures_the_saffman_turner_ratio_and_fails_on_inertial_gh
     assert row["gamma_over_gamma0"] > 5 and not checks[0].passed and checks[1].passed
     assert 0 < row["counting_error"] < 0.02
     assert all(r.motion == "inertial" for r in paper_runs())
+
+
+def test_seed_spread_is_zero_for_copies_and_fails_for_different_scenes():
+    import dataclasses
+
+    from validation.cases.seed_spread import MIN_SEEDS, Settings, assess, ensembles
+
+    runs = {r.adhesion: r for r in paper_runs(contacts=("jkr",))}
+
+    def as_seed(run, seed, like=None):
+        scene = json.loads(json.dumps((like or run).scene))
+        scene["scene"]["seed"] = seed
+        return dataclasses.replace(run, scene=scene)
+
+    copies = [as_seed(runs[13.0], s) for s in range(1, MIN_SEEDS + 1)]
+    assert list(ensembles(copies)) == [(runs[13.0].stokes, 13.0, "jkr")]
+    checks, table, sp = assess(copies, Settings(fast=True))
+    assert len(table) == MIN_SEEDS and np.all(sp["relative"].abs().fillna(0) < 1e-12)
+    assert all(c.passed for c in checks)
+    # Ad = 64 posing as a second seed of Ad = 13: κ and Γ/Γ0 spread far beyond the noise
+    mixed = [runs[13.0], as_seed(runs[64.0], 2, like=runs[13.0])]
+    checks, _, _ = assess(mixed, Settings(fast=True))
+    assert [c.status for c in checks] == ["open", "FAIL", "open"]
