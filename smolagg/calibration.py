@@ -7,14 +7,20 @@ validation, with its provenance: the runs, the fitted pairs Γ(i, j), the commit
     cal = load_kernel_calibration()
     kernel = ZWWKernel.for_scene(scene, **cal.options_for(scene))
     v_cn = cal.mean_normal_velocity(scene)   # ⟨v_cn⟩ for Ad_n, Eq. (20)
+    k = cal.impact_gamma_shape(scene)         # shape of the impact-speed gamma law
 
 ``options_for`` refuses a scene outside the calibration's St_k and Re_λ range (ValueError),
-since the fitted factors describe the turbulence and inertia they were measured at.
+since the fitted factors describe the turbulence and inertia they were measured at. When the
+file has a ``stokes_table`` (the factors fitted at each calibrated St_k), a value between two
+calibrated St_k is interpolated linearly in ln St_k, and beyond the outermost ones (inside the
+range) it is that of the nearest; without one, the top-level values hold over the range.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,6 +42,44 @@ class KernelCalibration:
     provenance: dict[str, Any]
     collision_velocity_factor: float = 1.0
     ingredient_options: dict[str, Any] | None = None
+    impact_gamma: float | None = None
+    stokes_table: dict[str, tuple[float, ...]] | None = None
+
+    #: Columns a ``stokes_table`` may hold beside ``stokes``.
+    TABLE_KEYS = (
+        "kernel_scale",
+        "collision_radius_factor",
+        "collision_velocity_factor",
+        "impact_gamma_shape",
+    )
+
+    def value(self, key: str, scene: Scene) -> float:
+        """The calibrated ``key`` (one of :attr:`TABLE_KEYS`) at the scene's St_k: from the
+        ``stokes_table`` (module docstring) or the single fitted value; ValueError outside the
+        calibrated range."""
+        self._check_range(scene)
+        tab = self.stokes_table or {}
+        if key in tab:
+            x = [math.log(v) for v in tab["stokes"]]
+            y = list(tab[key])
+            st = math.log(scene.stokes)
+            if st <= x[0]:
+                return float(y[0])
+            for a, b, ya, yb in zip(x[:-1], x[1:], y[:-1], y[1:], strict=True):
+                if st <= b:
+                    return float(ya + (yb - ya) * (st - a) / (b - a))
+            return float(y[-1])
+        if key == "collision_velocity_factor":
+            return self.collision_velocity_factor
+        if key == "impact_gamma_shape":
+            if self.impact_gamma is None:
+                from smolagg.sticking_headon import IMPACT_GAMMA_SHAPE
+
+                return IMPACT_GAMMA_SHAPE
+            return self.impact_gamma
+        if key in self.options:
+            return float(self.options[key])
+        raise ValueError(f"kernel calibration {self.name!r} has no value {key!r}")
 
     def covers(self, scene: Scene) -> bool:
         st, re = scene.stokes, scene.turbulence.re_lambda
@@ -44,8 +88,7 @@ class KernelCalibration:
             and self.re_lambda_range[0] <= re <= self.re_lambda_range[1]
         )
 
-    def options_for(self, scene: Scene) -> dict[str, float]:
-        """The ZWW options for ``scene``; ValueError outside the calibrated St_k, Re_λ range."""
+    def _check_range(self, scene: Scene) -> None:
         if not self.covers(scene):
             raise ValueError(
                 f"kernel calibration {self.name!r} covers St_k in [{self.stokes_range[0]:g}, "
@@ -53,13 +96,17 @@ class KernelCalibration:
                 f"{self.re_lambda_range[1]:g}]; the scene has St_k = {scene.stokes:.3g}, "
                 f"Re_lambda = {scene.turbulence.re_lambda:.3g}"
             )
-        return dict(self.options)
+
+    def options_for(self, scene: Scene) -> dict[str, float]:
+        """The ZWW options for ``scene`` (at its St_k); ValueError outside the calibrated St_k,
+        Re_λ range."""
+        return {k: self.value(k, scene) for k in self.options}
 
     def ingredient_options_for(self, scene: Scene) -> dict[str, Any]:
         """ZWW options with the ghost runs' measured g11 and ⟨|w_r|⟩ at contact (tabulated
         against St; constant beyond the measured St, so agglomerates keep the monomer values);
         ValueError outside the calibrated range or when no ghost run was calibrated."""
-        self.options_for(scene)
+        self._check_range(scene)
         if not self.ingredient_options:
             raise ValueError(f"kernel calibration {self.name!r} has no ghost-run ingredients")
         opts = dict(self.ingredient_options)
@@ -70,11 +117,18 @@ class KernelCalibration:
 
     def mean_normal_velocity(self, scene: Scene) -> float:
         """⟨v_cn⟩ [m/s] for Ad_n (Eq. 20): the a-priori Rayleigh estimate times the measured
-        ratio ``collision_velocity_factor``; ValueError outside the calibrated range."""
+        ratio ``collision_velocity_factor`` at the scene's St_k; ValueError outside the
+        calibrated range."""
         from smolagg.sticking import mean_normal_collision_velocity
 
-        self.options_for(scene)
-        return self.collision_velocity_factor * mean_normal_collision_velocity(scene)
+        factor = self.value("collision_velocity_factor", scene)
+        return factor * mean_normal_collision_velocity(scene)
+
+    def impact_gamma_shape(self, scene: Scene) -> float:
+        """Shape k of the gamma law of normal impact speeds measured at the scene's St_k (the
+        ``"gamma"`` distribution of :mod:`smolagg.sticking_headon`); ValueError outside the
+        calibrated range."""
+        return self.value("impact_gamma_shape", scene)
 
 
 def load_kernel_calibration(path: str | Path = CALIBRATION_FILE) -> KernelCalibration:
@@ -91,6 +145,26 @@ def load_kernel_calibration(path: str | Path = CALIBRATION_FILE) -> KernelCalibr
             provenance=dict(data.get("provenance", {})),
             collision_velocity_factor=float(data.get("collision_velocity_factor", 1.0)),
             ingredient_options=data.get("ingredient_options"),
+            impact_gamma=(
+                float(data["impact_gamma_shape"]) if "impact_gamma_shape" in data else None
+            ),
+            stokes_table=_stokes_table(data.get("stokes_table")),
         )
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ValueError(f"{p}: not a readable kernel calibration ({exc})") from exc
+
+
+def _stokes_table(raw: Any) -> dict[str, tuple[float, ...]] | None:
+    if raw is None:
+        return None
+    st = tuple(float(x) for x in raw["stokes"])
+    if not st or any(b <= a for a, b in itertools.pairwise(st)) or st[0] <= 0:
+        raise ValueError("stokes_table.stokes must be positive and increasing")
+    out = {"stokes": st}
+    for k in KernelCalibration.TABLE_KEYS:
+        if k in raw:
+            col = tuple(float(x) for x in raw[k])
+            if len(col) != len(st):
+                raise ValueError(f"stokes_table.{k} must have one value per St_k")
+            out[k] = col
+    return out

@@ -844,25 +844,30 @@ def _model_error(inputs: DesignInputs, ad_n: float | None) -> ModelErrorEstimate
     """The validated model error for the call's configuration (None when Θ was given)."""
     if inputs.theta is not None or ad_n is None:
         return None
-    calibrated = _calibrated_options()
+    calibrated = _calibrated_options(inputs.scene)
     opts = {k: v for k, v in inputs.kernel_options.items() if k in calibrated}
     kernel = "calibrated" if opts and opts == calibrated else "a-priori"
     source = "eq21-apriori" if inputs.mean_normal_velocity is None else "eq21-measured"
     return model_error(inputs.scene, inputs.t_end, ad_n, kernel=kernel, theta_source=source)
 
 
-def _calibrated_options() -> dict[str, float]:
-    """The shipped kernel calibration's ZWW options (read again only when the file changes)."""
+def _calibrated_options(scene: Scene) -> dict[str, float]:
+    """The shipped kernel calibration's ZWW options at the scene's St_k ({} outside its range;
+    the file is read again only when it changes)."""
     from smolagg.calibration import CALIBRATION_FILE
 
-    return _read_calibrated_options(str(CALIBRATION_FILE), CALIBRATION_FILE.stat().st_mtime_ns)
+    cal = _read_calibration(str(CALIBRATION_FILE), CALIBRATION_FILE.stat().st_mtime_ns)
+    try:
+        return cal.options_for(scene)
+    except ValueError:
+        return {}
 
 
 @functools.lru_cache(maxsize=2)
-def _read_calibrated_options(path: str, mtime_ns: int) -> dict[str, float]:
+def _read_calibration(path: str, mtime_ns: int):
     from smolagg.calibration import load_kernel_calibration
 
-    return dict(load_kernel_calibration(path).options)
+    return load_kernel_calibration(path)
 
 
 def _caveats(inputs: DesignInputs, sol: DesignSolution, kappa: np.ndarray) -> tuple[str, ...]:

@@ -124,9 +124,13 @@ def mean_normal_velocity_from_radial(mean_abs_radial_velocity: float) -> float:
     return 0.5 * math.pi * positive("mean_abs_radial_velocity", mean_abs_radial_velocity, "m/s")
 
 
-def normal_velocity_quantile(u: np.ndarray, distribution: str = "rayleigh") -> np.ndarray:
-    """v/⟨v_cn⟩ at cumulative probability u ∈ (0, 1) for a distribution of mean 1 [-]."""
+def normal_velocity_quantile(
+    u: np.ndarray, distribution: str = "rayleigh", gamma_shape: float = IMPACT_GAMMA_SHAPE
+) -> np.ndarray:
+    """v/⟨v_cn⟩ at cumulative probability u ∈ (0, 1) for a distribution of mean 1 [-];
+    ``gamma_shape`` k > 0 is the shape of the ``"gamma"`` law (unused by the others)."""
     dist = choice("distribution", distribution, DISTRIBUTIONS)
+    k = positive("gamma_shape", gamma_shape)
     u = np.asarray(u, dtype=float)
     if np.any(~(u > 0.0) | ~(u < 1.0)):
         raise ValueError("u must contain probabilities in (0, 1)")
@@ -136,18 +140,18 @@ def normal_velocity_quantile(u: np.ndarray, distribution: str = "rayleigh") -> n
     if dist == "maxwell":
         return stats.maxwell.ppf(u, scale=math.sqrt(math.pi / 8.0))
     if dist == "gamma":
-        return stats.gamma.ppf(u, IMPACT_GAMMA_SHAPE, scale=1.0 / IMPACT_GAMMA_SHAPE)
+        return stats.gamma.ppf(u, k, scale=1.0 / k)
     return np.ones_like(u)
 
 
-def _cdf(x: np.ndarray, dist: str) -> np.ndarray:
+def _cdf(x: np.ndarray, dist: str, k: float) -> np.ndarray:
     # P(v < x ⟨v_cn⟩) for the distribution of mean 1.
     if dist == "rayleigh":
         return -np.expm1(-0.25 * math.pi * x * x)
     if dist == "maxwell":
         return stats.maxwell.cdf(x, scale=math.sqrt(math.pi / 8.0))
     if dist == "gamma":
-        return stats.gamma.cdf(x, IMPACT_GAMMA_SHAPE, scale=1.0 / IMPACT_GAMMA_SHAPE)
+        return stats.gamma.cdf(x, k, scale=1.0 / k)
     return (x > 1.0).astype(float)
 
 
@@ -160,6 +164,7 @@ def head_on_sticking_probability(
     break_rule: str = "jkr",
     method: str = "threshold",
     n_nodes: int = 2000,
+    gamma_shape: float = IMPACT_GAMMA_SHAPE,
 ) -> np.ndarray:
     """A-priori Θ(Ad_n): probability that a collision sticks, head-on outcome averaged over v_cn.
 
@@ -174,6 +179,9 @@ def head_on_sticking_probability(
     method : "threshold" (Θ = CDF(v_c), exact given B_c) or "quadrature" (integrate the
         integrated outcome over the distribution with ``n_nodes`` points; error ≤ 1/(2N))
     n_nodes : N for the quadrature, in [10, 10⁶]
+    gamma_shape : shape k > 0 of the ``"gamma"`` law (default :data:`IMPACT_GAMMA_SHAPE`, the
+        St_k = 5.8 value; :meth:`smolagg.calibration.KernelCalibration.impact_gamma_shape`
+        gives it per St_k)
 
     Returns
     -------
@@ -187,19 +195,20 @@ def head_on_sticking_probability(
     dist = choice("distribution", distribution, DISTRIBUTIONS)
     rule = choice("break_rule", break_rule, BREAK_RULES)
     meth = choice("method", method, _METHODS)
+    k = positive("gamma_shape", gamma_shape)
     if int(n_nodes) != n_nodes or not (10 <= n_nodes <= 1_000_000):
         raise ValueError(f"n_nodes must be an integer in [10, 1000000], got {n_nodes!r}")
     b_n = jkr.B_PREFACTOR * s ** (-1.0 / 3.0) * ad ** (5.0 / 6.0)
     if meth == "threshold":
         bc = critical_collision_parameter(al, break_rule=rule)
-        return _cdf(b_n / bc, dist)
+        return _cdf(b_n / bc, dist, k)
     # quadrature over the actual head-on outcome
     if dist == "delta":
         v = np.ones(1)
         weights = np.ones(1)
     else:
         u = (np.arange(int(n_nodes)) + 0.5) / int(n_nodes)
-        v = normal_velocity_quantile(u, dist)
+        v = normal_velocity_quantile(u, dist, k)
         weights = np.full(u.size, 1.0 / u.size)
     flat = b_n.ravel()
     theta = np.zeros(flat.size)
@@ -307,6 +316,7 @@ def head_on_theta_for_scene(
     distribution: str = "rayleigh",
     break_rule: str = "jkr",
     method: str = "threshold",
+    gamma_shape: float = IMPACT_GAMMA_SHAPE,
 ) -> np.ndarray | float:
     """Θ for a :class:`~smolagg.params.Scene` at a mean normal collision velocity ⟨v_cn⟩ [m/s].
 
@@ -324,6 +334,7 @@ def head_on_theta_for_scene(
         distribution=distribution,
         break_rule=break_rule,
         method=method,
+        gamma_shape=gamma_shape,
     )
     return float(th) if scalar else th
 

@@ -1,12 +1,16 @@
 """Kernel calibration from the DNS-DEM's measured Γ(i, j): the ``dnsdem-128`` option of smolagg.
 
-The ZWW kernel with gyration-radius spheres (Eqs. 13, 15) is fitted to the collision kernel
-by agglomerate sizes measured in a hit-and-stick-limit run (Ad = 64: every collision sticks,
-so there are no rebound re-collisions), with two parameters: a uniform factor c on Γ (the
-monomer level, g11⟨|w_r|⟩) and the collision-radius factor k of agglomerates (R_c = k R_g for
-A ≥ 2). Least squares in ln Γ weighted by the collision counts (the Poisson variance of ln C is
-1/C). The result ships as ``smolagg/data/kernel_calibration.json`` with its provenance;
-``python -m validation calibrate`` rewrites it, and the tests refit it from the committed data.
+At each calibrated St_k the ZWW kernel with gyration-radius spheres (Eqs. 13, 15) is fitted to
+the collision kernel by agglomerate sizes measured in the most adhesive committed run (it
+sticks ≥ 95 % of its collisions, so rebound re-collisions are rare), with two parameters: a
+uniform factor c on Γ (the monomer level, g11⟨|w_r|⟩) and the collision-radius factor k of
+agglomerates (R_c = k R_g for A ≥ 2). Least squares in ln Γ weighted by the collision counts
+(the Poisson variance of ln C is 1/C). Beside them, from every adhesive run at that St_k: the
+ratio of the measured ⟨v_cn⟩ to the a-priori (π/2)⟨|w_r|⟩, and the maximum-likelihood shape of
+a gamma law for the normal impact speeds. The per-St_k values ship as the ``stokes_table`` of
+``smolagg/data/kernel_calibration.json`` (the top-level values are those of the paper's
+St_k = 5.8) with their provenance; ``python -m validation calibrate`` rewrites it, and the
+tests refit it from the committed data.
 """
 
 from __future__ import annotations
@@ -22,9 +26,17 @@ from smolagg.kernels import ZWWKernel
 from validation.cases.kernel_by_size import measured_kernel
 from validation.reference import DATA_DIR, ReferenceRun, code_commit, load_run, smolagg_scene
 
-CALIBRATION_RUNS = ("dem_paper128_St5.8_Ad64",)
-#: Runs whose measured ⟨v_cn⟩ calibrates the a-priori estimate (every adhesive 128³ run).
-VELOCITY_RUNS = ("dem_paper128_St5.8_Ad1.3", "dem_paper128_St5.8_Ad64")
+#: Per calibrated St_k (the paper's label): the run of the Γ(i, j) fit, the most adhesive one
+#: committed (sticking fraction 1.00 at St_k = 5.8, Ad = 64; 0.96 at St_k = 12, Ad = 13).
+CALIBRATION_RUNS = {5.8: "dem_paper128_St5.8_Ad64", 12.0: "dem_paper128_St12_Ad13"}
+#: Per calibrated St_k: the runs whose measured impact speeds calibrate ⟨v_cn⟩ and the gamma
+#: shape (every adhesive 128³ run of that St_k, first seed).
+VELOCITY_RUNS = {
+    5.8: ("dem_paper128_St5.8_Ad1.3", "dem_paper128_St5.8_Ad13", "dem_paper128_St5.8_Ad64"),
+    12.0: ("dem_paper128_St12_Ad13",),
+}
+#: The St_k whose values are also the file's top-level ones (the paper's scene).
+PRIMARY_STOKES = 5.8
 NAME = "dnsdem-128"
 
 
@@ -105,6 +117,19 @@ def collision_velocity_factor(runs: list[ReferenceRun]) -> float:
     return float(w @ ratio / w.sum())
 
 
+def impact_gamma_shape(runs: list[ReferenceRun]) -> float:
+    """Maximum-likelihood shape k of a gamma law (location 0) for the normal impact speeds
+    v_cn of the runs' collisions between agglomerates at t ≥ T_TRANSIENT [-]."""
+    from scipy import stats
+
+    from validation.metrics import T_TRANSIENT
+
+    v = np.concatenate([r.primary_collisions(T_TRANSIENT)["v_cn"].to_numpy() for r in runs])
+    v = v[v > 0.0]
+    shape, _, _ = stats.gamma.fit(v / v.mean(), floc=0.0)
+    return float(shape)
+
+
 GHOST_RUNS = ("dem_paper128_St5.8_ghost",)
 
 
@@ -128,30 +153,76 @@ def ingredient_table(runs: list[ReferenceRun]) -> dict[str, list[float]]:
     }
 
 
-def calibration_record(
-    fit: CalibrationFit, runs: list[ReferenceRun], velocity_factor: float
-) -> dict:
-    scene = smolagg_scene(runs[0])
+@dataclass(frozen=True)
+class StokesCalibration:
+    """Everything calibrated at one St_k."""
+
+    stokes: float
+    fit: CalibrationFit
+    kernel_runs: list[ReferenceRun]
+    velocity_runs: list[ReferenceRun]
+    velocity_factor: float
+    gamma_shape: float
+
+
+def calibrate_stokes(label: float) -> StokesCalibration:
+    """Fit the kernel, the ⟨v_cn⟩ factor and the gamma shape at the paper St_k ``label``."""
+    kernel_runs = [load_run(CALIBRATION_RUNS[label])]
+    velocity_runs = [load_run(n) for n in VELOCITY_RUNS[label]]
+    return StokesCalibration(
+        smolagg_scene(kernel_runs[0]).stokes,
+        fit_calibration(kernel_runs),
+        kernel_runs,
+        velocity_runs,
+        collision_velocity_factor(velocity_runs),
+        impact_gamma_shape(velocity_runs),
+    )
+
+
+def calibration_record(per_stokes: list[StokesCalibration]) -> dict:
+    per_stokes = sorted(per_stokes, key=lambda c: c.stokes)
+    primary = min(per_stokes, key=lambda c: abs(c.stokes - PRIMARY_STOKES))
+    scene = smolagg_scene(primary.kernel_runs[0])
+    stokes = [c.stokes for c in per_stokes]
+    runs = {r.name: r for c in per_stokes for r in c.kernel_runs + c.velocity_runs}
     return {
         "name": NAME,
         "description": (
             "ZWW kernel with gyration-radius spheres calibrated to the collision kernel by "
-            "agglomerate sizes of smolagg's embedded DNS-DEM (128³, 40 000 particles, "
-            "hit-and-stick limit), and the ratio of the measured mean impact speed to the a-priori "
-            "(π/2)⟨|w_r|⟩; valid near the calibration's St_k and Re_λ"
+            "agglomerate sizes of smolagg's embedded DNS-DEM (128³, 40 000 particles, the most "
+            "adhesive run per St_k), the ratio of the measured mean impact speed to the "
+            "a-priori (π/2)⟨|w_r|⟩ and the gamma shape of the impact speeds, per St_k "
+            "(stokes_table; interpolated in ln St_k); valid near the calibration's St_k and Re_λ"
         ),
         "options": {
-            "kernel_scale": round(fit.kernel_scale, 6),
-            "collision_radius_factor": round(fit.collision_radius_factor, 6),
+            "kernel_scale": round(primary.fit.kernel_scale, 6),
+            "collision_radius_factor": round(primary.fit.collision_radius_factor, 6),
         },
-        "collision_velocity_factor": round(velocity_factor, 6),
+        "collision_velocity_factor": round(primary.velocity_factor, 6),
+        "impact_gamma_shape": round(primary.gamma_shape, 6),
+        "stokes_table": {
+            "stokes": [round(x, 6) for x in stokes],
+            "kernel_scale": [round(c.fit.kernel_scale, 6) for c in per_stokes],
+            "collision_radius_factor": [
+                round(c.fit.collision_radius_factor, 6) for c in per_stokes
+            ],
+            "collision_velocity_factor": [round(c.velocity_factor, 6) for c in per_stokes],
+            "impact_gamma_shape": [round(c.gamma_shape, 6) for c in per_stokes],
+            "kernel_scale_std": [round(c.fit.kernel_scale_std, 6) for c in per_stokes],
+            "collision_radius_factor_std": [
+                round(c.fit.collision_radius_factor_std, 6) for c in per_stokes
+            ],
+            "rms_log_residual": [round(c.fit.rms_log_residual, 6) for c in per_stokes],
+            "kernel_runs": [[r.name for r in c.kernel_runs] for c in per_stokes],
+            "velocity_runs": [[r.name for r in c.velocity_runs] for c in per_stokes],
+        },
         "uncertainty": {
-            "kernel_scale": round(fit.kernel_scale_std, 6),
-            "collision_radius_factor": round(fit.collision_radius_factor_std, 6),
-            "rms_log_residual": round(fit.rms_log_residual, 6),
+            "kernel_scale": round(primary.fit.kernel_scale_std, 6),
+            "collision_radius_factor": round(primary.fit.collision_radius_factor_std, 6),
+            "rms_log_residual": round(primary.fit.rms_log_residual, 6),
         },
         "valid": {
-            "stokes": [round(0.9 * scene.stokes, 4), round(1.1 * scene.stokes, 4)],
+            "stokes": [round(0.9 * min(stokes), 4), round(1.1 * max(stokes), 4)],
             "re_lambda": [
                 round(0.9 * scene.turbulence.re_lambda, 3),
                 round(1.1 * scene.turbulence.re_lambda, 3),
@@ -164,20 +235,17 @@ def calibration_record(
                     "code_version": r.metadata.get("code_version"),
                     "seed": r.metadata.get("seed"),
                 }
-                for r in runs
+                for r in runs.values()
             ],
             "fitted_at_commit": code_commit(),
             "command": "python -m validation calibrate",
-            "pairs": fit.pairs,
+            "pairs": [p for c in per_stokes for p in c.fit.pairs],
         },
     }
 
 
 def main(argv: list[str] | None = None) -> int:
-    runs = [load_run(n) for n in CALIBRATION_RUNS]
-    fit = fit_calibration(runs)
-    factor = collision_velocity_factor([load_run(n) for n in VELOCITY_RUNS])
-    rec = calibration_record(fit, runs, factor)
+    rec = calibration_record([calibrate_stokes(st) for st in CALIBRATION_RUNS])
     ghosts = [load_run(n) for n in GHOST_RUNS if (DATA_DIR / n / "metadata.json").exists()]
     if ghosts:
         tab = ingredient_table(ghosts)
@@ -191,6 +259,6 @@ def main(argv: list[str] | None = None) -> int:
     CALIBRATION_FILE.write_text(
         json.dumps(rec, indent=1, ensure_ascii=False) + "\n", encoding="utf-8"
     )
-    print(json.dumps(rec["options"]), factor, json.dumps(rec["uncertainty"]))
+    print(json.dumps(rec["stokes_table"]["stokes"]), json.dumps(rec["options"]))
     print(f"written {CALIBRATION_FILE}")
     return 0

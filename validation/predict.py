@@ -54,17 +54,25 @@ class KernelChoice:
     chi: float = PAPER_CHI
     fractal_dimension: float = PAPER_FRACTAL_DIMENSION
     options: tuple[tuple[str, Any], ...] = ()
+    per_stokes: bool = False
 
     def kernel(self, scene: Scene) -> ZWWKernel:
+        opts = dict(self.options)
+        if self.per_stokes:
+            try:  # the calibration's values at the scene's St_k
+                opts |= load_kernel_calibration().options_for(scene)
+            except ValueError:  # outside its range: the St_k = 5.8 values, an extrapolation
+                pass
         return ZWWKernel.for_scene(
-            scene, chi=self.chi, fractal_dimension=self.fractal_dimension, **dict(self.options)
+            scene, chi=self.chi, fractal_dimension=self.fractal_dimension, **opts
         )
 
 
 def calibrated_kernel() -> KernelChoice:
-    """The shipped DNS-DEM calibration (``smolagg/data/kernel_calibration.json``)."""
+    """The shipped DNS-DEM calibration (``smolagg/data/kernel_calibration.json``), at each
+    scene's St_k."""
     cal = load_kernel_calibration()
-    return KernelChoice(cal.name, options=tuple(sorted(cal.options.items())))
+    return KernelChoice(cal.name, options=tuple(sorted(cal.options.items())), per_stokes=True)
 
 
 def ingredient_kernel() -> KernelChoice | None:
@@ -171,11 +179,13 @@ def headon_gamma_theta(scene: Scene) -> float:
     """Θ = P(v_cn < v_c) without a DNS: the head-on critical velocity of Eq. (18), the gamma law
     of impact speeds measured in dnsdem, and the calibrated ⟨v_cn⟩ (NaN outside the
     calibration's range)."""
+    cal = load_kernel_calibration()
     try:
-        v_cn = load_kernel_calibration().mean_normal_velocity(scene)
+        v_cn = cal.mean_normal_velocity(scene)
     except ValueError:
         return float("nan")
-    return float(head_on_theta_for_scene(scene, v_cn, distribution="gamma"))
+    shape = cal.impact_gamma_shape(scene)
+    return float(head_on_theta_for_scene(scene, v_cn, distribution="gamma", gamma_shape=shape))
 
 
 def eq16_theta(

@@ -5,6 +5,7 @@ the table's last digit, whichever is larger.
 """
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -307,4 +308,48 @@ def test_shipped_kernel_calibration(tmp_path):
         bad = tmp_path / "cal.json"
         bad.write_text(text, encoding="utf-8")
         with pytest.raises(ValueError, match="not a readable kernel calibration"):
+            load_kernel_calibration(bad)
+
+
+def test_kernel_calibration_interpolates_its_stokes_table_in_log_stokes(tmp_path):
+    import json
+
+    from smolagg.calibration import CALIBRATION_FILE, load_kernel_calibration
+    from smolagg.sticking import mean_normal_collision_velocity
+
+    cal = load_kernel_calibration()
+    tab = cal.stokes_table
+    assert tab is not None and len(tab["stokes"]) >= 2
+    lo, hi = tab["stokes"][0], tab["stokes"][1]
+    # at a calibrated St_k: its own values; between two: linear in ln St_k
+    per_density = Scene.paper(St_k=5.8).stokes / 80.0  # St_k ∝ ρ_p; 80 kg/m³ at St_k 5.8
+
+    def at(stokes, **kw):
+        return Scene.paper(particle_density=stokes / per_density, **kw)
+
+    at_lo = at(lo)
+    assert at_lo.stokes == pytest.approx(lo, rel=1e-9)
+    assert cal.options_for(at_lo)["kernel_scale"] == pytest.approx(tab["kernel_scale"][0])
+    mid = at(math.sqrt(lo * hi), Ad=13)
+    w = math.log(mid.stokes / lo) / math.log(hi / lo)
+    for key in cal.TABLE_KEYS:
+        expect = (1 - w) * tab[key][0] + w * tab[key][1]
+        assert cal.value(key, mid) == pytest.approx(expect, rel=1e-9), key
+    assert cal.impact_gamma_shape(mid) == pytest.approx(
+        (1 - w) * tab["impact_gamma_shape"][0] + w * tab["impact_gamma_shape"][1]
+    )
+    factor = cal.value("collision_velocity_factor", mid)
+    assert cal.mean_normal_velocity(mid) == pytest.approx(
+        factor * mean_normal_collision_velocity(mid)
+    )
+    # inside the range beyond the outermost St_k: the nearest value
+    edge = at(0.95 * lo)
+    assert cal.value("collision_velocity_factor", edge) == tab["collision_velocity_factor"][0]
+    # a table out of order or of the wrong length is refused
+    raw = json.loads(Path(CALIBRATION_FILE).read_text(encoding="utf-8"))
+    for broken in ({"stokes": [12.0, 5.0]}, {"stokes": [5.0, 12.0], "kernel_scale": [1.0]}):
+        raw["stokes_table"] = broken
+        bad = tmp_path / "bad.json"
+        bad.write_text(json.dumps(raw), encoding="utf-8")
+        with pytest.raises(ValueError, match="stokes_table"):
             load_kernel_calibration(bad)

@@ -76,6 +76,15 @@ def test_gamma_law_closed_form():
     # heavier low-speed tail than the Rayleigh law: more sticking at weak adhesion
     ray = sh.head_on_sticking_probability(ad[:2], stiffness_ratio=S_PAPER, alpha=0.2)
     assert np.all(th[:2] > 1.5 * ray)
+    # k = 1: the exponential law, P(v < x⟨v⟩) = 1 − e^(−x)
+    th1 = sh.head_on_sticking_probability(
+        ad, stiffness_ratio=S_PAPER, alpha=0.2, distribution="gamma", gamma_shape=1.0
+    )
+    np.testing.assert_allclose(th1, -np.expm1(-z / 1.5), rtol=1e-12)
+    q = sh.normal_velocity_quantile(np.array([0.5]), "gamma", gamma_shape=1.0)
+    assert q[0] == pytest.approx(math.log(2.0))
+    with pytest.raises(ValueError, match="gamma_shape"):
+        sh.head_on_sticking_probability(ad, stiffness_ratio=S_PAPER, alpha=0.2, gamma_shape=0)
 
 
 def test_maxwell_and_delta_quadrature_agree_with_threshold():

@@ -89,24 +89,49 @@ def test_validation_cli(tmp_path, capsys):
 
 def test_shipped_calibration_refits_from_the_committed_data():
     from smolagg.calibration import load_kernel_calibration
-    from validation.calibration import CALIBRATION_RUNS, fit_calibration
+    from validation.calibration import CALIBRATION_RUNS, calibrate_stokes
 
     cal = load_kernel_calibration()
-    fit = fit_calibration([load_run(n) for n in CALIBRATION_RUNS])
-    assert fit.kernel_scale == pytest.approx(cal.options["kernel_scale"], abs=2e-6)
-    assert fit.collision_radius_factor == pytest.approx(
-        cal.options["collision_radius_factor"], abs=2e-6
-    )
-    assert fit.rms_log_residual < 0.1
-    from validation.calibration import VELOCITY_RUNS, collision_velocity_factor
-
-    factor = collision_velocity_factor([load_run(n) for n in VELOCITY_RUNS])
-    assert factor == pytest.approx(cal.collision_velocity_factor, abs=2e-6)
+    tab = cal.stokes_table
+    assert len(tab["stokes"]) == len(CALIBRATION_RUNS)
+    for n, label in enumerate(sorted(CALIBRATION_RUNS)):
+        c = calibrate_stokes(label)
+        assert c.stokes == pytest.approx(tab["stokes"][n], abs=2e-6)
+        assert c.fit.kernel_scale == pytest.approx(tab["kernel_scale"][n], abs=2e-6)
+        assert c.fit.collision_radius_factor == pytest.approx(
+            tab["collision_radius_factor"][n], abs=2e-6
+        )
+        assert c.velocity_factor == pytest.approx(tab["collision_velocity_factor"][n], abs=2e-6)
+        assert c.gamma_shape == pytest.approx(tab["impact_gamma_shape"][n], abs=2e-6)
+        assert c.fit.rms_log_residual < 0.1
+        assert 1.0 < c.gamma_shape < 3.0 and c.velocity_factor > 1.0
+        if label == 5.8:  # the top-level values are the paper scene's
+            assert c.fit.kernel_scale == pytest.approx(cal.options["kernel_scale"], abs=2e-6)
+            assert c.velocity_factor == pytest.approx(cal.collision_velocity_factor, abs=2e-6)
     from validation.calibration import GHOST_RUNS, ingredient_table
 
     tab = ingredient_table([load_run(n) for n in GHOST_RUNS])
     assert cal.ingredient_options["g11_table"] == [tab["stokes"], tab["g11"]]
     assert cal.ingredient_options["velocity_table"] == [tab["stokes"], tab["velocity_ratio"]]
+
+
+def test_impact_gamma_shape_fit_recovers_a_known_shape():
+    import dataclasses
+
+    import pandas as pd
+
+    from validation.calibration import impact_gamma_shape
+
+    run = load_run("dem_paper128_St5.8_Ad64")
+    v = np.random.default_rng(2).gamma(2.5, 0.1, 20_000)
+    fake = pd.DataFrame({"time": np.full(v.size, 5.0), "v_cn": v, "intra": False})
+
+    class Fake:
+        def primary_collisions(self, t_min):
+            return fake
+
+    assert impact_gamma_shape([Fake()]) == pytest.approx(2.5, rel=0.03)
+    assert dataclasses.is_dataclass(run)
 
 
 def test_calibration_fit_recovers_known_factors(monkeypatch):
@@ -115,7 +140,7 @@ def test_calibration_fit_recovers_known_factors(monkeypatch):
 
     import validation.calibration as cal
 
-    run = load_run(cal.CALIBRATION_RUNS[0])
+    run = load_run(cal.CALIBRATION_RUNS[5.8])
     ii, jj = np.triu_indices(4)
     synthetic = pd.DataFrame(
         {
