@@ -101,7 +101,14 @@ class ReferenceRun:
 
     @property
     def wall_time(self) -> float:
-        """Wall time of the run [s] (the last call; committed runs ran in one call)."""
+        """Wall time of the run [s]: all its calls as ``run.json`` records them (a resumed run
+        ran in several), else the metadata's last call."""
+        rec = self.path / "run.json"
+        if rec.exists():
+            try:
+                return float(json.loads(rec.read_text(encoding="utf-8"))["wall_time_s"])
+            except (ValueError, KeyError, TypeError):
+                pass
         return float(self.metadata.get("wall_time_last_call", math.nan))
 
     @property
