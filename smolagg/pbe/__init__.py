@@ -11,9 +11,10 @@ The modules, in the order they build on each other:
     sections on geometric grids: the front end :func:`solve_sectional` and its schemes
     (fixed-pivot; cell-average with two-pivot or three-moment sharing), grids and the
     placing of continuous starts
-``lowrank``, ``newton``
-    Eq. (11) for 10³ … 2²⁰ sizes with a low-rank kernel and FFT convolutions
-    (:func:`solve_fast`), and the exact Newton preconditioner of that form
+``lowrank_kernel``, ``lowrank``, ``newton``
+    Eq. (11) for 10³ … 2²⁰ sizes: the low-rank approximation of the kernel
+    (:func:`low_rank_kernel`), the FFT-convolution system and its solver (:func:`solve_fast`),
+    and the exact Newton preconditioner of that form
 ``base``, ``cvode``, ``solvers``
     the integrators: the one CVODE driver, the scipy drivers, the registry :data:`METHODS`
 ``result``
