@@ -3,22 +3,32 @@
     python -m validation refresh --list                 # the matrix and what is committed
     python -m validation refresh SCENE [SCENE ...]      # run (or resume) and commit-ready copy
     python -m validation refresh --all                  # every scene not committed yet
+    python -m validation refresh --all --workers 2      # as Dask tasks, one scene per worker
+    python -m validation refresh --all --scheduler tcp://HOST:8786   # on a running cluster
 
 Each scene runs ``python -m dnsdem.dem run`` in ``--work DIR/<scene>`` (a killed run resumes
-from its checkpoint there), one scene at a time. A finished run's tables, ``scene.toml`` and
-``metadata.json`` are copied to ``dnsdem/data/dem_<scene>/`` with ``run.json``: the command,
-the commit, the wall time, the thread count and the date. Bad input: one line, exit code 2.
+from its checkpoint there). A finished run's tables, ``scene.toml`` and ``metadata.json`` are
+copied to ``dnsdem/data/dem_<scene>/`` with ``run.json``: the command, the commit, the wall
+time, the thread count and the date. By default the scenes run one after another in this
+process; with ``--workers N`` (a local Dask cluster of N single-threaded worker processes) or
+``--scheduler ADDRESS`` (an existing ``dask.distributed`` cluster) each scene is one task, so
+each worker runs one scene at a time. The workers write into the same work and data folders,
+so on a remote cluster these must be on a file system the workers share. A failed scene is
+reported and the others go on (a rerun resumes it from its checkpoint). Bad input: one line,
+exit code 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shutil
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 from validation.matrix import SCENES, ReferenceScene
@@ -110,6 +120,61 @@ def run_scene(
     return import_run(scene, out, data_dir, record, toml)
 
 
+def run_scenes(
+    scenes: list[ReferenceScene],
+    work: Path,
+    data_dir: Path,
+    threads: int = 1,
+    progress: bool = True,
+    *,
+    workers: int = 0,
+    scheduler: str | None = None,
+) -> Iterator[tuple[str, Path | Exception]]:
+    """Run the scenes and yield (name, committed folder or the exception) as each ends:
+    serially in this process (``workers = 0``, no scheduler), else as Dask tasks on a local
+    cluster of ``workers`` processes or on the cluster at ``scheduler`` (module docstring)."""
+    work, data_dir = Path(work).resolve(), Path(data_dir).resolve()
+    if workers == 0 and scheduler is None:
+        for s in scenes:
+            try:
+                yield s.name, run_scene(s, work, data_dir, threads, progress)
+            except (RuntimeError, ValueError) as exc:
+                yield s.name, exc
+        return
+    import logging
+
+    from distributed import Client, LocalCluster, as_completed
+
+    with contextlib.ExitStack() as stack:
+        if scheduler is not None:
+            client = stack.enter_context(Client(scheduler, timeout="20s"))
+        else:
+            cluster = stack.enter_context(
+                LocalCluster(
+                    n_workers=int(workers),
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                )
+            )
+            client = stack.enter_context(Client(cluster))
+        client.wait_for_workers(1, timeout=60)
+        futures = {
+            client.submit(
+                run_scene, s, work, data_dir, threads, False, key=f"dnsdem-refresh-{s.name}"
+            ): s.name
+            for s in scenes
+        }
+        for future in as_completed(futures):
+            name = futures[future]
+            try:
+                yield name, future.result()
+            except (RuntimeError, ValueError) as exc:
+                yield name, exc
+
+
 def main(argv: list[str] | None = None) -> int:
     p = _Parser(prog="python -m validation refresh", description=__doc__.splitlines()[0])
     p.add_argument("scenes", nargs="*", help="scene names (see --list)")
@@ -119,9 +184,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--work", type=Path, default=Path("output/refresh"), help="run folders")
     p.add_argument("--data", type=Path, default=DATA_DIR, help="committed data folder")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=0,
+        help="run the scenes as Dask tasks on a local cluster of this many processes "
+        "(default 0: one after another in this process)",
+    )
+    p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler")
     a = p.parse_args(argv)
     if a.threads < 1:
         p.error(f"--threads must be >= 1, got {a.threads}")
+    if a.workers < 0:
+        p.error(f"--workers must be >= 0, got {a.workers}")
     if a.list:
         for s in SCENES.values():
             state = "committed" if is_complete(a.data / s.folder) else "missing"
@@ -135,11 +210,19 @@ def main(argv: list[str] | None = None) -> int:
     )
     if not names:
         p.error("name at least one scene, or --all, or --list")
-    for n in names:
-        try:
-            dest = run_scene(SCENES[n], a.work, a.data, a.threads, not a.no_progress)
-        except (RuntimeError, ValueError) as exc:  # dnsdem has printed its own line
-            print(f"python -m validation refresh: {exc}", file=sys.stderr)
-            return 1
-        print(f"{n}: committed to {dest}")
-    return 0
+    failed = 0
+    for n, out in run_scenes(
+        [SCENES[n] for n in names],
+        a.work,
+        a.data,
+        a.threads,
+        not a.no_progress,
+        workers=a.workers,
+        scheduler=a.scheduler,
+    ):
+        if isinstance(out, Exception):  # dnsdem has printed its own line
+            print(f"python -m validation refresh: {out}", file=sys.stderr)
+            failed += 1
+        else:
+            print(f"{n}: committed to {out}")
+    return 1 if failed else 0
