@@ -18,7 +18,7 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
-	$(PY) -m pytest -q -m slow tests/test_smolagg/test_sweep_dask.py tests/test_validation/test_refresh_dask.py  # the real Dask engine on localhost
+	$(PY) -m pytest -q -m slow tests/test_smolagg/test_sweep_dask.py tests/test_smolagg/test_lookup_dask.py tests/test_validation/test_refresh_dask.py  # the real Dask engine on localhost
 	NUMBA_DISABLE_JIT=1 $(PY) -m pytest -q -m "numba and not slow" -p no:cacheprovider; rc=$$?; test $$rc -eq 0 -o $$rc -eq 5
 
 lint: $(STAMP)

@@ -14,6 +14,8 @@ import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
+from smolagg.cluster import scheduler_address
+
 log = logging.getLogger("smolagg")
 
 #: Largest N of ``smolagg kernel``: its tidy table has N(N + 1)/2 rows of 10 columns.
@@ -276,6 +278,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="Re_λ range, within [21, 1e4]",
     )
     p.add_argument("--out", type=Path, required=True, help="output .npz or .h5")
+    p.add_argument(
+        "--workers",
+        type=count_type,
+        default=0,
+        help="build the St_k rows as Dask tasks on a local cluster of this many processes "
+        "(default 0: here)",
+    )
+    p.add_argument(
+        "--scheduler",
+        type=scheduler_address,
+        default=None,
+        help="build on the running Dask scheduler at tcp://HOST:PORT",
+    )
     _add_kernel_options(p)
 
     # sticking --------------------------------------------------------------------------------
@@ -424,7 +439,17 @@ def _cmd_table(args: argparse.Namespace) -> int:
     base = _scene_inputs(args.scene)
     kw = _kernel_model(args, base)
     scene = None if base is None else base.scene
-    table = KernelTable.build(scene, args.sizes, st, re, args.theta, progress=args.verbose, **kw)
+    table = KernelTable.build(
+        scene,
+        args.sizes,
+        st,
+        re,
+        args.theta,
+        progress=args.verbose,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        **kw,
+    )
     path = table.save(args.out)
     e = table.interpolation_error
     print(

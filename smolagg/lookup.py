@@ -97,6 +97,39 @@ def _interval_weights(grid: np.ndarray, x: np.ndarray):
     return k, (lx - lg[k]) / (lg[k + 1] - lg[k])
 
 
+def _ratio_matrix(
+    base: Scene, s_k: float, r_l: float, n, theta, chi, fractal_dimension, rtm, options
+) -> np.ndarray:
+    """Θ Γ(i, j)/Γ0 for i, j ≤ n at (St_k, Re_λ) of the base scene."""
+    sc = scene_at(base, s_k, r_l)
+    k = ZWWKernel.for_scene(sc, chi, fractal_dimension, rtm, **options)
+    return theta * k.matrix(n) / sc.saffman_turner_kernel
+
+
+def _log_ratio_row(base: Scene, s_k: float, re: np.ndarray, model: tuple) -> np.ndarray:
+    """ln(Θ Γ/Γ0) (n, n, len(re)) at one St_k: the unit of work of a table build."""
+    return np.stack([np.log(_ratio_matrix(base, s_k, r_l, *model)) for r_l in re], axis=-1)
+
+
+def _grid_rows(base, st, re, model, workers: int, scheduler: str | None):
+    """Yield (St_k index, row) of the grid, here or as Dask tasks (in completion order)."""
+    if workers == 0 and scheduler is None:
+        for a, s_k in enumerate(st):
+            yield a, _log_ratio_row(base, float(s_k), re, model)
+        return
+    from distributed import as_completed
+
+    from smolagg.cluster import dask_client
+
+    with dask_client(workers or None, scheduler) as client:
+        futures = {
+            client.submit(_log_ratio_row, base, float(s_k), re, model, pure=False): a
+            for a, s_k in enumerate(st)
+        }
+        for future, row in as_completed(futures, with_results=True):
+            yield futures[future], row
+
+
 @dataclass(frozen=True)
 class KernelTable:
     """Precomputed Γ_a(i, j)/Γ0 on sizes 1..N × St_k grid × Re_λ grid (see module docstring).
@@ -165,6 +198,8 @@ class KernelTable:
         response_time_model: str = "mass-gyration",
         check_error: bool = True,
         progress: bool = False,
+        workers: int = 0,
+        scheduler: str | None = None,
         **zww_options: Any,
     ) -> KernelTable:
         """Evaluate the ZWW agglomeration kernel on the grid.
@@ -181,6 +216,10 @@ class KernelTable:
             :class:`~smolagg.kernels.ZWWKernel`)
         check_error : measure the interpolation error at cell centres (default True)
         progress : show a tqdm bar over the grid points
+        workers, scheduler : 0 and None (default) evaluate the grid here; otherwise each St_k
+            row of the grid (all Re_λ) is one Dask task, on a local cluster of ``workers``
+            processes or on the scheduler at ``scheduler`` (:func:`smolagg.cluster.
+            dask_client`). The numbers are the same either way.
         """
         from tqdm.auto import tqdm
 
@@ -213,18 +252,19 @@ class KernelTable:
         if theta == 0.0:
             raise ValueError("theta must be > 0 for a table of log-kernels (Θ = 0 means Γ_a = 0)")
 
+        if isinstance(workers, bool) or int(workers) != workers or workers < 0:
+            raise ValueError(f"workers must be an integer >= 0, got {workers!r}")
+        model = (n, theta, chi, fractal_dimension, response_time_model, zww_options)
+
         def ratio_matrix(s_k: float, r_l: float) -> np.ndarray:
-            sc = scene_at(base, s_k, r_l)
-            k = ZWWKernel.for_scene(sc, chi, fractal_dimension, response_time_model, **zww_options)
-            return theta * k.matrix(n) / sc.saffman_turner_kernel
+            return _ratio_matrix(base, s_k, r_l, *model)
 
         log_ratio = np.empty((n, n, st.size, re.size))
         cells = (st.size - 1) * (re.size - 1) if check_error else 0
         bar = tqdm(total=st.size * re.size + cells, disable=not progress, desc="kernel table")
-        for a, s_k in enumerate(st):
-            for b, r_l in enumerate(re):
-                log_ratio[:, :, a, b] = np.log(ratio_matrix(s_k, r_l))
-                bar.update(1)
+        for a, row in _grid_rows(base, st, re, model, workers, scheduler):
+            log_ratio[:, :, a, :] = row
+            bar.update(re.size)
         if not np.all(np.isfinite(log_ratio)):
             bar.close()
             raise ValueError("the kernel is not finite on this grid (check the scene and model)")

@@ -21,7 +21,6 @@ exit code 2.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import os
 import shutil
@@ -31,6 +30,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+from smolagg.cluster import scheduler_address
 from validation.matrix import SCENES, ReferenceScene
 from validation.reference import DATA_DIR, code_commit
 
@@ -141,26 +141,11 @@ def run_scenes(
             except (RuntimeError, ValueError) as exc:
                 yield s.name, exc
         return
-    import logging
+    from distributed import as_completed
 
-    from distributed import Client, LocalCluster, as_completed
+    from smolagg.cluster import dask_client
 
-    with contextlib.ExitStack() as stack:
-        if scheduler is not None:
-            client = stack.enter_context(Client(scheduler, timeout="20s"))
-        else:
-            cluster = stack.enter_context(
-                LocalCluster(
-                    n_workers=int(workers),
-                    threads_per_worker=1,
-                    processes=True,
-                    host="127.0.0.1",
-                    dashboard_address=None,
-                    silence_logs=logging.ERROR,
-                )
-            )
-            client = stack.enter_context(Client(cluster))
-        client.wait_for_workers(1, timeout=60)
+    with dask_client(workers or None, scheduler) as client:
         futures = {
             client.submit(
                 run_scene, s, work, data_dir, threads, False, key=f"dnsdem-refresh-{s.name}"
@@ -191,7 +176,12 @@ def main(argv: list[str] | None = None) -> int:
         help="run the scenes as Dask tasks on a local cluster of this many processes "
         "(default 0: one after another in this process)",
     )
-    p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler")
+    p.add_argument(
+        "--scheduler",
+        type=scheduler_address,
+        default=None,
+        help="run the scenes on the Dask scheduler at tcp://HOST:PORT",
+    )
     a = p.parse_args(argv)
     if a.threads < 1:
         p.error(f"--threads must be >= 1, got {a.threads}")

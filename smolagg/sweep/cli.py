@@ -14,15 +14,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 
-def _address(text: str) -> str:
-    if not text.startswith(("tcp://", "tls://", "inproc://", "ucx://")) or ":" not in text[6:]:
-        raise argparse.ArgumentTypeError(f"expected tcp://HOST:PORT, got {text!r}")
-    return text
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The sweep's arguments, on the ``smolagg sweep`` subparser ``p``."""
     from smolagg.cli import count_type, size_type
+    from smolagg.cluster import scheduler_address
 
     p.add_argument("sweep_file", type=Path, help="sweep file (TOML, SI units)")
     p.add_argument("--out", type=Path, help="sweep directory (default output/<name>)")
@@ -32,7 +27,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="0: serial in this process; n: local Dask cluster of n worker processes "
         "(default: one per core)",
     )
-    p.add_argument("--scheduler", type=_address, help="use the Dask scheduler at tcp://HOST:PORT")
+    p.add_argument(
+        "--scheduler", type=scheduler_address, help="use the Dask scheduler at tcp://HOST:PORT"
+    )
     p.add_argument(
         "--batch-size", type=size_type, help="design points per task (default: >= 0.1 s of work)"
     )

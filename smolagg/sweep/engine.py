@@ -207,27 +207,16 @@ def _executor(spec: SweepSpec, workers: int | None, scheduler: str | None):
 
         yield serial, "serial"
         return
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import as_completed
 
-    with contextlib.ExitStack() as stack:
+    from smolagg.cluster import dask_client
+
+    with dask_client(workers, scheduler) as client:
         if scheduler is not None:
-            client = stack.enter_context(Client(scheduler, timeout="20s"))
             description = scheduler
         else:
             n = (os.cpu_count() or 1) if workers is None else int(workers)
-            cluster = stack.enter_context(
-                LocalCluster(
-                    n_workers=n,
-                    threads_per_worker=1,
-                    processes=True,
-                    host="127.0.0.1",
-                    dashboard_address=None,
-                    silence_logs=logging.ERROR,
-                )
-            )
-            client = stack.enter_context(Client(cluster))
             description = f"local:{n} workers"
-        client.wait_for_workers(1, timeout=60)
         key = f"smolagg-sweep-{spec.fingerprint()}"
 
         def distributed(batches):

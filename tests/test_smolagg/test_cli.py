@@ -56,6 +56,12 @@ def test_table_command(tmp_path, capsys):
         == 0
     )
     assert out.exists() and "interpolation error" in capsys.readouterr().out
+    for bad in (["--workers", "-1"], ["--scheduler", "localhost"]):
+        with pytest.raises(SystemExit) as e:
+            main(["table", "--sizes", "4", "--out", str(out), *bad])
+        assert e.value.code == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and ("workers" in err or "tcp://HOST:PORT" in err)
 
 
 @pytest.mark.parametrize(

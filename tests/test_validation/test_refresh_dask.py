@@ -27,9 +27,7 @@ def _scene(name: str, **extra) -> ReferenceScene:
 
 
 @pytest.mark.slow
-def test_scenes_as_dask_tasks_match_the_serial_run_and_a_failure_is_reported(
-    tmp_path, monkeypatch
-):
+def test_scenes_as_dask_tasks_match_the_serial_run_and_a_failure_is_reported(tmp_path, monkeypatch):
     monkeypatch.setenv("DNSDEM_CACHE", str(tmp_path / "cache"))
     good = _scene("tiny")
     # a spin-up that is neither cached nor to be computed: dnsdem refuses the scene
