@@ -52,6 +52,7 @@ __all__ = [
     "IntegrationError",
     "StepCounters",
     "make_fluid_step_kernel",
+    "neighbour_table",
 ]
 
 
@@ -202,12 +203,7 @@ class DEMIntegrator:
 
     def pairs(self, particles: ParticleState, previous: PairTable | None = None) -> PairTable:
         """The neighbour pairs of the current positions, with histories carried over."""
-        t0 = time.perf_counter()
-        i, j = pair_list(particles.position, self.box, self.search_radius)
-        self.counters.wall_neighbors += time.perf_counter() - t0
-        if previous is None:
-            return PairTable.empty(i, j, particles.n)
-        return previous.rebuild(i, j)
+        return neighbour_table(particles, self.box, self.search_radius, self.counters, previous)
 
     def fluid_step(
         self,
@@ -284,6 +280,24 @@ class DEMIntegrator:
         c.formations += int(np.sum(batch.kind == EVENT_FORMED))
         c.breaks += int(np.sum(batch.kind == EVENT_BROKEN))
         return batch
+
+
+def neighbour_table(
+    particles: ParticleState,
+    box: float,
+    search_radius: float,
+    counters: StepCounters,
+    previous: PairTable | None = None,
+) -> PairTable:
+    """The pairs closer than ``search_radius`` [L0] (cell lists), with the histories of
+    ``previous``'s pairs in contact carried over; the search time is added to
+    ``counters.wall_neighbors``."""
+    t0 = time.perf_counter()
+    i, j = pair_list(particles.position, box, search_radius)
+    counters.wall_neighbors += time.perf_counter() - t0
+    if previous is None:
+        return PairTable.empty(i, j, particles.n)
+    return previous.rebuild(i, j)
 
 
 def _ratio(name: str, a: float, b: float) -> int:

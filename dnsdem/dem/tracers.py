@@ -27,8 +27,7 @@ import time
 import numpy as np
 
 from dnsdem.dem.events import EVENT_BROKEN, EVENT_FORMED, EventBatch
-from dnsdem.dem.integrator import IntegrationError, StepCounters
-from dnsdem.dem.neighbors import pair_list
+from dnsdem.dem.integrator import IntegrationError, StepCounters, neighbour_table
 from dnsdem.dem.state import H_EVENT, H_T_START, H_VCN, PairTable, ParticleState
 from dnsdem.interpolation import KERNELS, interpolate
 from smolagg._checks import choice, positive
@@ -75,12 +74,7 @@ class TracerIntegrator:
 
     def pairs(self, particles: ParticleState, previous: PairTable | None = None) -> PairTable:
         """The neighbour pairs of the current positions, with the overlaps carried over."""
-        t0 = time.perf_counter()
-        i, j = pair_list(particles.position, self.box, self.search_radius)
-        self.counters.wall_neighbors += time.perf_counter() - t0
-        if previous is None:
-            return PairTable.empty(i, j, particles.n)
-        return previous.rebuild(i, j)
+        return neighbour_table(particles, self.box, self.search_radius, self.counters, previous)
 
     def _velocity(self, field: np.ndarray, x: np.ndarray) -> np.ndarray:
         return interpolate(field[:3], x, box=self.box, kernel=self.kernel)
