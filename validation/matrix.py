@@ -7,9 +7,9 @@ dt_C = 6.25e-5 (it keeps the collision parameter B and the head-on outcome, and 
 contact 4×). Ghost scenes count overlaps without contact forces or lubrication. The rigid
 scene replaces the JKR contact mechanics by hit-and-stick rigid agglomerates (no lubrication,
 no sub-steps) on the strong-adhesion scene, where every JKR collision sticks and no bond breaks.
-The tracer scene moves 80 000 ghosts of the paper's radius with the fluid (St_k → 0, one-way):
-their Γ/Γ0 is the Saffman–Turner limit 1; twice the paper's particle count quadruples the
-collisions, for a 1 % counting error.
+The tracer scene moves 80 000 ghosts of the paper's radius with the fluid (St_k → 0, one-way)
+to t = 10: their Γ/Γ0 is the Saffman–Turner limit 1; twice the paper's particle count
+quadruples the collisions (~360 per unit time), for a 2 % counting error over t = 2–10.
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def _tracer() -> ReferenceScene:
     return ReferenceScene(
         "paper128_tracer",
         "paper-St0.72-Ad1.3",
-        {"physics": {"motion": "tracer"}, "scene": {"n_particles": TRACER_COUNT}},
+        {"physics": {"motion": "tracer"}, "scene": {"n_particles": TRACER_COUNT, "t_end": 10.0}},
         "Saffman–Turner limit: tracers (St_k → 0) counted as ghosts, Γ/Γ0 = 1",
     )
 
