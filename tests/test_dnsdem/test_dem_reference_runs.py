@@ -31,7 +31,8 @@ def test_summary_matches_the_tables(run):
     meta, col, sizes = _load(run)
     s = meta["summary"]
     n = meta["scene"]["scene"]["n_particles"]
-    inter = col[~col["intra"]]
+    # the summary's window is [0, t_end): an event logged at the end of the last step is out
+    inter = col[~col["intra"] & (col["time"] < meta["time"])]
     assert s["collisions"] == len(inter)
     # Γ = 2 ṅ_c / n0² with ṅ_c = N_c/(V t) and n0 = N/V
     gamma = 2.0 * len(inter) * BOX_VOLUME / (n**2 * meta["time"])
