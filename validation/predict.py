@@ -31,6 +31,7 @@ from smolagg.pbe import GelationWarning, solve_pbe
 from smolagg.sticking import scene_sticking
 from smolagg.sticking_headon import head_on_theta_for_scene
 from smolagg.units import PAPER_UNITS
+from validation.breakage_fit import BreakageFit
 from validation.metrics import (
     T_TRANSIENT,
     distribution_metrics,
@@ -124,8 +125,10 @@ def predict(
     *,
     sizes: int = PAPER_SIZES,
     kernel: KernelChoice = KernelChoice(),
+    breakage: BreakageFit | None = None,
 ) -> Prediction:
-    """Solve Eq. (11) with Γ_a = ΘΓ from monomers at t = 0 and measure at ``times_T0`` [T0].
+    """Solve Eq. (11) with Γ_a = ΘΓ from monomers at t = 0 and measure at ``times_T0`` [T0];
+    with ``breakage``, also the measured breakage of agglomerates (:mod:`smolagg.pbe.breakage`).
     ``run_time`` [s] covers the kernel matrix, the solve and the estimators."""
     start = time.perf_counter()
     gamma = kernel.kernel(scene).matrix(int(sizes))
@@ -134,7 +137,8 @@ def predict(
     with warnings.catch_warnings():
         # truncation losses are reported in the result, not raised
         warnings.simplefilter("ignore", GelationWarning)
-        res = solve_pbe(max(float(theta), 0.0) * gamma, n0, t_si)
+        brk = None if breakage is None else breakage.breakage(gamma)
+        res = solve_pbe(max(float(theta), 0.0) * gamma, n0, t_si, breakage=brk)
     x = res.n / n0
     frame = distribution_metrics(np.asarray(times_T0, dtype=float), x)
     frame["gamma_over_gamma0"] = effective_kernel_ratio(

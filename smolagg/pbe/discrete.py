@@ -26,6 +26,10 @@ in the truncated one it shows up as a truncation loss that grows without converg
 the second moment M2 blows up. :func:`smolagg.pbe.result.make_result` watches the loss and warns
 with a :class:`~smolagg.pbe.result.GelationWarning` once it passes 1 %.
 
+Breakage (optional, :mod:`smolagg.pbe.breakage`): collision-induced and spontaneous binary
+breakage of agglomerates adds −r(i) n(i) + Σ_{A>i} (2/(A − 1)) r(A) n(A) to dn(i)/dt. It
+conserves mass inside 1..N and is offered with the ``"drop"`` truncation.
+
 Internally the equation is solved in the scaled variables of :mod:`smolagg.pbe.system`
 (u = n/n_s, s = t Γ_s n_s with n_s = M1(0) and Γ_s the initial mean kernel).
 """
@@ -40,6 +44,7 @@ import scipy.linalg.blas as blas
 
 from smolagg._checks import choice
 from smolagg.pbe import numba_kernels as kern
+from smolagg.pbe.breakage import Breakage, ScaledBreakage
 from smolagg.pbe.result import PBEResult
 from smolagg.pbe.solvers import (
     DEFAULT_ATOL,
@@ -120,11 +125,14 @@ class PBESystem(ScaledSystem):
     kernel : Γ_a [m³/s], symmetric (N, N), index 0 ↔ size 1
     n_init : n(A, 0) [1/m³], length N
     truncation : ``"drop"`` or ``"retain"``
+    breakage : optional :class:`~smolagg.pbe.breakage.Breakage` (``"drop"`` only)
     """
 
     kernel: np.ndarray
     n_init: np.ndarray
     truncation: str = "drop"
+    breakage: Breakage | None = None
+    scaled_breakage: ScaledBreakage | None = field(init=False, repr=False)
     n_scale: float = field(init=False)
     rate_scale: float = field(init=False)
     scaled_kernel: np.ndarray = field(init=False, repr=False)
@@ -140,6 +148,15 @@ class PBESystem(ScaledSystem):
         self._set_scaling(np.arange(1.0, k.shape[0] + 1), n_init, p @ k @ p, k.max())
         object.__setattr__(self, "kernel", k)
         object.__setattr__(self, "scaled_kernel", np.ascontiguousarray(k / self.rate_scale))
+        scaled = None
+        if self.breakage is not None and self.breakage.active:
+            if self.truncation != "drop":
+                raise ValueError(
+                    "breakage is offered with truncation = 'drop' only "
+                    f"(got truncation = {self.truncation!r})"
+                )
+            scaled = self.breakage.scaled(k.shape[0], self.rate_scale, self.n_scale)
+        object.__setattr__(self, "scaled_breakage", scaled)
 
     @property
     def extra_states(self) -> int:  # type: ignore[override]
@@ -164,6 +181,8 @@ class PBESystem(ScaledSystem):
                 kern.drop_rhs_given_loss(k, y, loss, out)
             else:
                 kern.drop_rhs(k, y, out)
+            if self.scaled_breakage is not None:  # mass-conserving: the L state is unchanged
+                self.scaled_breakage.add_rhs(y[:n], out[:n])
             return
         u = y[:n]
         loss = k @ u
@@ -194,6 +213,8 @@ class PBESystem(ScaledSystem):
         if self.truncation == "drop":
             # d/dt of Σ A u + L is zero: the L row is −sizes · (block)
             out[n, :n] = -(self.sizes @ block)
+            if self.scaled_breakage is not None:  # Σ A (breakage) = 0: the L row is unchanged
+                self.scaled_breakage.add_jacobian(u, block)
         else:
             o = y[n]
             kn = k[:, n - 1]
@@ -221,6 +242,8 @@ class PBESystem(ScaledSystem):
         dflux = -float(self.sizes @ du)
         if self.truncation == "drop":
             out[n] = dflux
+            if self.scaled_breakage is not None:
+                self.scaled_breakage.add_jvp(np.ascontiguousarray(u), w, out[:n])
         else:
             o, do = y[n], v[n]
             kn = k[:, n - 1]
@@ -239,6 +262,8 @@ class PBESystem(ScaledSystem):
         if self.truncation == "retain":
             d[:n] -= k[:, n - 1] * y[n]
             d[n] = -k[n - 1, n - 1] * y[n]
+        if self.scaled_breakage is not None:
+            d[:n] += self.scaled_breakage.diagonal(np.ascontiguousarray(u))
         return d
 
 
@@ -256,6 +281,7 @@ def solve_pbe(
     max_steps: int = DEFAULT_MAX_STEPS,
     max_order: int | None = None,
     progress: bool = False,
+    breakage: Breakage | None = None,
 ) -> PBEResult:
     """Integrate the discrete Smoluchowski equation, seed Eq. (11), for sizes 1..N.
 
@@ -274,6 +300,8 @@ def solve_pbe(
     max_order : highest BDF order of the ``cvode`` BDF methods (1 … 5); default: 3 for stiff
         kernels, Γ(N, 1)/Γ(1, 1) > :data:`smolagg.pbe.system.STIFF_RATE_SPREAD`, else 5
     progress : show a tqdm bar over the simulated time (for long solves)
+    breakage : collision-induced and spontaneous breakage of agglomerates
+        (:class:`~smolagg.pbe.breakage.Breakage`, SI; with ``truncation = "drop"``)
 
     Returns
     -------
@@ -288,7 +316,7 @@ def solve_pbe(
     t = check_output_times(t_eval)
     rtol, atol = check_solver_options(method, rtol, atol, max_steps, max_order, progress=progress)
     t0 = time.perf_counter()
-    system = PBESystem(kernel, n_start, truncation)
+    system = PBESystem(kernel, n_start, truncation, breakage)
     setup = time.perf_counter() - t0
     return integrate(
         system,

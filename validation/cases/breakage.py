@@ -6,6 +6,14 @@ many of those bonds broke later and after how long, and how many re-contacts hap
 an agglomerate (restructuring). Where bonds never break, breakage cannot explain a κ error;
 where they do, the PBE's Θ (which counts net growth) is below the per-collision sticking
 fraction by about the broken share.
+
+What breaks them, and whether smolagg's breakage term closes the gap: the breaks are split
+into collision-induced (a third particle hit the bond's agglomerate just before) and
+spontaneous ones, which give the breakage efficiency β and the bond failure rate S of
+:mod:`smolagg.pbe.breakage` (:mod:`validation.breakage_fit`). The PBE is then solved with the
+calibrated kernel and the run's own per-collision sticking fraction as Θ (the DNS-DEM's
+micro-processes, nothing fitted to κ), without and with that breakage, and with the a-priori
+head-on Θ of the gamma law.
 """
 
 from __future__ import annotations
@@ -15,8 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from validation.breakage_fit import fit_breakage
 from validation.case import CaseResult, Check, markdown_table, new_figure
-from validation.reference import paper_runs
+from validation.metrics import T_TRANSIENT, dns_metrics, max_abs_relative_error
+from validation.predict import KERNELS, predict, theta_sources
+from validation.reference import paper_runs, smolagg_scene
 
 TITLE = "Breakage and restructuring of agglomerates in the DNS-DEM"
 
@@ -24,14 +35,59 @@ TITLE = "Breakage and restructuring of agglomerates in the DNS-DEM"
 @dataclass(frozen=True)
 class Settings:
     strong_adhesion: float = 50.0
+    tolerance: float = 0.10
+    kernel: str = "calibrated"
+    theta_sources: tuple[str, ...] = ("dem-sticking", "headon-gamma")
     fast: bool = False
 
 
+def _prediction_rows(run, fit, settings: Settings) -> tuple[list[dict], list]:
+    """κ and agglomerated-fraction errors of the PBE without and with the measured breakage."""
+    d = dns_metrics(run)
+    t = d["t_T0"].to_numpy()
+    late = t >= T_TRANSIENT
+    kernel = KERNELS[settings.kernel]
+    thetas = theta_sources(run, kernel)
+    rows, curves = [], []
+    for src in settings.theta_sources:
+        th = thetas[src]
+        if not np.isfinite(th):
+            continue
+        for with_breakage in (False, True):
+            p = predict(
+                smolagg_scene(run), th, t, kernel=kernel, breakage=fit if with_breakage else None
+            )
+            m = p.metrics
+            rows.append(
+                {
+                    "run": run.label,
+                    "Ad": run.adhesion,
+                    "theta_source": src,
+                    "theta": th,
+                    "breakage": with_breakage,
+                    "max_err_kappa_fit": max_abs_relative_error(
+                        m["kappa_fit"][late], d["kappa_fit"][late]
+                    ),
+                    "max_err_kappa_m0": max_abs_relative_error(
+                        m["kappa_m0"][late], d["kappa_m0"][late]
+                    ),
+                    "agglomerated_end_dns": float(d["in_agglomerates"].iloc[-1]),
+                    "agglomerated_end_pbe": float(m["in_agglomerates"].iloc[-1]),
+                    "smolagg_ms": 1e3 * p.run_time,
+                }
+            )
+            if src == "dem-sticking":
+                curves.append((with_breakage, t, m["kappa_m0"].to_numpy()))
+    curves.append(("DNS-DEM", t, d["kappa_m0"].to_numpy()))
+    return rows, curves
+
+
 def run(settings: Settings = Settings()) -> CaseResult:
-    rows, checks, lifetimes = [], [], []
+    rows, checks, lifetimes, pred_rows, kappa_curves = [], [], [], [], []
     for r in paper_runs():
         if r.contact == "ghost":
             continue
+        fit = fit_breakage(r)
         c = r.collisions
         x = c[~c["intra"]]
         stuck = x[x["stuck"]]
@@ -48,8 +104,17 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 "median_bond_life_T0": float(np.median(life)) if life.size else np.nan,
                 "intra_recontacts": int(c["intra"].sum()),
                 "all_breaks": int(r.metadata["counters"]["breaks"]),
+                "induced_share": fit.induced_share,
+                "efficiency_beta": fit.efficiency,
+                "efficiency_std": fit.efficiency_std,
+                "bond_rate_S_per_T0": fit.bond_rate_T0,
+                "bond_rate_std": fit.bond_rate_std_T0,
             }
         )
+        if r.adhesion < settings.strong_adhesion and r.contact == "jkr":
+            more, curves = _prediction_rows(r, fit, settings)
+            pred_rows += more
+            kappa_curves.append((r, curves))
         lifetimes.append((r, life))
         if r.adhesion >= settings.strong_adhesion:
             checks.append(
@@ -75,6 +140,8 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 )
             )
     frame = pd.DataFrame(rows)
+    pred = pd.DataFrame(pred_rows)
+    checks += _prediction_checks(pred, settings)
     fig, (ax,) = new_figure()
     for r, life in lifetimes:
         if life.size:
@@ -94,4 +161,75 @@ def run(settings: Settings = Settings()) -> CaseResult:
             "infers from κ(t) is of this size (case fig6_theta).\n\n"
         )
     text += markdown_table(frame)
-    return CaseResult("breakage", TITLE, checks, {"breakage": frame}, {"bond_life": fig}, text)
+    if len(pred):
+        text += (
+            "\n\nThe PBE (calibrated kernel) without and with the measured breakage, Θ the "
+            "run's per-collision sticking fraction (dem-sticking) or the a-priori head-on Θ:\n\n"
+        )
+        text += markdown_table(pred)
+    figures = {"bond_life": fig}
+    if kappa_curves:
+        figures["kappa_breakage"] = _kappa_figure(kappa_curves)
+    tables = {"breakage": frame, "breakage_pbe": pred}
+    return CaseResult("breakage", TITLE, checks, tables, figures, text)
+
+
+def _prediction_checks(pred: pd.DataFrame, settings: Settings) -> list[Check]:
+    checks = []
+    if pred.empty:
+        return checks
+    own = pred[pred["theta_source"] == "dem-sticking"]
+    for run, sub in own.groupby("run", sort=False):
+        plain = sub[~sub["breakage"]].iloc[0]
+        broken = sub[sub["breakage"]].iloc[0]
+        checks.append(
+            Check(
+                f"κ from M0 error with the measured breakage at most without it, Ad = "
+                f"{plain['Ad']:g} ({run})",
+                float(broken["max_err_kappa_m0"]),
+                0.0,
+                float(plain["max_err_kappa_m0"]),
+                kind="at-most",
+                note=f"without: {plain['max_err_kappa_m0']:.3f}; Θ = dem-sticking",
+            )
+        )
+        checks.append(
+            Check(
+                f"κ from M0 within 10 % for 2 ≤ t ≤ t_end with the measured breakage, Ad = "
+                f"{plain['Ad']:g} ({run})",
+                float(broken["max_err_kappa_m0"]),
+                0.0,
+                settings.tolerance,
+                kind="at-most",
+                required=False,
+                note="calibrated kernel, Θ = dem-sticking",
+            )
+        )
+        checks.append(
+            Check(
+                f"κ fit within 10 % for 2 ≤ t ≤ t_end with the measured breakage, Ad = "
+                f"{plain['Ad']:g} ({run})",
+                float(broken["max_err_kappa_fit"]),
+                0.0,
+                settings.tolerance,
+                kind="at-most",
+                required=False,
+                note=f"without: {plain['max_err_kappa_fit']:.3f}",
+            )
+        )
+    return checks
+
+
+def _kappa_figure(kappa_curves):
+    fig, axes = new_figure(ncols=len(kappa_curves), width=3.2)
+    for ax, (r, curves) in zip(np.atleast_1d(axes), kappa_curves, strict=True):
+        for label, t, k in curves:
+            if label == "DNS-DEM":
+                ax.plot(t, k, "ko", ms=3, label="DNS-DEM")
+            else:
+                ax.plot(t, k, "-" if label else "--", label="PBE + breakage" if label else "PBE")
+        ax.set_title(r.label, fontsize=8)
+        ax.set_xlabel("t [T0]")
+        ax.set_ylabel("κ from M0")
+        ax.legend(fontsize=6)
+    return fig
