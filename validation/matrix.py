@@ -10,6 +10,8 @@ no sub-steps) on the strong-adhesion scene, where every JKR collision sticks and
 The tracer scene moves 80 000 ghosts of the paper's radius with the fluid (St_k → 0, one-way)
 to t = 10: their Γ/Γ0 is the Saffman–Turner limit 1; twice the paper's particle count
 quadruples the collisions (~360 per unit time), for a 2 % counting error over t = 2–10.
+The ablation scenes (``…_ablation_<switch>``) each change one switch of St_k = 5.8, Ad = 13
+(:data:`ABLATIONS`); the validation compares them with that base run only (case ``ablation``).
 """
 
 from __future__ import annotations
@@ -85,6 +87,44 @@ def _tracer() -> ReferenceScene:
     )
 
 
+#: The ablation of one adhesion-controlled scene (St_k = 5.8, Ad = 13): each entry switches one
+#: numerical shortcut back off or one physics term off, the rest as in the base scene.
+ABLATION_BASE = (5.8, 13.0)
+ABLATIONS: dict[str, tuple[str, dict[str, dict[str, Any]]]] = {
+    "full_stiffness": (
+        "shortcut off: the full JKR stiffness and the paper's dt_C",
+        {"physics": {"stiffness_scale": 1.0}, "numerics": {"dt_collision": 6.25e-6}},
+    ),
+    "interpolate_every_step": (
+        "shortcut off: u, ω and ∇u interpolated every particle step",
+        {"numerics": {"interpolate_every": 1}},
+    ),
+    "hit_and_stick": (
+        "shortcut on: rigid agglomerates, no contact mechanics",
+        {"physics": {"contact": "hit-and-stick", "lubrication": False}},
+    ),
+    "one_way": (
+        "physics off: no particle force on the fluid",
+        {"physics": {"coupling": "one-way"}},
+    ),
+    "no_lift": ("physics off: no Saffman and Magnus lift", {"physics": {"lift": False}}),
+    "no_lubrication": ("physics off: no lubrication force", {"physics": {"lubrication": False}}),
+}
+ABLATION_TAG = "_ablation_"
+
+
+def _ablation(variant: str) -> ReferenceScene:
+    st, ad = ABLATION_BASE
+    purpose, extra = ABLATIONS[variant]
+    base = _adhesive(st, ad, "")
+    over = {k: dict(v) for k, v in base.overrides.items()}
+    for section, values in extra.items():
+        over.setdefault(section, {}).update(values)
+    return ReferenceScene(
+        f"{base.name}{ABLATION_TAG}{variant}", base.preset, over, f"ablation: {purpose}"
+    )
+
+
 def _build() -> dict[str, ReferenceScene]:
     scenes = [_adhesive(5.8, ad, "Fig. 5(a)") for ad in (0.013, 1.3, 13, 64, 128, 256)]
     scenes += [_adhesive(st, ad, "Figs. 5(b), 6") for st in (2.9, 12, 23) for ad in (1.3, 13, 64)]
@@ -93,6 +133,7 @@ def _build() -> dict[str, ReferenceScene]:
     scenes.append(_tracer())
     scenes += [_adhesive(5.8, 13, "seed ensemble", scene={"seed": s}) for s in (2, 3)]
     scenes.append(_rigid(5.8, 64))
+    scenes += [_ablation(v) for v in ABLATIONS]
     return {s.name: s for s in scenes}
 
 

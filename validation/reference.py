@@ -23,6 +23,7 @@ import pandas as pd
 
 from smolagg.params import Fluid, Particles, Scene, Turbulence
 from smolagg.units import PAPER_UNITS
+from validation.matrix import ABLATION_TAG
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "dnsdem" / "data"
 #: Seed Table I, paper units: u′, T_e (ε and ν come from the run).
@@ -56,6 +57,12 @@ class ReferenceRun:
     @property
     def contact(self) -> str:
         return str(self.scene["physics"]["contact"])
+
+    @property
+    def ablation(self) -> str:
+        """The switch an ablation run changes against its base scene ("" for the others)."""
+        _, tag, variant = self.name.partition(ABLATION_TAG)
+        return variant if tag else ""
 
     @property
     def motion(self) -> str:
@@ -126,6 +133,8 @@ class ReferenceRun:
         kind = "ghost" if self.contact == "ghost" else f"Ad = {self.adhesion:g}"
         if self.contact == "hit-and-stick":
             kind += ", rigid"
+        if self.ablation:
+            kind += f", {self.ablation.replace('_', ' ')}"
         return f"{self.grid}³ St_k = {self.stokes:g}, {kind}"
 
     # -- tables ------------------------------------------------------------------------------
@@ -222,16 +231,21 @@ def paper_runs(
     contacts: tuple[str, ...] = MODEL_CONTACTS,
     motions: tuple[str, ...] = ("inertial",),
     seeds: tuple[int, ...] | None = (1,),
+    ablations: bool = False,
 ) -> list[ReferenceRun]:
     """The paper-size (128³) runs whose contact kind is in ``contacts``, particle motion in
-    ``motions`` and particle seed in ``seeds`` (None: every seed). The tracer run
-    (``motions=("tracer",)``) and the seed ensemble (``seeds=None``) are compared on their own
-    (cases ``tracer_limit``, ``seed_spread``); every other case sees one run per scene."""
+    ``motions`` and particle seed in ``seeds`` (None: every seed); the ablation runs only with
+    ``ablations`` (then only they). The tracer run (``motions=("tracer",)``), the seed ensemble
+    (``seeds=None``) and the ablation are compared on their own (cases ``tracer_limit``,
+    ``seed_spread``, ``ablation``); every other case sees one run per scene."""
     runs = [load_run(n, data_dir) for n in available_runs(data_dir, "dem_paper128_")]
     return [
         r
         for r in runs
-        if r.contact in contacts and r.motion in motions and (seeds is None or r.seed in seeds)
+        if r.contact in contacts
+        and r.motion in motions
+        and (seeds is None or r.seed in seeds)
+        and bool(r.ablation) == ablations
     ]
 
 

@@ -179,7 +179,8 @@ def test_reference_matrix_scenes_are_valid_and_refresh_cli(tmp_path, capsys):
     assert len(SCENES) >= 20
     for s in SCENES.values():
         cfg = s.config()
-        assert cfg.scene.name == s.name and cfg.numerics.interpolate_every == 20
+        every = 1 if s.name.endswith("interpolate_every_step") else 20
+        assert cfg.scene.name == s.name and cfg.numerics.interpolate_every == every
         if s.name.endswith("ghost"):
             assert cfg.physics.contact == "ghost" and not cfg.physics.lubrication
         if s.name.endswith("rigid"):
@@ -257,3 +258,44 @@ def test_seed_spread_is_zero_for_copies_and_fails_for_different_scenes():
     mixed = [runs[13.0], as_seed(runs[64.0], 2, like=runs[13.0])]
     checks, _, _ = assess(mixed, Settings(fast=True))
     assert [c.status for c in checks] == ["open", "FAIL", "open"]
+
+
+def test_ablation_scenes_change_one_switch_each():
+    import dataclasses
+
+    from validation.matrix import ABLATIONS, SCENES
+
+    base = dataclasses.asdict(SCENES["paper128_St5.8_Ad13"].config())
+    for switch, (_, extra) in ABLATIONS.items():
+        cfg = dataclasses.asdict(SCENES[f"paper128_St5.8_Ad13_ablation_{switch}"].config())
+        changed = {
+            (sec, key)
+            for sec, values in cfg.items()
+            if isinstance(values, dict)
+            for key, v in values.items()
+            if v != base[sec][key] and key != "name"
+        }
+        wanted = {(sec, key) for sec, values in extra.items() for key in values}
+        assert changed and changed <= wanted, (switch, changed)
+
+
+def test_ablation_measures_changes_in_seed_sigmas_and_sees_a_different_scene():
+    import dataclasses
+
+    from validation.cases import ablation
+    from validation.cases.seed_spread import seed_table
+
+    base, noise = ablation._base_and_noise(fast=True)
+    assert base.seed == 1 and noise["gamma_over_gamma0"] > 0
+    base_row = seed_table([base], fast=True).iloc[0]
+    name = "dem_paper128_St5.8_Ad13_ablation_no_lift"
+    # another seed of the base scene posing as an ablation: within the seed spread
+    twin = dataclasses.replace(load_run("dem_paper128_St5.8_Ad13_seed2"), name=name)
+    row = ablation.compare(twin, base_row, base.wall_time, noise, fast=True)
+    assert row["switch"] == "no_lift" and twin.ablation == "no_lift"
+    assert abs(row["gamma_over_gamma0_sigmas"]) < 3 and abs(row["kappa_m0_t20_sigmas"]) < 3
+    # Ad = 64 posing as one: κ far outside it
+    strong = dataclasses.replace(load_run("dem_paper128_St5.8_Ad64"), name=name)
+    row = ablation.compare(strong, base_row, base.wall_time, noise, fast=True)
+    assert abs(row["kappa_m0_t20_sigmas"]) > 3
+    assert all(not r.ablation for r in paper_runs())

@@ -25,6 +25,7 @@ ORDER = (
     "kernel_by_size",
     "breakage",
     "rigid_vs_jkr",
+    "ablation",
     "seed_spread",
     "error_vs_runtime",
 )
