@@ -209,6 +209,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--theta", type=_unit_float, help="sticking probability Θ (default Eq. 21)")
     p.add_argument("--v-cn", type=_positive_float, help="measured mean normal velocity [m/s]")
     p.add_argument(
+        "--breakage-efficiency",
+        type=_unit_float,
+        help="share β in [0, 1] of the hits on an agglomerate that break a bond (default 0)",
+    )
+    p.add_argument(
+        "--bond-failure-rate",
+        type=_nonneg_float,
+        help="spontaneous failure rate S of one bond [1/s] (default 0)",
+    )
+    p.add_argument(
         "--solver",
         choices=list(SOLVERS),
         default=None,

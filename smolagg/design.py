@@ -45,11 +45,13 @@ from smolagg._checks import (
     in_closed_interval,
     in_open_interval,
     integer,
+    non_negative,
     positive,
 )
 from smolagg.distribution import kappa_from_number
 from smolagg.kernels import ZWWKernel, ZWWOptions
 from smolagg.params import Fluid, Particles, Scene, Turbulence, from_mapping, plausibility
+from smolagg.pbe.breakage import Breakage, collision_breakage_matrix
 from smolagg.units import PAPER_UNITS, parse_time
 from smolagg.validity import ModelErrorEstimate, model_error
 
@@ -148,6 +150,10 @@ class DesignInputs:
     theta : sticking probability Θ ∈ [0, 1]; ``None`` (default) uses Eq. (21) with Ad_n from
         ``mean_normal_velocity`` (measured) or from the a-priori estimate
     mean_normal_velocity : measured ⟨v_cn⟩ [m/s] for Ad_n (Eq. 20), optional
+    breakage_efficiency : β ∈ [0, 1], the share of hits on an agglomerate that break one of its
+        bonds (collision-induced breakage, :mod:`smolagg.pbe.breakage`); default 0: none, as in
+        the paper's Eq. (11). Needs the discrete solver
+    bond_failure_rate : S [1/s], the spontaneous failure rate of one bond (default 0)
     chi, fractal_dimension : structure of Eq. (13) [-], χ ∈ [0.1, 10], D_f ∈ [1, 3]
     response_time_model : agglomerate response-time reading (:mod:`smolagg.fractal`)
     kernel_options : :class:`~smolagg.kernels.ZWWOptions` fields
@@ -166,6 +172,8 @@ class DesignInputs:
     snapshot_times: tuple[float, ...] | None = None
     theta: float | None = None
     mean_normal_velocity: float | None = None
+    breakage_efficiency: float = 0.0
+    bond_failure_rate: float = 0.0
     chi: float = 1.64
     fractal_dimension: float = 1.64
     response_time_model: str = "mass-gyration"
@@ -234,6 +242,16 @@ class DesignInputs:
         in_open_interval("rtol", self.rtol, 0.0, 0.1)
         in_open_interval("atol", self.atol, 0.0, 1e-3)
         boolean("estimate_error", self.estimate_error)
+        in_closed_interval("breakage_efficiency", self.breakage_efficiency, 0.0, 1.0)
+        non_negative("bond_failure_rate", self.bond_failure_rate, "1/s")
+        if self.breakage:
+            if self.solver not in ("auto", "discrete") or self.sizes > DENSE_SIZE_LIMIT:
+                raise ValueError(
+                    "breakage (breakage_efficiency or bond_failure_rate > 0) needs the discrete "
+                    f"solver: solver must be 'auto' or 'discrete' and sizes <= {DENSE_SIZE_LIMIT}"
+                )
+            if self.truncation != "drop":
+                raise ValueError("breakage needs truncation='drop'")
         if self.solver == "fast" and self.truncation != "drop":
             raise ValueError("the fast solver supports truncation='drop' only")
         if self.solver == "fast" and self.sizes < 1000:
@@ -241,6 +259,11 @@ class DesignInputs:
         if not all(isinstance(d, str) for d in self.defaults_used):
             raise ValueError("defaults_used must be a tuple of strings")
         object.__setattr__(self, "defaults_used", tuple(self.defaults_used))
+
+    @property
+    def breakage(self) -> bool:
+        """Whether agglomerates break (β > 0 or S > 0)."""
+        return self.breakage_efficiency > 0 or self.bond_failure_rate > 0
 
     @property
     def output_snapshots(self) -> tuple[float, ...]:
@@ -388,6 +411,8 @@ class DesignInputs:
             ("sizes", "sizes"),
             ("theta", "theta"),
             ("mean_normal_velocity", "v_cn"),
+            ("breakage_efficiency", "breakage_efficiency"),
+            ("bond_failure_rate", "bond_failure_rate"),
         ):
             value = getattr(args, attr, None)
             if value is not None:
@@ -841,8 +866,9 @@ def design_call(inputs: DesignInputs | None = None, *, progress: bool = False) -
 
 
 def _model_error(inputs: DesignInputs, ad_n: float | None) -> ModelErrorEstimate | None:
-    """The validated model error for the call's configuration (None when Θ was given)."""
-    if inputs.theta is not None or ad_n is None:
+    """The validated model error for the call's configuration (None when Θ was given or
+    breakage is on: the shipped errors are those of the PBE without breakage)."""
+    if inputs.theta is not None or ad_n is None or inputs.breakage:
         return None
     calibrated = _calibrated_options(inputs.scene)
     opts = {k: v for k, v in inputs.kernel_options.items() if k in calibrated}
@@ -922,12 +948,18 @@ def _solve(inputs, kernel, theta, n0, g0, times, bar) -> tuple[DesignSolution, l
             notes.append(
                 f"N = {inputs.sizes} > {DENSE_SIZE_LIMIT}: the low-rank large-N solver is used"
             )
+    grow = inputs.solver == "auto" and inputs.truncation == "drop" and not inputs.breakage
     # the long solves (sectional, low-rank) show their own bar over the simulated time
     show = not isinstance(bar, _NoProgress)
     sol = _SOLVE[choice_](inputs, kernel, theta, n0, g0, times, progress=show)
     bar.update(2)
     loss = float(sol.truncation_loss[-1])
-    if inputs.solver == "auto" and loss > inputs.loss_tolerance and inputs.truncation == "drop":
+    if inputs.breakage and loss > inputs.loss_tolerance:
+        notes.append(
+            f"truncation loss {100 * loss:.1f} % at t_end: the size range is not grown because "
+            "breakage is solved by the discrete solver only; raise sizes"
+        )
+    if grow and loss > inputs.loss_tolerance:
         bar.set_postfix_str("growing the size range")
         grown = _solve_sectional(inputs, kernel, theta, n0, g0, times, progress=show)
         f_before = 1.0 - sol.n[-1, 0] / n0
@@ -975,6 +1007,12 @@ def _solve_discrete(inputs, kernel, theta, n0, g0, times, progress=False) -> Des
     from smolagg.solvers import solve_pbe
 
     gamma = _discrete_matrix(kernel, inputs.sizes)
+    breakage = None
+    if inputs.breakage:
+        breakage = Breakage(
+            collision_breakage_matrix(gamma, inputs.breakage_efficiency),
+            inputs.bond_failure_rate,
+        )
     pbe, msgs = _gathered(
         solve_pbe,
         theta * gamma,
@@ -985,6 +1023,7 @@ def _solve_discrete(inputs, kernel, theta, n0, g0, times, progress=False) -> Des
         rtol=inputs.rtol,
         atol=inputs.atol,
         estimate_error=inputs.estimate_error,
+        breakage=breakage,
     )
     return DesignSolution(
         t=pbe.t,
@@ -1298,6 +1337,12 @@ def summary_markdown(result: DesignResult, paths: dict[str, Path] | None = None)
             f"{result.adhesion_normal:.4g} → Θ = {result.theta:.4g}, regime: {result.regime} "
             "(Eq. 21)."
         )
+    if inp.breakage:
+        lines.append(
+            f"Breakage of agglomerates: a hit breaks a bond with probability β = "
+            f"{inp.breakage_efficiency:.3g}, a bond fails spontaneously at S = "
+            f"{inp.bond_failure_rate:.3g} 1/s (binary, uniform fragments; `docs/pbe.md`)."
+        )
     k = inp.kernel()
     g11 = k.options.g11_model
     paper = "t_T0" in result.timeseries
@@ -1309,7 +1354,7 @@ def summary_markdown(result: DesignResult, paths: dict[str, Path] | None = None)
         "",
         "## Model error (validation against the DNS-DEM)",
         "",
-        result.model_error.describe() if result.model_error is not None else "Θ given: none.",
+        _model_error_text(result),
         "",
         "## Results",
         "",
@@ -1358,6 +1403,18 @@ def summary_markdown(result: DesignResult, paths: dict[str, Path] | None = None)
         if "plot_distributions" in paths:
             lines += ["", "![n(A)/n0](distributions.png)", "", "![kappa](kappa.png)"]
     return "\n".join(lines) + "\n"
+
+
+def _model_error_text(result) -> str:
+    if result.model_error is not None:
+        return result.model_error.describe()
+    if result.inputs.breakage:
+        return (
+            "not shipped for breakage: the shipped errors are those of the PBE without it "
+            "(with the DNS-DEM's own β and S the validation's κ errors are in docs/validation.md, "
+            "Breakage)."
+        )
+    return "Θ given: none."
 
 
 def _steps(n: int) -> str:

@@ -344,3 +344,33 @@ def test_auto_moves_past_the_dense_limit_to_the_low_rank_solver_and_says_so():
     assert small.pbe.solver == "discrete" and not small.solver_notes
     for column in ("fraction_in_agglomerates", "kappa"):  # nothing reaches size 50 by 2 T0
         np.testing.assert_allclose(r.columns[column], small.columns[column], rtol=1e-6)
+
+
+def test_breakage_in_the_design_call(tmp_path, capsys):
+    """β breaks agglomerates: fewer primaries agglomerated than without, the same Θ; the
+    report says so; the CLI passes it on; breakage refuses solvers that do not carry it."""
+    base = DesignInputs.paper(Ad=1.3, sizes=30, n_times=21, estimate_error=False)
+    plain = design_call(base)
+    broken = design_call(dataclasses.replace(base, breakage_efficiency=0.5))
+    assert broken.theta == plain.theta
+    f_plain = plain.timeseries.fraction_in_agglomerates.iloc[-1]
+    f_broken = broken.timeseries.fraction_in_agglomerates.iloc[-1]
+    assert 0.0 < f_broken < 0.9 * f_plain
+    spont = design_call(dataclasses.replace(base, bond_failure_rate=1.0 / T0))
+    assert spont.timeseries.fraction_in_agglomerates.iloc[-1] < f_plain
+    text = summary_markdown(broken)
+    assert "β = 0.5" in text and broken.model_error is None
+    for bad, match in (
+        ({"breakage_efficiency": 1.5}, "breakage_efficiency"),
+        ({"bond_failure_rate": -1.0}, "bond_failure_rate"),
+        ({"breakage_efficiency": 0.2, "solver": "sectional"}, "discrete"),
+        ({"breakage_efficiency": 0.2, "truncation": "retain"}, "drop"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            dataclasses.replace(base, **bad)
+    args = ["run", "--out", str(tmp_path), "--Ad", "1.3", "--t-end", "4T0", "--sizes", "20"]
+    assert main([*args, "--no-plots", "--breakage-efficiency", "0.3"]) == 0
+    assert "β = 0.3" in (tmp_path / "summary.md").read_text(encoding="utf-8")
+    with pytest.raises(SystemExit) as exit_:
+        main([*args, "--breakage-efficiency", "2"])
+    assert exit_.value.code == 2 and "breakage-efficiency" in capsys.readouterr().err
