@@ -18,6 +18,7 @@ range) it is that of the nearest; without one, the top-level values hold over th
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 import math
@@ -132,7 +133,18 @@ class KernelCalibration:
 
 
 def load_kernel_calibration(path: str | Path = CALIBRATION_FILE) -> KernelCalibration:
-    """Read a calibration file (default: the shipped one)."""
+    """Read a calibration file (default: the shipped one). The file is parsed again only when
+    it changes (a design sweep asks for it at every point)."""
+    p = Path(path)
+    try:
+        stamp = p.stat().st_mtime_ns
+    except OSError as exc:
+        raise ValueError(f"{p}: not a readable kernel calibration ({exc})") from exc
+    return _parse_calibration(str(p.resolve()), stamp)
+
+
+@functools.lru_cache(maxsize=8)
+def _parse_calibration(path: str, mtime_ns: int) -> KernelCalibration:
     p = Path(path)
     try:
         data = json.loads(p.read_text(encoding="utf-8"))

@@ -878,22 +878,14 @@ def _model_error(inputs: DesignInputs, ad_n: float | None) -> ModelErrorEstimate
 
 
 def _calibrated_options(scene: Scene) -> dict[str, float]:
-    """The shipped kernel calibration's ZWW options at the scene's St_k ({} outside its range;
-    the file is read again only when it changes)."""
-    from smolagg.calibration import CALIBRATION_FILE
-
-    cal = _read_calibration(str(CALIBRATION_FILE), CALIBRATION_FILE.stat().st_mtime_ns)
-    try:
-        return cal.options_for(scene)
-    except ValueError:
-        return {}
-
-
-@functools.lru_cache(maxsize=2)
-def _read_calibration(path: str, mtime_ns: int):
+    """The shipped kernel calibration's ZWW options at the scene's St_k ({} outside its
+    range)."""
     from smolagg.calibration import load_kernel_calibration
 
-    return load_kernel_calibration(path)
+    try:
+        return load_kernel_calibration().options_for(scene)
+    except ValueError:
+        return {}
 
 
 def _caveats(inputs: DesignInputs, sol: DesignSolution, kappa: np.ndarray) -> tuple[str, ...]:
