@@ -2,7 +2,7 @@
 
 At each calibrated St_k the ZWW kernel with gyration-radius spheres (Eqs. 13, 15) is fitted to
 the collision kernel by agglomerate sizes measured in the most adhesive committed run (it
-sticks ≥ 95 % of its collisions, so rebound re-collisions are rare), with two parameters: a
+sticks 96–100 % of its collisions, so rebound re-collisions are rare), with two parameters: a
 uniform factor c on Γ (the monomer level, g11⟨|w_r|⟩) and the collision-radius factor k of
 agglomerates (R_c = k R_g for A ≥ 2). Least squares in ln Γ weighted by the collision counts
 (the Poisson variance of ln C is 1/C). Beside them, from every adhesive run at that St_k: the
@@ -24,17 +24,36 @@ from scipy.optimize import least_squares
 from smolagg.calibration import CALIBRATION_FILE
 from smolagg.kernels import ZWWKernel
 from validation.cases.kernel_by_size import measured_kernel
-from validation.reference import DATA_DIR, ReferenceRun, code_commit, load_run, smolagg_scene
+from validation.reference import ReferenceRun, code_commit, load_run, paper_runs, smolagg_scene
 
-#: Per calibrated St_k (the paper's label): the run of the Γ(i, j) fit, the most adhesive one
-#: committed (sticking fraction 1.00 at St_k = 5.8, Ad = 64; 0.96 at St_k = 12, Ad = 13).
-CALIBRATION_RUNS = {5.8: "dem_paper128_St5.8_Ad64", 12.0: "dem_paper128_St12_Ad13"}
-#: Per calibrated St_k: the runs whose measured impact speeds calibrate ⟨v_cn⟩ and the gamma
-#: shape (every adhesive 128³ run of that St_k, first seed).
-VELOCITY_RUNS = {
-    5.8: ("dem_paper128_St5.8_Ad1.3", "dem_paper128_St5.8_Ad13", "dem_paper128_St5.8_Ad64"),
-    12.0: ("dem_paper128_St12_Ad13",),
-}
+
+def calibration_runs() -> dict[float, str]:
+    """Per St_k (the paper's label): the run of the Γ(i, j) fit, the committed JKR run (first
+    seed) with the highest per-collision sticking fraction (1.00 at St_k = 5.8, Ad = 64; 0.96
+    at St_k = 12, Ad = 13), so that rebound re-collisions are rare."""
+    best: dict[float, ReferenceRun] = {}
+    for r in paper_runs(contacts=("jkr",)):
+        old = best.get(r.stokes)
+        if old is None or r.summary["sticking_fraction"] > old.summary["sticking_fraction"]:
+            best[r.stokes] = r
+    return {st: best[st].name for st in sorted(best)}
+
+
+def velocity_runs() -> dict[float, tuple[str, ...]]:
+    """Per St_k: the runs whose measured impact speeds calibrate ⟨v_cn⟩ and the gamma shape
+    (every committed JKR run of that St_k, first seed)."""
+    out: dict[float, list[str]] = {}
+    for r in paper_runs(contacts=("jkr",)):
+        out.setdefault(r.stokes, []).append(r.name)
+    return {st: tuple(sorted(out[st])) for st in sorted(out)}
+
+
+def ghost_runs() -> tuple[str, ...]:
+    """The committed ghost runs (first seed), whose g(2r_p) and ⟨|w_r|⟩ make the
+    ghost-ingredients kernel."""
+    return tuple(r.name for r in paper_runs(contacts=("ghost",)))
+
+
 #: The St_k whose values are also the file's top-level ones (the paper's scene).
 PRIMARY_STOKES = 5.8
 NAME = "dnsdem-128"
@@ -130,9 +149,6 @@ def impact_gamma_shape(runs: list[ReferenceRun]) -> float:
     return float(shape)
 
 
-GHOST_RUNS = ("dem_paper128_St5.8_ghost",)
-
-
 def ingredient_table(runs: list[ReferenceRun]) -> dict[str, list[float]]:
     """g(2r_p) and ⟨|w_r|⟩/⟨|w_r|⟩₀ at contact of ghost runs (t ≥ T_TRANSIENT), by St_k, with
     ⟨|w_r|⟩₀ = (2/π)^{1/2} 2r_p (ε/15ν)^{1/2} the zero-inertia value (docs/kernels.md W1, W2)."""
@@ -167,15 +183,15 @@ class StokesCalibration:
 
 def calibrate_stokes(label: float) -> StokesCalibration:
     """Fit the kernel, the ⟨v_cn⟩ factor and the gamma shape at the paper St_k ``label``."""
-    kernel_runs = [load_run(CALIBRATION_RUNS[label])]
-    velocity_runs = [load_run(n) for n in VELOCITY_RUNS[label]]
+    kernel_runs = [load_run(calibration_runs()[label])]
+    speed_runs = [load_run(n) for n in velocity_runs()[label]]
     return StokesCalibration(
         smolagg_scene(kernel_runs[0]).stokes,
         fit_calibration(kernel_runs),
         kernel_runs,
-        velocity_runs,
-        collision_velocity_factor(velocity_runs),
-        impact_gamma_shape(velocity_runs),
+        speed_runs,
+        collision_velocity_factor(speed_runs),
+        impact_gamma_shape(speed_runs),
     )
 
 
@@ -245,8 +261,8 @@ def calibration_record(per_stokes: list[StokesCalibration]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    rec = calibration_record([calibrate_stokes(st) for st in CALIBRATION_RUNS])
-    ghosts = [load_run(n) for n in GHOST_RUNS if (DATA_DIR / n / "metadata.json").exists()]
+    rec = calibration_record([calibrate_stokes(st) for st in calibration_runs()])
+    ghosts = [load_run(n) for n in ghost_runs()]
     if ghosts:
         tab = ingredient_table(ghosts)
         rec["ingredients"] = tab | {"runs": [g.name for g in ghosts]}

@@ -89,12 +89,14 @@ def test_validation_cli(tmp_path, capsys):
 
 def test_shipped_calibration_refits_from_the_committed_data():
     from smolagg.calibration import load_kernel_calibration
-    from validation.calibration import CALIBRATION_RUNS, calibrate_stokes
+    from validation.calibration import calibrate_stokes, calibration_runs
 
     cal = load_kernel_calibration()
     tab = cal.stokes_table
-    assert len(tab["stokes"]) == len(CALIBRATION_RUNS)
-    for n, label in enumerate(sorted(CALIBRATION_RUNS)):
+    runs = calibration_runs()
+    assert runs[5.8] == "dem_paper128_St5.8_Ad64" and runs[12.0] == "dem_paper128_St12_Ad13"
+    assert len(tab["stokes"]) == len(runs)
+    for n, label in enumerate(sorted(runs)):
         c = calibrate_stokes(label)
         assert c.stokes == pytest.approx(tab["stokes"][n], abs=2e-6)
         assert c.fit.kernel_scale == pytest.approx(tab["kernel_scale"][n], abs=2e-6)
@@ -108,9 +110,9 @@ def test_shipped_calibration_refits_from_the_committed_data():
         if label == 5.8:  # the top-level values are the paper scene's
             assert c.fit.kernel_scale == pytest.approx(cal.options["kernel_scale"], abs=2e-6)
             assert c.velocity_factor == pytest.approx(cal.collision_velocity_factor, abs=2e-6)
-    from validation.calibration import GHOST_RUNS, ingredient_table
+    from validation.calibration import ghost_runs, ingredient_table
 
-    tab = ingredient_table([load_run(n) for n in GHOST_RUNS])
+    tab = ingredient_table([load_run(n) for n in ghost_runs()])
     assert cal.ingredient_options["g11_table"] == [tab["stokes"], tab["g11"]]
     assert cal.ingredient_options["velocity_table"] == [tab["stokes"], tab["velocity_ratio"]]
 
@@ -140,7 +142,7 @@ def test_calibration_fit_recovers_known_factors(monkeypatch):
 
     import validation.calibration as cal
 
-    run = load_run(cal.CALIBRATION_RUNS[5.8])
+    run = load_run(cal.calibration_runs()[5.8])
     ii, jj = np.triu_indices(4)
     synthetic = pd.DataFrame(
         {
