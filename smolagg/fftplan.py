@@ -148,6 +148,8 @@ class RealConvolutionPlan:
             self.spec = np.zeros(self.length // 2 + 1, dtype=complex)
             self._fwd = lambda: np.fft.rfft(self.buf, axis=1)
             self._inv = lambda: np.fft.irfft(self.spec, n=self.length)
+            self._inv_raw = self._inv
+            self.inverse_scale = 1.0
             self.backend = "numpy"
             return
         al = pyfftw.simd_alignment
@@ -161,6 +163,8 @@ class RealConvolutionPlan:
         self._fwd_plan, self._inv_plan = fwd, inv
         self._fwd = self._run_forward
         self._inv = self._run_inverse
+        self._inv_raw = self._run_inverse_raw
+        self.inverse_scale = 1.0 / self.length
         self.backend = "pyfftw"
 
     def _plans(self, pyfftw, effort: str, threads: int):
@@ -191,6 +195,31 @@ class RealConvolutionPlan:
         self._inv_plan.execute()
         self.out *= 1.0 / self.length  # FFTW's inverse is unnormalised
         return self.out
+
+    def _run_inverse_raw(self) -> np.ndarray:
+        self._inv_plan.execute()
+        return self.out
+
+    # -- in place: no copies (the hot loop of the low-rank solver) -----------------------------
+    @property
+    def rows(self) -> np.ndarray:
+        """The (R, N) input rows of :meth:`transform_rows`, to be written in place."""
+        return self.buf[:, : self.n]
+
+    def transform_rows(self) -> np.ndarray:
+        """Spectra (R, N + 1) of :attr:`rows` zero-padded to 2N; valid until the next call."""
+        return self._fwd()
+
+    @property
+    def spectrum(self) -> np.ndarray:
+        """The (N + 1,) input of :meth:`transform_spectrum`, to be written in place."""
+        return self.spec
+
+    def transform_spectrum(self) -> np.ndarray:
+        """The inverse transform of :attr:`spectrum` times 1/:attr:`inverse_scale`
+        (unnormalised where the backend is: multiply by :attr:`inverse_scale`), length 2N;
+        valid until the next call. The spectrum may be overwritten."""
+        return self._inv_raw()
 
     def forward(self, w: np.ndarray) -> np.ndarray:
         """Spectra (R, N + 1) of the rows of w (R, N) zero-padded to 2N (a new array)."""

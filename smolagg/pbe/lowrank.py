@@ -66,6 +66,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from smolagg.fftplan import RealConvolutionPlan
+from smolagg.pbe import numba_kernels as kern
 from smolagg.pbe.lowrank_kernel import (
     KernelFunction,
     LowRankKernel,
@@ -155,21 +156,19 @@ class FastPBESystem(ScaledSystem):
         return w, spec, moments
 
     def rhs(self, y: np.ndarray, out: np.ndarray) -> None:
-        """dy/ds into ``out``."""
+        """dy/ds into ``out``, in the plan's buffers (no N-sized temporaries but the loss)."""
         n = self.size_count
         u = y[:n]
-        w, spec, mom = self._parts(u)
-        total = np.einsum("r,rk->k", 0.5 * self.lam, spec * spec)
-        conv = self.conv.inverse(total)
+        w = self.conv.rows
+        np.multiply(self.f, u, out=w)
+        spec = self.conv.transform_rows()
+        self.nfft += self.kernel.rank
+        kern.spectra_product_sum(0.5 * self.lam, spec, spec, self.conv.spectrum)
+        conv = self.conv.transform_spectrum()
         self.nfft += 1
-        gain = np.empty(n)
-        gain[0] = 0.0
-        gain[1:] = conv[: n - 1]
-        loss = (self.lam * mom) @ self.f
-        out[:n] = gain - u * loss
+        coef = self.lam * (self.f @ u)
+        kern.shifted_gain_minus_loss(conv, self.conv.inverse_scale, u, self.f, coef, out)
         out[n] = self._flux_past_end(w, w)
-        # CVODE sets up J v at the state it has just evaluated: keep the spectra
-        self._cache = {"u": np.array(u), "w": w, "spec": spec, "loss": loss}
 
     def _flux_past_end(self, w: np.ndarray, v: np.ndarray) -> float:
         """Σ_r λ_r Σ_i i w_r(i) Σ_{j > N−i} v_r(j): with v = w = f ⊙ u the flux of primaries
@@ -179,8 +178,7 @@ class FastPBESystem(ScaledSystem):
         every size by A: at N = 10⁵ before gelation (true flux ~1e-100) it read 4e-6 ± 3e-7,
         a spurious loss whose noise, through this state's error test, cut CVODE's steps to
         1e-10 s. Here only the states themselves enter."""
-        suffix = np.cumsum(v[:, ::-1], axis=1)  # suffix[r, i−1] = Σ_{j ≥ N−i+1} v_r(j)
-        return float(np.sum(self.lam * np.einsum("ri,ri->r", w * self.sizes, suffix)))
+        return float(kern.flux_past_end(self.lam, w, v))
 
     def setup_jv(self, y: np.ndarray) -> None:
         """Cache the spectra of f_r ⊙ u at the linearisation point."""
@@ -202,7 +200,8 @@ class FastPBESystem(ScaledSystem):
         wz = self.f * z
         zs = self.conv.forward(wz)
         self.nfft += self.kernel.rank
-        total = np.einsum("r,rk->k", self.lam, c["spec"] * zs)
+        total = np.empty(zs.shape[1], dtype=complex)
+        kern.spectra_product_sum(self.lam, c["spec"], zs, total)
         conv = self.conv.inverse(total)
         self.nfft += 1
         dgain = np.empty(n)

@@ -20,9 +20,12 @@ __all__ = [
     "coagulation_jacobian",
     "drop_rhs",
     "drop_rhs_given_loss",
+    "flux_past_end",
     "lower_solve_block",
     "near_pair_births",
     "prefix_factor_sums",
+    "shifted_gain_minus_loss",
+    "spectra_product_sum",
     "three_moment_share",
 ]
 
@@ -293,3 +296,52 @@ def three_moment_share(
             target = c + t - 1
             if 0 <= target < m:
                 out[target] += w2[t] + theta * (w3[t] - w2[t])
+
+
+# --- the low-rank FFT form (smolagg.pbe.lowrank) -----------------------------------------------
+@numba.jit(**_JIT)
+def spectra_product_sum(coef: np.ndarray, a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """out[k] = Σ_r coef[r] a[r, k] b[r, k] for spectra a, b (R, M) (complex)."""
+    rank, m = a.shape
+    for k in range(m):
+        acc = 0.0j
+        for r in range(rank):
+            acc += coef[r] * a[r, k] * b[r, k]
+        out[k] = acc
+
+
+@numba.jit(**_JIT)
+def shifted_gain_minus_loss(
+    conv: np.ndarray,
+    scale: float,
+    u: np.ndarray,
+    factors: np.ndarray,
+    coef: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """out[A] = scale·conv[A − 1] − u[A] Σ_r coef[r] factors[r, A] (out[0] without the
+    gain): the gain of size A + 1 is the convolution at index A − 1, the loss rate is the
+    low-rank kernel applied to u (coef = λ_r ⟨f_r, u⟩)."""
+    rank = factors.shape[0]
+    for k in range(u.shape[0]):
+        loss = 0.0
+        for r in range(rank):
+            loss += coef[r] * factors[r, k]
+        gain = scale * conv[k - 1] if k > 0 else 0.0
+        out[k] = gain - u[k] * loss
+
+
+@numba.jit(**_JIT)
+def flux_past_end(lam: np.ndarray, w: np.ndarray, v: np.ndarray) -> float:
+    """Σ_r λ_r Σ_i i w_r(i) Σ_{j > N−i} v_r(j) (sizes i, j = 1..N) by one running suffix sum
+    per row, without temporaries."""
+    rank, n = w.shape
+    total = 0.0
+    for r in range(rank):
+        suffix = 0.0
+        acc = 0.0
+        for k in range(n):  # size i = k + 1 pairs with the last k + 1 entries of v
+            suffix += v[r, n - 1 - k]
+            acc += (k + 1.0) * w[r, k] * suffix
+        total += lam[r] * acc
+    return total

@@ -135,6 +135,29 @@ def test_newton_solver_inverts_the_full_newton_matrix() -> None:
     assert solver.triangular_solves == before + 1
 
 
+@pytest.mark.numba
+def test_fft_rhs_kernels_against_plain_numpy() -> None:
+    from smolagg.pbe import numba_kernels as kern
+
+    rng = np.random.default_rng(5)
+    r, n = 3, 40
+    lam = rng.normal(size=r)
+    w, v = rng.random((r, n)), rng.random((r, n))
+    suffix = np.cumsum(v[:, ::-1], axis=1)  # Σ of the last i entries, i = 1..N
+    plain = float(np.sum(lam * np.einsum("ri,ri->r", w * np.arange(1, n + 1), suffix)))
+    assert kern.flux_past_end(lam, w, v) == pytest.approx(plain, rel=1e-13)
+    a = rng.normal(size=(r, n)) + 1j * rng.normal(size=(r, n))
+    b = rng.normal(size=(r, n)) + 1j * rng.normal(size=(r, n))
+    out = np.empty(n, dtype=complex)
+    kern.spectra_product_sum(lam, a, b, out)
+    np.testing.assert_allclose(out, np.einsum("r,rk->k", lam, a * b), rtol=1e-13)
+    conv, u, f = rng.random(2 * n), rng.random(n), rng.random((r, n))
+    got = np.empty(n + 1)
+    kern.shifted_gain_minus_loss(conv, 0.25, u, f, lam, got)
+    want = np.r_[0.0, 0.25 * conv[: n - 1]] - u * (lam @ f)
+    np.testing.assert_allclose(got[:n], want, rtol=1e-13, atol=1e-15)
+
+
 def test_constant_kernel_n1e5_explicit() -> None:
     n, tau = 100_000, 10.0
     res = solve_fast(constant, n, 1.0, [0.0, 1.0, tau], integrator="dop853", rtol=1e-9)
