@@ -91,3 +91,12 @@ def max_abs_relative_error(predicted, reference) -> float:
     e = np.abs(relative_error(predicted, reference))
     e = e[np.isfinite(e)]
     return float(e.max()) if e.size else float("nan")
+
+
+def kappa_errors(predicted: pd.DataFrame, reference: pd.DataFrame, window) -> dict[str, float]:
+    """The largest relative κ errors of a prediction's metrics against a run's over the rows
+    ``window`` (a boolean mask): ``max_err_kappa_fit`` (Eq. 14 fit) and ``max_err_kappa_m0``."""
+    return {
+        f"max_err_{col}": max_abs_relative_error(predicted[col][window], reference[col][window])
+        for col in ("kappa_fit", "kappa_m0")
+    }

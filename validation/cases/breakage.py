@@ -25,7 +25,7 @@ import pandas as pd
 
 from validation.breakage_fit import fit_breakage
 from validation.case import CaseResult, Check, markdown_table, new_figure
-from validation.metrics import T_TRANSIENT, dns_metrics, max_abs_relative_error
+from validation.metrics import T_TRANSIENT, dns_metrics, kappa_errors
 from validation.predict import KERNELS, predict, theta_sources
 from validation.reference import paper_runs, smolagg_scene
 
@@ -65,12 +65,7 @@ def _prediction_rows(run, fit, settings: Settings) -> tuple[list[dict], list]:
                     "theta_source": src,
                     "theta": th,
                     "breakage": with_breakage,
-                    "max_err_kappa_fit": max_abs_relative_error(
-                        m["kappa_fit"][late], d["kappa_fit"][late]
-                    ),
-                    "max_err_kappa_m0": max_abs_relative_error(
-                        m["kappa_m0"][late], d["kappa_m0"][late]
-                    ),
+                    **kappa_errors(m, d, late),
                     "agglomerated_end_dns": float(d["in_agglomerates"].iloc[-1]),
                     "agglomerated_end_pbe": float(m["in_agglomerates"].iloc[-1]),
                     "smolagg_ms": 1e3 * p.run_time,
@@ -193,30 +188,19 @@ def _prediction_checks(pred: pd.DataFrame, settings: Settings) -> list[Check]:
                 note=f"without: {plain['max_err_kappa_m0']:.3f}; Θ = dem-sticking",
             )
         )
-        checks.append(
-            Check(
-                f"κ from M0 within 10 % for 2 ≤ t ≤ t_end with the measured breakage, Ad = "
-                f"{plain['Ad']:g} ({run})",
-                float(broken["max_err_kappa_m0"]),
-                0.0,
-                settings.tolerance,
-                kind="at-most",
-                required=False,
-                note="calibrated kernel, Θ = dem-sticking",
+        for col, name in (("max_err_kappa_m0", "κ from M0"), ("max_err_kappa_fit", "κ fit")):
+            checks.append(
+                Check(
+                    f"{name} within 10 % for 2 ≤ t ≤ t_end with the measured breakage, Ad = "
+                    f"{plain['Ad']:g} ({run})",
+                    float(broken[col]),
+                    0.0,
+                    settings.tolerance,
+                    kind="at-most",
+                    required=False,
+                    note=f"without: {plain[col]:.3f}; calibrated kernel, Θ = dem-sticking",
+                )
             )
-        )
-        checks.append(
-            Check(
-                f"κ fit within 10 % for 2 ≤ t ≤ t_end with the measured breakage, Ad = "
-                f"{plain['Ad']:g} ({run})",
-                float(broken["max_err_kappa_fit"]),
-                0.0,
-                settings.tolerance,
-                kind="at-most",
-                required=False,
-                note=f"without: {plain['max_err_kappa_fit']:.3f}",
-            )
-        )
     return checks
 
 

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from validation.case import CaseResult, Check, markdown_table, new_figure
-from validation.metrics import T_TRANSIENT, dns_metrics, max_abs_relative_error
+from validation.metrics import T_TRANSIENT, dns_metrics, kappa_errors, max_abs_relative_error
 from validation.predict import KERNELS, THETA_SOURCES, predict, theta_sources
 from validation.reference import paper_runs, smolagg_scene
 
@@ -55,12 +55,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
                     "kernel": kname,
                     "theta_source": src,
                     "theta": th,
-                    "max_err_kappa_fit": max_abs_relative_error(
-                        m["kappa_fit"][late], d["kappa_fit"][late]
-                    ),
-                    "max_err_kappa_m0": max_abs_relative_error(
-                        m["kappa_m0"][late], d["kappa_m0"][late]
-                    ),
+                    **kappa_errors(m, d, late),
                     "max_err_kappa_fit_t15": max_abs_relative_error(
                         m["kappa_fit"][early], d["kappa_fit"][early]
                     ),
