@@ -28,7 +28,7 @@ units of 1/(Γ_s n_s)); :class:`Breakage` holds the SI inputs and scales them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -116,6 +116,8 @@ class ScaledBreakage:
 
     collision: np.ndarray
     bond_rate: float
+    weights: np.ndarray = field(init=False, repr=False)
+    bonds: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         n = self.collision.shape[0]
@@ -124,13 +126,13 @@ class ScaledBreakage:
 
     def rates(self, u: np.ndarray) -> np.ndarray:
         """r(A): bonds broken per A-agglomerate per unit scaled time (0 for A = 1)."""
-        r = self.collision @ u + self.bond_rate * self.bonds  # type: ignore[attr-defined]
+        r = self.collision @ u + self.bond_rate * self.bonds
         r[0] = 0.0
         return r
 
     def _apply(self, g: np.ndarray, out: np.ndarray) -> None:
         """out += −g + Σ_{A>i} w(A) g(A) for the breaks per unit time g(A)."""
-        wg = self.weights * g  # type: ignore[attr-defined]
+        wg = self.weights * g
         above = np.cumsum(wg[::-1])[::-1]  # Σ_{A≥i}
         out[:-1] += above[1:]
         out -= g
@@ -150,7 +152,7 @@ class ScaledBreakage:
         diag(r) + diag(u) B and T sums rows A > i with the weights w(A); O(N²)."""
         g = u[:, None] * self.collision
         g[np.diag_indices_from(g)] += self.rates(u)
-        wg = self.weights[:, None] * g  # type: ignore[attr-defined]
+        wg = self.weights[:, None] * g
         above = np.cumsum(wg[::-1], axis=0)[::-1]
         out[:-1] += above[1:]
         out -= g
@@ -158,7 +160,7 @@ class ScaledBreakage:
     def diagonal(self, u: np.ndarray) -> np.ndarray:
         """diag J_b: −r(i) − u(i)B(i, i) + Σ_{A>i} w(A) u(A) B(A, i)."""
         n = u.shape[0]
-        p = self.weights * u  # type: ignore[attr-defined]
+        p = self.weights * u
         d = -self.rates(u) - u * np.diag(self.collision)
         cols = np.arange(n)
         step = 512  # row blocks: no N×N temporaries for large N
