@@ -14,7 +14,12 @@ import os
 from collections.abc import Iterator
 from typing import Any
 
-__all__ = ["dask_client", "scheduler_address"]
+__all__ = ["dask_client", "local_worker_count", "scheduler_address"]
+
+
+def local_worker_count(workers: int | None) -> int:
+    """The processes of a local cluster: ``workers``, or one per CPU when None."""
+    return (os.cpu_count() or 1) if workers is None else int(workers)
 
 
 def scheduler_address(text: str) -> str:
@@ -40,7 +45,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         if scheduler is not None:
             client = stack.enter_context(Client(scheduler, timeout="20s"))
         else:
-            n = (os.cpu_count() or 1) if workers is None else int(workers)
+            n = local_worker_count(workers)
             if n < 1:
                 raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
             cluster = stack.enter_context(

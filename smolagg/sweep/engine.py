@@ -12,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
-import os
 import sys
 import time
 from collections.abc import Iterator
@@ -23,6 +22,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
+from smolagg.cluster import local_worker_count
 from smolagg.sweep.evaluate import evaluate_batch
 from smolagg.sweep.spec import SweepSpec
 from smolagg.sweep.store import SweepStore
@@ -139,7 +139,7 @@ def run_sweep(
     design = store.design()
     done = store.done_ids()
     pending = design[~design["point_id"].isin(done)]
-    n_workers = (os.cpu_count() or 1) if workers is None else int(workers)
+    n_workers = local_worker_count(workers)
     point_seconds = float("nan")
     if batch_size is None and len(pending):
         point_seconds = measure_point_seconds(spec, pending)
@@ -215,8 +215,7 @@ def _executor(spec: SweepSpec, workers: int | None, scheduler: str | None):
         if scheduler is not None:
             description = scheduler
         else:
-            n = (os.cpu_count() or 1) if workers is None else int(workers)
-            description = f"local:{n} workers"
+            description = f"local:{local_worker_count(workers)} workers"
         key = f"smolagg-sweep-{spec.fingerprint()}"
 
         def distributed(batches):
