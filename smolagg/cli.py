@@ -172,7 +172,7 @@ def _kernel_model(args: argparse.Namespace, base=None) -> dict:
 def build_parser() -> argparse.ArgumentParser:
     """The ``smolagg`` argument parser."""
     from smolagg import __version__
-    from smolagg.design import SOLVERS
+    from smolagg.design import MODELS, SOLVERS
     from smolagg.solvers import METHODS
 
     parser = _Parser(
@@ -217,6 +217,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--bond-failure-rate",
         type=_nonneg_float,
         help="spontaneous failure rate S of one bond [1/s] (default 0)",
+    )
+    p.add_argument(
+        "--model",
+        choices=list(MODELS),
+        default=None,
+        help="paper: the seed paper's a-priori kernel and Eq. 21; calibrated: the DNS-DEM "
+        "calibration with the head-on Θ; auto: calibrated inside its St_k and Re_lambda range "
+        "(default auto, or the scene file's)",
     )
     p.add_argument(
         "--solver",

@@ -11,6 +11,17 @@ The paper's effective kernel (Sec. III A) counts collisions between primaries re
 outcome, Γ(t) = 2ṅ_c/n0²; in the PBE the collision rate is ṅ_c = ½ Σ_ij Γ(i, j) n_i n_j with
 the *collision* kernel Γ (sticking or not), so Γ(t)/Γ0 = Σ_ij Γ(i, j) n_i n_j/(n0² Γ0).
 
+Choosing the model (``model="auto"``, the default). ``"paper"`` is the seed paper's a-priori
+model: the ZWW kernel as published and Θ of Eq. (21) on the a-priori ⟨v_cn⟩ = (π/2)⟨|w_r|⟩.
+``"calibrated"`` is the one the validation against the embedded DNS-DEM measured as the most
+accurate without a DNS of one's own (``docs/validation.md``): the kernel factors of the
+``dnsdem-128`` calibration at the scene's St_k, ⟨v_cn⟩ from the calibrated ratio to the
+a-priori value, and Θ = P(v_cn < v_c) with the head-on critical velocity v_c of Eq. (18) and
+the gamma law of impact speeds (:mod:`smolagg.sticking_headon`). ``"auto"`` takes the
+calibrated model inside the calibration's St_k and Re_λ range and the paper's outside it.
+Given ``kernel_options`` override the calibrated factors one by one; a given Θ or ⟨v_cn⟩
+replaces the model's.
+
 Choosing the solver (``solver="auto"``, the default). Sizes up to :data:`DENSE_SIZE_LIMIT` go
 to the discrete solver on 1..N, larger N to the low-rank large-N solver. When the truncation
 loss (primaries carried past the largest resolved size) at t_end passes ``loss_tolerance``,
@@ -60,6 +71,7 @@ log = logging.getLogger(__name__)
 __all__ = [
     "DENSE_SIZE_LIMIT",
     "GROWN_SIZE_RANGE",
+    "MODELS",
     "SOLVERS",
     "DesignInputs",
     "DesignPoint",
@@ -83,6 +95,8 @@ SNAPSHOT_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
 TAIL_CUTOFF = 3e-3
 #: Solver choices of a design call.
 SOLVERS = ("auto", "discrete", "sectional", "fast")
+#: Model choices of a design call (module docstring).
+MODELS = ("auto", "paper", "calibrated")
 #: Largest N the ``auto`` choice gives to the dense discrete solver.
 DENSE_SIZE_LIMIT = 2000
 #: Largest N whose discrete kernel matrix is kept for the next call (8 of them: 2.6 MB).
@@ -156,7 +170,9 @@ class DesignInputs:
     bond_failure_rate : S [1/s], the spontaneous failure rate of one bond (default 0)
     chi, fractal_dimension : structure of Eq. (13) [-], χ ∈ [0.1, 10], D_f ∈ [1, 3]
     response_time_model : agglomerate response-time reading (:mod:`smolagg.fractal`)
-    kernel_options : :class:`~smolagg.kernels.ZWWOptions` fields
+    kernel_options : :class:`~smolagg.kernels.ZWWOptions` fields (over the model's)
+    model : one of :data:`MODELS` (module docstring); default ``"auto"``: the DNS-DEM
+        calibrated model inside its St_k and Re_λ range, the paper's a-priori model outside
     solver : one of :data:`SOLVERS` (module docstring); default ``"auto"``
     loss_tolerance : largest acceptable truncation loss at t_end [-] (default 1 %)
     method, truncation, rtol, atol : integrator settings (:func:`smolagg.solvers.solve_pbe`)
@@ -178,6 +194,7 @@ class DesignInputs:
     fractal_dimension: float = 1.64
     response_time_model: str = "mass-gyration"
     kernel_options: dict[str, Any] = field(default_factory=dict)
+    model: str = "auto"
     solver: str = "auto"
     loss_tolerance: float = 0.01
     method: str = "cvode"
@@ -236,6 +253,17 @@ class DesignInputs:
             self.chi, self.fractal_dimension, self.response_time_model, self.kernel_options
         )
         object.__setattr__(self, "kernel_options", opts)
+        choice("model", self.model, MODELS)
+        if self.model == "calibrated" and not _calibrated_options(self.scene):
+            from smolagg.calibration import load_kernel_calibration
+
+            cal = load_kernel_calibration()
+            raise ValueError(
+                "model='calibrated' needs a scene inside the calibration's range: St_k in "
+                f"[{cal.stokes_range[0]:g}, {cal.stokes_range[1]:g}] and Re_lambda in "
+                f"[{cal.re_lambda_range[0]:g}, {cal.re_lambda_range[1]:g}], got St_k = "
+                f"{self.scene.stokes:.3g}, Re_lambda = {self.scene.turbulence.re_lambda:.3g}"
+            )
         in_open_interval("loss_tolerance", self.loss_tolerance, 0.0, 1.0)
         choice("method", self.method, METHODS)
         choice("truncation", self.truncation, ("drop", "retain"))
@@ -259,6 +287,13 @@ class DesignInputs:
         if not all(isinstance(d, str) for d in self.defaults_used):
             raise ValueError("defaults_used must be a tuple of strings")
         object.__setattr__(self, "defaults_used", tuple(self.defaults_used))
+
+    @property
+    def resolved_model(self) -> str:
+        """``"paper"`` or ``"calibrated"``: what ``model`` means for this scene."""
+        if self.model == "auto":
+            return "calibrated" if _calibrated_options(self.scene) else "paper"
+        return self.model
 
     @property
     def breakage(self) -> bool:
@@ -411,6 +446,7 @@ class DesignInputs:
             ("sizes", "sizes"),
             ("theta", "theta"),
             ("mean_normal_velocity", "v_cn"),
+            ("model", "model"),
             ("breakage_efficiency", "breakage_efficiency"),
             ("bond_failure_rate", "bond_failure_rate"),
         ):
@@ -423,6 +459,13 @@ class DesignInputs:
                 changes["snapshot_times"] = None  # spread over the new t_end
         return dataclasses.replace(base, **changes)
 
+    @property
+    def model_kernel_options(self) -> dict[str, Any]:
+        """The ZWW options of the call: the model's (calibrated factors or none), then the
+        given ``kernel_options``."""
+        base = _calibrated_options(self.scene) if self.resolved_model == "calibrated" else {}
+        return base | self.kernel_options
+
     def kernel(self) -> ZWWKernel:
         """The ZWW collision kernel (no Θ) of these inputs."""
         return ZWWKernel.for_scene(
@@ -430,7 +473,7 @@ class DesignInputs:
             self.chi,
             self.fractal_dimension,
             self.response_time_model,
-            **self.kernel_options,
+            **self.model_kernel_options,
         )
 
 
@@ -751,7 +794,10 @@ def _design_point(inputs: DesignInputs, bar) -> DesignPoint:
     for note in notes:
         log.warning("input check: %s", note)
     kernel = inputs.kernel()
-    if inputs.theta is None:
+    if inputs.theta is None and inputs.resolved_model == "calibrated":
+        theta, v, ad_n = _head_on_theta(inputs)
+        regime = "head-on"
+    elif inputs.theta is None:
         v = inputs.mean_normal_velocity
         v = mean_normal_collision_velocity(scene, **inputs.kernel_options) if v is None else v
         ad_n = float(adhesion_normal(scene, v))
@@ -814,6 +860,22 @@ def _design_point(inputs: DesignInputs, bar) -> DesignPoint:
     )
 
 
+def _head_on_theta(inputs: DesignInputs) -> tuple[float, float, float]:
+    """Θ, ⟨v_cn⟩ [m/s] and Ad_n of the calibrated model: P(v_cn < v_c) with the head-on v_c
+    (Eq. 18) and the gamma law of impact speeds, at the calibrated (or given) ⟨v_cn⟩."""
+    from smolagg.calibration import load_kernel_calibration
+    from smolagg.sticking_headon import head_on_theta_for_scene
+
+    cal = load_kernel_calibration()
+    scene = inputs.scene
+    v = inputs.mean_normal_velocity
+    v = cal.mean_normal_velocity(scene) if v is None else v
+    theta = head_on_theta_for_scene(
+        scene, v, distribution="gamma", gamma_shape=cal.impact_gamma_shape(scene)
+    )
+    return float(theta), float(v), float(scene.adhesion_normal(v))
+
+
 def design_call(inputs: DesignInputs | None = None, *, progress: bool = False) -> DesignResult:
     """Predict the agglomerate evolution for ``inputs`` (default: the paper scene).
 
@@ -866,14 +928,20 @@ def design_call(inputs: DesignInputs | None = None, *, progress: bool = False) -
 
 
 def _model_error(inputs: DesignInputs, ad_n: float | None) -> ModelErrorEstimate | None:
-    """The validated model error for the call's configuration (None when Θ was given or
-    breakage is on: the shipped errors are those of the PBE without breakage)."""
+    """The validated model error for the call's configuration (None when Θ was given, breakage
+    is on — the shipped errors are those of the PBE without breakage — or the configuration was
+    not validated: the calibrated model on a given ⟨v_cn⟩)."""
     if inputs.theta is not None or ad_n is None or inputs.breakage:
         return None
     calibrated = _calibrated_options(inputs.scene)
-    opts = {k: v for k, v in inputs.kernel_options.items() if k in calibrated}
+    opts = {k: v for k, v in inputs.model_kernel_options.items() if k in calibrated}
     kernel = "calibrated" if opts and opts == calibrated else "a-priori"
-    source = "eq21-apriori" if inputs.mean_normal_velocity is None else "eq21-measured"
+    if inputs.resolved_model == "calibrated":
+        if inputs.mean_normal_velocity is not None:
+            return None
+        source = "headon-gamma"
+    else:
+        source = "eq21-apriori" if inputs.mean_normal_velocity is None else "eq21-measured"
     return model_error(inputs.scene, inputs.t_end, ad_n, kernel=kernel, theta_source=source)
 
 
@@ -1320,11 +1388,20 @@ def summary_markdown(result: DesignResult, paths: dict[str, Path] | None = None)
     lines += ["", "## Sticking and kernel", ""]
     if result.regime == "given":
         lines.append(f"Θ = {result.theta:.4g} (given).")
+    elif result.regime == "head-on":
+        src = "measured" if inp.mean_normal_velocity is not None else "calibrated"
+        lines.append(
+            f"Model `calibrated` (the DNS-DEM calibration at St_k = {sc.stokes:.3g}): "
+            f"⟨v_cn⟩ = {result.mean_normal_velocity:.4g} m/s ({src}), Ad_n = "
+            f"{result.adhesion_normal:.4g} → Θ = {result.theta:.4g}, the share of impacts slower "
+            "than the head-on critical velocity (Eq. 18) under the gamma law of impact speeds."
+        )
     else:
         src = (
             "measured" if inp.mean_normal_velocity is not None else "a-priori (ZWW velocity model)"
         )
         lines.append(
+            "Model `paper` (the seed paper's a-priori model): "
             f"⟨v_cn⟩ = {result.mean_normal_velocity:.4g} m/s ({src}), Ad_n = "
             f"{result.adhesion_normal:.4g} → Θ = {result.theta:.4g}, regime: {result.regime} "
             "(Eq. 21)."
@@ -1341,7 +1418,9 @@ def summary_markdown(result: DesignResult, paths: dict[str, Path] | None = None)
     lines += [
         f"ZWW kernel (Eq. 15) with R = R_g(i) + R_g(j), χ = {inp.chi}, D_f = "
         f"{inp.fractal_dimension} (Eq. 13), response time `{inp.response_time_model}`, "
-        f"F_A = {k.options.accel_factor}, g11 `{g11}`, g12 `{k.options.g12_mode}`; "
+        f"F_A = {k.options.accel_factor}, g11 `{g11}`, g12 `{k.options.g12_mode}`, factor "
+        f"{k.options.kernel_scale:.4g} on Γ, collision spheres "
+        f"{k.options.collision_radius_factor:.4g} R_g; "
         f"Γ(1,1)/Γ0 = {float(k(1, 1)) / sc.saffman_turner_kernel:.3g}.",
         "",
         "## Model error (validation against the DNS-DEM)",

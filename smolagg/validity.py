@@ -84,8 +84,8 @@ def model_error(
 ) -> ModelErrorEstimate:
     """The validated model error of a prediction for ``scene`` up to ``t_end`` [s] with the
     scene's Ad_n [-] (Eq. 20) — on the a-priori ⟨v_cn⟩ for ``theta_source="eq21-apriori"``,
-    on a measured one for ``"eq21-measured"`` — for the given kernel (``"a-priori"`` or
-    ``"calibrated"``)."""
+    on a measured (or the calibrated) one for ``"eq21-measured"`` and ``"headon-gamma"`` — for
+    the given kernel (``"a-priori"`` or ``"calibrated"``)."""
     s = validation_summary(path)
     reg = s["region"]
     st, re_l, phi = scene.stokes, scene.turbulence.re_lambda, scene.volume_fraction
@@ -102,10 +102,10 @@ def model_error(
         reasons.append(f"φ = {phi:.2g} above the validated {reg['volume_fraction'][1]:.2g}")
     if tau > reg["n0_gamma0_t"][1] * (1 + MARGIN):
         reasons.append(f"n0Γ0·t = {tau:.3g} beyond the validated {reg['n0_gamma0_t'][1]:.3g}")
-    # Ad_n in the convention of the Θ source: on the a-priori or on a measured ⟨v_cn⟩
-    key = (
-        "adhesion_normal_measured" if theta_source == "eq21-measured" else "adhesion_normal_apriori"
-    )
+    # Ad_n in the convention of the Θ source: on the a-priori or on a measured ⟨v_cn⟩ (the
+    # calibrated ⟨v_cn⟩ of the head-on Θ is the measured one's model)
+    measured = theta_source in ("eq21-measured", "headon-gamma")
+    key = "adhesion_normal_measured" if measured else "adhesion_normal_apriori"
     ad_n = float(adhesion_normal)
     sat = min(ad_n, SATURATED_AD_N)
     lo, hi = reg[key]

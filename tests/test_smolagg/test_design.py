@@ -33,7 +33,9 @@ def paper_result():
 def test_paper_default_call(paper_result):
     r = paper_result
     ts = r.timeseries
-    assert r.regime == "saturated" and r.theta == 1.0  # Ad = 64 is the strong-adhesion limit
+    # inside the calibration's range the calibrated model: the head-on Θ of Ad = 64 is ~1
+    assert r.inputs.resolved_model == "calibrated" and r.regime == "head-on"
+    assert r.theta == pytest.approx(1.0, abs=1e-3)
     assert ts.t_T0.iloc[-1] == pytest.approx(20.0)
     for col in (
         "kappa",
@@ -53,7 +55,8 @@ def test_paper_default_call(paper_result):
     assert np.all(np.diff(ts.kappa_moment) > 0)
     assert np.all(np.diff(ts.fraction_in_agglomerates) > 0)
     assert np.all(np.diff(ts.gamma_over_gamma0) < 0)  # fewer, larger agglomerates collide less
-    k = ZWWKernel.for_scene(r.inputs.scene)
+    k = r.inputs.kernel()
+    assert k.options.kernel_scale > 1.0  # the calibration's factor
     assert ts.gamma_over_gamma0.iloc[0] == pytest.approx(
         float(k(1, 1)) / r.inputs.scene.saffman_turner_kernel, rel=1e-12
     )
@@ -103,8 +106,8 @@ def test_write_outputs(paper_result, tmp_path):
     ts = pd.read_parquet(paths["timeseries"])
     assert len(ts) == len(paper_result.timeseries)
     text = paths["summary"].read_text()
-    assert "Error estimate" in text and "whole call" in text and "Θ = 1" in text
-    assert "saturated" in paper_result.headline()
+    assert "Error estimate" in text and "whole call" in text and "Θ = 0.9996" in text
+    assert "head-on" in paper_result.headline()
 
 
 def test_gelation_is_reported():
@@ -374,3 +377,37 @@ def test_breakage_in_the_design_call(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_:
         main([*args, "--breakage-efficiency", "2"])
     assert exit_.value.code == 2 and "breakage-efficiency" in capsys.readouterr().err
+
+
+def test_model_choice_paper_calibrated_and_auto():
+    """auto: the calibrated model inside the calibration's St_k range, the paper's outside;
+    paper: the published kernel and Eq. (21); calibrated refuses a scene outside its range."""
+    from smolagg.calibration import load_kernel_calibration
+
+    cal = load_kernel_calibration()
+    base = DesignInputs.paper(Ad=13.0, n_times=11, estimate_error=False)
+    paper = design_call(dataclasses.replace(base, model="paper"))
+    auto = design_call(base)
+    assert paper.regime == "saturated" and paper.theta == 1.0  # Eq. 21 at Ad_n = 136
+    assert auto.regime == "head-on" and 0.7 < auto.theta < 0.9  # the DEM's 0.81
+    assert auto.mean_normal_velocity == pytest.approx(cal.mean_normal_velocity(base.scene))
+    k_paper = ZWWKernel.for_scene(base.scene)
+    g0 = base.scene.saffman_turner_kernel
+    assert paper.timeseries.gamma_over_gamma0.iloc[0] == pytest.approx(float(k_paper(1, 1)) / g0)
+    assert auto.timeseries.gamma_over_gamma0.iloc[0] == pytest.approx(
+        cal.options_for(base.scene)["kernel_scale"] * float(k_paper(1, 1)) / g0, rel=1e-9
+    )
+    assert "calibrated kernel, Θ headon-gamma" in auto.model_error.describe()
+    assert "a-priori kernel, Θ eq21-apriori" in paper.model_error.describe()
+    assert "Model `calibrated`" in summary_markdown(auto)
+    # a given kernel option wins over the calibrated one
+    mine = dataclasses.replace(base, kernel_options={"kernel_scale": 1.0})
+    assert mine.model_kernel_options["kernel_scale"] == 1.0
+    # outside the calibration's St_k range: auto is the paper's model, calibrated refuses
+    far = DesignInputs.paper(St_k=23.0, Ad=13.0, n_times=11, estimate_error=False)
+    if not cal.stokes_range[0] <= far.scene.stokes <= cal.stokes_range[1]:
+        assert far.resolved_model == "paper"
+        with pytest.raises(ValueError, match="calibration's range"):
+            dataclasses.replace(far, model="calibrated")
+    with pytest.raises(ValueError, match="model"):
+        dataclasses.replace(base, model="best")

@@ -397,7 +397,10 @@ def test_sweep_rows_carry_the_validated_model_error(tmp_path, monkeypatch):
     from smolagg.design import design_point
 
     ad_n = design_point(inputs).adhesion_normal
-    expected = model_error(inputs.scene, inputs.t_end, ad_n)
+    assert inputs.resolved_model == "calibrated"  # the default inside the calibrated range
+    expected = model_error(
+        inputs.scene, inputs.t_end, ad_n, kernel="calibrated", theta_source="headon-gamma"
+    )
     assert expected.inside
     assert validated["model_error_kappa"] == expected.kappa_error
     assert validated["model_error_kappa_m0"] == expected.kappa_m0_error

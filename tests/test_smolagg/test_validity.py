@@ -57,7 +57,7 @@ def test_design_call_reports_the_validated_model_error():
     from smolagg.calibration import load_kernel_calibration
     from smolagg.design import DesignInputs, design_call, summary_markdown
 
-    r = design_call(DesignInputs.paper(St_k=5.8, Ad=64))
+    r = design_call(DesignInputs.paper(St_k=5.8, Ad=64, model="paper"))
     assert r.model_error is not None and r.model_error.inside
     assert r.model_error.kernel == "a-priori" and r.model_error.theta_source == "eq21-apriori"
     assert "model error: validated" in r.headline()
@@ -67,6 +67,7 @@ def test_design_call_reports_the_validated_model_error():
     rc = design_call(
         DesignInputs(
             scene=sc,
+            model="paper",
             kernel_options=cal.options_for(sc),
             mean_normal_velocity=cal.mean_normal_velocity(sc),
         )
@@ -74,6 +75,11 @@ def test_design_call_reports_the_validated_model_error():
     assert rc.model_error.kernel == "calibrated"
     assert rc.model_error.theta_source == "eq21-measured"
     assert rc.model_error.kappa_error < r.model_error.kappa_error
+    # the default (auto → calibrated model) is the lowest validated error of the three
+    auto = design_call(DesignInputs.paper(St_k=5.8, Ad=64))
+    assert auto.model_error.kernel == "calibrated"
+    assert auto.model_error.theta_source == "headon-gamma"
+    assert auto.model_error.kappa_error < r.model_error.kappa_error
     far = design_call(DesignInputs.paper(St_k=23, Ad=64))
     assert not far.model_error.inside and "extrapolated" in far.headline()
     given = design_call(DesignInputs.paper(St_k=5.8, Ad=64, theta=0.5))
