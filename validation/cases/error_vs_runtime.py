@@ -23,7 +23,7 @@ TITLE = "Error against run time: smolagg configurations against the DNS-DEM runs
 @dataclass(frozen=True)
 class Settings:
     sizes: tuple[int, ...] = (50, 200)
-    sources: tuple[str, ...] = ("eq21-apriori", "eq21-measured", "eq16")
+    sources: tuple[str, ...] = ("eq21-apriori", "eq21-measured", "headon-gamma", "eq16")
     kernels: tuple[str, ...] = tuple(KERNELS)
     fast: bool = False
 

@@ -74,7 +74,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
                             settings.tolerance,
                             kind="at-most",
                             required=False,
-                            note="the a-priori route that the validation recommends",
+                            note="the default design call (model auto → calibrated)",
                         )
                     )
                 if src not in ("eq21-apriori", "eq21-measured"):
@@ -90,7 +90,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
                         settings.tolerance,
                         kind="at-most",
                         required=required,
-                        note="the default design call"
+                        note="the paper's model (design call model = paper)"
                         if kname == "a-priori" and src == "eq21-apriori"
                         else "",
                     )
