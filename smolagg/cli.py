@@ -71,6 +71,12 @@ def _nonneg_float(text: str) -> float:
     return x
 
 
+def _breakage_efficiency(text: str) -> float | str:
+    if text == "head-on":
+        return text
+    return _unit_float(text)
+
+
 def _unit_float(text: str) -> float:
     x = _number(text)
     if not 0 <= x <= 1:
@@ -210,8 +216,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--v-cn", type=_positive_float, help="measured mean normal velocity [m/s]")
     p.add_argument(
         "--breakage-efficiency",
-        type=_unit_float,
-        help="share β in [0, 1] of the hits on an agglomerate that break a bond (default 0)",
+        type=_breakage_efficiency,
+        help="share β in [0, 1] of the hits on an agglomerate that break a bond, or head-on "
+        "for the a-priori law (default 0: no breakage)",
     )
     p.add_argument(
         "--bond-failure-rate",

@@ -97,6 +97,12 @@ TAIL_CUTOFF = 3e-3
 SOLVERS = ("auto", "discrete", "sectional", "fast")
 #: Model choices of a design call (module docstring).
 MODELS = ("auto", "paper", "calibrated")
+#: Named laws for the breakage efficiency β (:mod:`smolagg.breakage`).
+BREAKAGE_LAWS = ("head-on",)
+#: β of the calibrated model's head-on law below which the call solves without breakage (at
+#: St_k = 5.8, Ad = 13 β = 0.049 moves κ by 0.2 %; at Ad = 64 β is ~1e-5), so that a
+#: strong-adhesion call keeps every solver and the grown size range.
+NEGLIGIBLE_BREAKAGE = 1e-3
 #: Largest N the ``auto`` choice gives to the dense discrete solver.
 DENSE_SIZE_LIMIT = 2000
 #: Largest N whose discrete kernel matrix is kept for the next call (8 of them: 2.6 MB).
@@ -165,8 +171,12 @@ class DesignInputs:
         ``mean_normal_velocity`` (measured) or from the a-priori estimate
     mean_normal_velocity : measured ⟨v_cn⟩ [m/s] for Ad_n (Eq. 20), optional
     breakage_efficiency : β ∈ [0, 1], the share of hits on an agglomerate that break one of its
-        bonds (collision-induced breakage, :mod:`smolagg.pbe.breakage`); default 0: none, as in
-        the paper's Eq. (11). Needs the discrete solver
+        bonds (collision-induced breakage, :mod:`smolagg.pbe.breakage`), or ``"head-on"``: the
+        a-priori law of :mod:`smolagg.breakage` at the call's ⟨v_cn⟩ and impact-speed law;
+        0: none, as in the paper's Eq. (11). Default ``None``: the model's — none for the
+        paper's, the head-on law for the calibrated one where its β passes
+        :data:`NEGLIGIBLE_BREAKAGE` and the discrete solver takes the call. A given β > 0 needs
+        the discrete solver
     bond_failure_rate : S [1/s], the spontaneous failure rate of one bond (default 0)
     chi, fractal_dimension : structure of Eq. (13) [-], χ ∈ [0.1, 10], D_f ∈ [1, 3]
     response_time_model : agglomerate response-time reading (:mod:`smolagg.fractal`)
@@ -188,7 +198,7 @@ class DesignInputs:
     snapshot_times: tuple[float, ...] | None = None
     theta: float | None = None
     mean_normal_velocity: float | None = None
-    breakage_efficiency: float = 0.0
+    breakage_efficiency: float | str | None = None
     bond_failure_rate: float = 0.0
     chi: float = 1.64
     fractal_dimension: float = 1.64
@@ -270,7 +280,10 @@ class DesignInputs:
         in_open_interval("rtol", self.rtol, 0.0, 0.1)
         in_open_interval("atol", self.atol, 0.0, 1e-3)
         boolean("estimate_error", self.estimate_error)
-        in_closed_interval("breakage_efficiency", self.breakage_efficiency, 0.0, 1.0)
+        if isinstance(self.breakage_efficiency, str):
+            choice("breakage_efficiency", self.breakage_efficiency, BREAKAGE_LAWS)
+        elif self.breakage_efficiency is not None:
+            in_closed_interval("breakage_efficiency", self.breakage_efficiency, 0.0, 1.0)
         non_negative("bond_failure_rate", self.bond_failure_rate, "1/s")
         if self.breakage:
             if self.solver not in ("auto", "discrete") or self.sizes > DENSE_SIZE_LIMIT:
@@ -297,8 +310,20 @@ class DesignInputs:
 
     @property
     def breakage(self) -> bool:
-        """Whether agglomerates break (β > 0 or S > 0)."""
-        return self.breakage_efficiency > 0 or self.bond_failure_rate > 0
+        """Whether breakage was asked for (a β > 0, a breakage law, or S > 0); the model's own
+        breakage (``breakage_efficiency=None``) is decided by the call."""
+        b = self.breakage_efficiency
+        law = isinstance(b, str)
+        return law or (b is not None and b > 0) or self.bond_failure_rate > 0
+
+    @property
+    def discrete_call(self) -> bool:
+        """Whether the call is one the discrete solver takes (where breakage can be solved)."""
+        return (
+            self.solver in ("auto", "discrete")
+            and self.sizes <= DENSE_SIZE_LIMIT
+            and self.truncation == "drop"
+        )
 
     @property
     def output_snapshots(self) -> tuple[float, ...]:
@@ -580,6 +605,7 @@ class DesignPoint:
     model_error : the model error the validation against the DNS-DEM measured for this scene
         and configuration (:func:`smolagg.validity.model_error`), or "extrapolated" and why;
         None when Θ was given
+    breakage_efficiency : β used (given, or of the ``"head-on"`` law; 0: no breakage)
     columns : the time-series columns, name -> values over the output times ``columns["t_s"]``
         (arrays; theta and regime are scalars); the columns of ``DesignResult.timeseries``
     kappa_fits : the Eq. (14) fits at the output times
@@ -597,6 +623,7 @@ class DesignPoint:
     caveats: tuple[str, ...] = ()
     solver_notes: tuple[str, ...] = ()
     model_error: ModelErrorEstimate | None = None
+    breakage_efficiency: float = 0.0
     columns: dict[str, Any] = field(default_factory=dict, repr=False)
     kappa_fits: Any = field(default=None, repr=False)
 
@@ -809,13 +836,22 @@ def _design_point(inputs: DesignInputs, bar) -> DesignPoint:
     n0 = scene.number_density
     g0 = scene.saffman_turner_kernel
     times = inputs.output_times
+    efficiency, breakage_note = _breakage_efficiency(inputs, v)
+    solve_inputs = inputs
+    if inputs.breakage_efficiency is None or isinstance(inputs.breakage_efficiency, str):
+        solve_inputs = dataclasses.replace(inputs, breakage_efficiency=efficiency)
     bar.update(1)
     bar.set_postfix_str("solving")
     if theta == 0.0:
         sol = _no_collisions(inputs, times, kernel, n0, g0)
         solver_notes: list[str] = ["Θ = 0: no agglomeration, nothing to solve"]
     else:
-        sol, solver_notes = _solve(inputs, kernel, theta, n0, g0, times, bar)
+        optional = inputs.breakage_efficiency is None
+        sol, solver_notes = _solve(solve_inputs, kernel, theta, n0, g0, times, bar, optional)
+        if sol.solver != "discrete":  # the grown or large-N solve has no breakage
+            efficiency = 0.0
+    if breakage_note:
+        solver_notes = [breakage_note, *solver_notes]
     bar.set_postfix_str("fits")
     n = sol.n
     fits = fit_kappa_series(sol.t, n, n0)
@@ -856,8 +892,50 @@ def _design_point(inputs: DesignInputs, bar) -> DesignPoint:
         warnings=tuple(dict.fromkeys([*notes, *sol.warnings])),
         caveats=_caveats(inputs, sol, fits.kappa),
         solver_notes=tuple(solver_notes),
-        model_error=_model_error(inputs, ad_n),
+        model_error=_model_error(inputs, ad_n, efficiency),
+        breakage_efficiency=efficiency,
     )
+
+
+def _breakage_efficiency(inputs: DesignInputs, v_cn: float | None) -> tuple[float, str]:
+    """β of the call and a note on the model's choice: the given number; the head-on law
+    (:mod:`smolagg.breakage`) when asked for; for ``None`` the model's (the law for the
+    calibrated model where it passes :data:`NEGLIGIBLE_BREAKAGE` and the call is discrete,
+    else 0)."""
+    b = inputs.breakage_efficiency
+    if b is None:
+        if inputs.resolved_model != "calibrated" or inputs.bond_failure_rate > 0:
+            return 0.0, ""
+        beta = _head_on_breakage(inputs, v_cn)
+        if beta < NEGLIGIBLE_BREAKAGE:
+            return 0.0, ""
+        if not inputs.discrete_call:
+            return 0.0, (
+                f"the calibrated model's breakage (β = {beta:.3g}) is left out: only the discrete "
+                f"solver has it (sizes <= {DENSE_SIZE_LIMIT}, truncation 'drop')"
+            )
+        return beta, ""
+    if not isinstance(b, str):
+        return float(b), ""
+    return _head_on_breakage(inputs, v_cn), ""
+
+
+def _head_on_breakage(inputs: DesignInputs, v_cn: float | None) -> float:
+    """β of the head-on law at the call's ⟨v_cn⟩ (the calibrated or the a-priori one when Θ was
+    given) with the calibrated impact-speed shape inside the calibration's range, the default
+    shape outside."""
+    from smolagg.breakage import breakage_efficiency_for_scene
+    from smolagg.calibration import load_kernel_calibration
+    from smolagg.sticking import mean_normal_collision_velocity
+    from smolagg.sticking_headon import IMPACT_GAMMA_SHAPE
+
+    scene = inputs.scene
+    cal = load_kernel_calibration()
+    inside = bool(_calibrated_options(scene))
+    if v_cn is None:
+        v_cn = cal.mean_normal_velocity(scene) if inside else mean_normal_collision_velocity(scene)
+    shape = cal.impact_gamma_shape(scene) if inside else IMPACT_GAMMA_SHAPE
+    return breakage_efficiency_for_scene(scene, float(v_cn), shape)
 
 
 def _head_on_theta(inputs: DesignInputs) -> tuple[float, float, float]:
@@ -927,10 +1005,12 @@ def design_call(inputs: DesignInputs | None = None, *, progress: bool = False) -
     return result
 
 
-def _model_error(inputs: DesignInputs, ad_n: float | None) -> ModelErrorEstimate | None:
+def _model_error(
+    inputs: DesignInputs, ad_n: float | None, beta: float = 0.0
+) -> ModelErrorEstimate | None:
     """The validated model error for the call's configuration (None when Θ was given, breakage
-    is on — the shipped errors are those of the PBE without breakage — or the configuration was
-    not validated: the calibrated model on a given ⟨v_cn⟩)."""
+    was set by hand, or the configuration was not validated: the calibrated model on a given
+    ⟨v_cn⟩)."""
     if inputs.theta is not None or ad_n is None or inputs.breakage:
         return None
     calibrated = _calibrated_options(inputs.scene)
@@ -939,7 +1019,7 @@ def _model_error(inputs: DesignInputs, ad_n: float | None) -> ModelErrorEstimate
     if inputs.resolved_model == "calibrated":
         if inputs.mean_normal_velocity is not None:
             return None
-        source = "headon-gamma"
+        source = "headon-gamma+breakage" if beta > 0 else "headon-gamma"
     else:
         source = "eq21-apriori" if inputs.mean_normal_velocity is None else "eq21-measured"
     return model_error(inputs.scene, inputs.t_end, ad_n, kernel=kernel, theta_source=source)
@@ -997,9 +1077,12 @@ def _gathered(fn, *args, **kwargs):
     return out, [str(w.message) for w in caught]
 
 
-def _solve(inputs, kernel, theta, n0, g0, times, bar) -> tuple[DesignSolution, list[str]]:
+def _solve(
+    inputs, kernel, theta, n0, g0, times, bar, optional_breakage: bool = False
+) -> tuple[DesignSolution, list[str]]:
     """Run the chosen solver; grow the size range when the truncation loss passes the
-    tolerance (``auto``)."""
+    tolerance (``auto``), without the breakage if it is the model's (``optional_breakage``),
+    not at all if it was asked for."""
     choice_ = inputs.solver
     notes: list[str] = []
     if choice_ == "auto":
@@ -1008,18 +1091,24 @@ def _solve(inputs, kernel, theta, n0, g0, times, bar) -> tuple[DesignSolution, l
             notes.append(
                 f"N = {inputs.sizes} > {DENSE_SIZE_LIMIT}: the low-rank large-N solver is used"
             )
-    grow = inputs.solver == "auto" and inputs.truncation == "drop" and not inputs.breakage
+    keeps_breakage = inputs.breakage and not optional_breakage
+    grow = inputs.solver == "auto" and inputs.truncation == "drop" and not keeps_breakage
     # the long solves (sectional, low-rank) show their own bar over the simulated time
     show = not isinstance(bar, _NoProgress)
     sol = _SOLVE[choice_](inputs, kernel, theta, n0, g0, times, progress=show)
     bar.update(2)
     loss = float(sol.truncation_loss[-1])
-    if inputs.breakage and loss > inputs.loss_tolerance:
+    if keeps_breakage and loss > inputs.loss_tolerance:
         notes.append(
             f"truncation loss {100 * loss:.1f} % at t_end: the size range is not grown because "
             "breakage is solved by the discrete solver only; raise sizes"
         )
     if grow and loss > inputs.loss_tolerance:
+        if inputs.breakage:
+            notes.append(
+                f"the calibrated model's breakage (β = {inputs.breakage_efficiency:.3g}) is left "
+                "out of the grown size range: the sectional solver does not have it"
+            )
         bar.set_postfix_str("growing the size range")
         grown = _solve_sectional(inputs, kernel, theta, n0, g0, times, progress=show)
         f_before = 1.0 - sol.n[-1, 0] / n0
@@ -1406,11 +1495,14 @@ def summary_markdown(result: DesignResult, paths: dict[str, Path] | None = None)
             f"{result.adhesion_normal:.4g} → Θ = {result.theta:.4g}, regime: {result.regime} "
             "(Eq. 21)."
         )
-    if inp.breakage:
+    if result.breakage_efficiency > 0 or inp.bond_failure_rate > 0:
+        law = inp.breakage_efficiency is None or isinstance(inp.breakage_efficiency, str)
         lines.append(
             f"Breakage of agglomerates: a hit breaks a bond with probability β = "
-            f"{inp.breakage_efficiency:.3g}, a bond fails spontaneously at S = "
-            f"{inp.bond_failure_rate:.3g} 1/s (binary, uniform fragments; `docs/pbe.md`)."
+            f"{result.breakage_efficiency:.3g}"
+            + (" (the head-on law of `smolagg.breakage`)" if law else "")
+            + f", a bond fails spontaneously at S = {inp.bond_failure_rate:.3g} 1/s (binary, "
+            "uniform fragments; `docs/pbe.md`)."
         )
     k = inp.kernel()
     g11 = k.options.g11_model
@@ -1481,7 +1573,7 @@ def _model_error_text(result) -> str:
         return result.model_error.describe()
     if result.inputs.breakage:
         return (
-            "not shipped for breakage: the shipped errors are those of the PBE without it "
+            "not shipped for a breakage set by hand: the shipped errors are those of the models "
             "(with the DNS-DEM's own β and S the validation's κ errors are in docs/validation.md, "
             "Breakage)."
         )

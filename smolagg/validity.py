@@ -104,7 +104,7 @@ def model_error(
         reasons.append(f"n0Γ0·t = {tau:.3g} beyond the validated {reg['n0_gamma0_t'][1]:.3g}")
     # Ad_n in the convention of the Θ source: on the a-priori or on a measured ⟨v_cn⟩ (the
     # calibrated ⟨v_cn⟩ of the head-on Θ is the measured one's model)
-    measured = theta_source in ("eq21-measured", "headon-gamma")
+    measured = theta_source.startswith(("eq21-measured", "headon-gamma"))
     key = "adhesion_normal_measured" if measured else "adhesion_normal_apriori"
     ad_n = float(adhesion_normal)
     sat = min(ad_n, SATURATED_AD_N)

@@ -11,6 +11,7 @@ the others are *spontaneous*. Then
   Σ_A (A − 1) N(A), from the size distribution.
 
 Both are counts over the whole run (0 … t_end); their Poisson errors are given beside them.
+:func:`law_efficiencies` sets the a-priori law of :mod:`smolagg.breakage` beside the measured β.
 """
 
 from __future__ import annotations
@@ -26,6 +27,21 @@ from validation.reference import ReferenceRun
 #: A third particle's hit at most this long before a break makes it collision-induced [T0]
 #: (0.3 % of primaries are hit in so short a time by chance at the paper's collision rate).
 INDUCING_WINDOW = 0.05
+
+
+@dataclass(frozen=True)
+class BreakageTerm:
+    """β and S [1/T0] for smolagg's breakage term."""
+
+    efficiency: float
+    bond_rate_T0: float = 0.0
+
+    def breakage(self, collision_kernel: np.ndarray) -> Breakage:
+        """smolagg's breakage term for the collision kernel Γ [m³/s] (without Θ), in SI."""
+        return Breakage(
+            collision_breakage_matrix(collision_kernel, self.efficiency),
+            self.bond_rate_T0 / PAPER_UNITS.time,
+        )
 
 
 @dataclass(frozen=True)
@@ -47,12 +63,44 @@ class BreakageFit:
         total = self.induced_breaks + self.spontaneous_breaks
         return self.induced_breaks / total if total else float("nan")
 
+    @property
+    def term(self) -> BreakageTerm:
+        """The measured β and S as smolagg's breakage term."""
+        return BreakageTerm(self.efficiency, self.bond_rate_T0)
+
     def breakage(self, collision_kernel: np.ndarray) -> Breakage:
         """smolagg's breakage term for the collision kernel Γ [m³/s] (without Θ), in SI."""
-        return Breakage(
-            collision_breakage_matrix(collision_kernel, self.efficiency),
-            self.bond_rate_T0 / PAPER_UNITS.time,
-        )
+        return self.term.breakage(collision_kernel)
+
+
+def agglomerate_hit_speeds(collisions) -> np.ndarray:
+    """Normal impact speeds of the hits on agglomerates [U0], one per partner of ≥ 2 primaries
+    of every collision that is not a re-contact inside an agglomerate."""
+    x = collisions[~collisions["intra"].to_numpy(dtype=bool, na_value=False)]
+    v = x["v_cn"].to_numpy(dtype=float)
+    return np.concatenate([v[x["size_i"].to_numpy() >= 2], v[x["size_j"].to_numpy() >= 2]])
+
+
+def law_efficiencies(run: ReferenceRun) -> dict[str, float]:
+    """β of the a-priori law (:mod:`smolagg.breakage`) for the run: on its measured speeds of
+    hits on agglomerates, and on the gamma law at the calibrated ⟨v_cn⟩ (what smolagg knows
+    without a DNS; NaN outside the calibration's range)."""
+    from smolagg.breakage import breakage_efficiency_for_scene, breakage_probability
+    from smolagg.calibration import load_kernel_calibration
+    from smolagg.collision import critical_velocity
+    from validation.reference import smolagg_scene
+
+    scene = smolagg_scene(run)
+    v_c = float(critical_velocity(scene.particles))
+    v = agglomerate_hit_speeds(run.collisions) * PAPER_UNITS.velocity
+    measured = float(np.mean(breakage_probability(v, v_c))) if v.size else float("nan")
+    cal = load_kernel_calibration()
+    try:
+        v_cn, shape = cal.mean_normal_velocity(scene), cal.impact_gamma_shape(scene)
+        apriori = breakage_efficiency_for_scene(scene, v_cn, shape)
+    except ValueError:
+        apriori = float("nan")
+    return {"law_on_measured_speeds": measured, "law_apriori": apriori}
 
 
 def induced_mask(collisions, window: float = INDUCING_WINDOW) -> np.ndarray:
@@ -94,11 +142,10 @@ def bond_time(run: ReferenceRun) -> float:
 def fit_breakage(run: ReferenceRun, window: float = INDUCING_WINDOW) -> BreakageFit:
     """β and S of :mod:`smolagg.pbe.breakage` from the run's collision log."""
     c = run.collisions
-    x = c[~c["intra"].to_numpy(dtype=bool, na_value=False)]
     induced = induced_mask(c, window)
     n_induced = int(induced.sum())
     n_spont = int(induced.size - n_induced)
-    hits = int((x["size_i"] >= 2).sum() + (x["size_j"] >= 2).sum())
+    hits = int(agglomerate_hit_speeds(c).size)
     exposure = bond_time(run)
     beta = n_induced / hits if hits else 0.0
     rate = n_spont / exposure if exposure > 0 else 0.0

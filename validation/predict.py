@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from smolagg.calibration import load_kernel_calibration
-from smolagg.design import effective_kernel_ratio
+from smolagg.design import NEGLIGIBLE_BREAKAGE, effective_kernel_ratio
 from smolagg.inference import infer_theta
 from smolagg.kernels import ZWWKernel
 from smolagg.params import Scene
@@ -31,7 +31,7 @@ from smolagg.pbe import GelationWarning, solve_pbe
 from smolagg.sticking import scene_sticking
 from smolagg.sticking_headon import head_on_theta_for_scene
 from smolagg.units import PAPER_UNITS
-from validation.breakage_fit import BreakageFit
+from validation.breakage_fit import BreakageTerm
 from validation.metrics import (
     T_TRANSIENT,
     distribution_metrics,
@@ -125,7 +125,7 @@ def predict(
     *,
     sizes: int = PAPER_SIZES,
     kernel: KernelChoice = KernelChoice(),
-    breakage: BreakageFit | None = None,
+    breakage: BreakageTerm | None = None,
 ) -> Prediction:
     """Solve Eq. (11) with Γ_a = ΘΓ from monomers at t = 0 and measure at ``times_T0`` [T0];
     with ``breakage``, also the measured breakage of agglomerates (:mod:`smolagg.pbe.breakage`).
@@ -215,14 +215,25 @@ def eq16_theta(
 def prediction_errors(
     run: ReferenceRun, kernel_name: str, theta_source: str, sizes: int = PAPER_SIZES
 ) -> dict:
-    """smolagg against one run: the largest relative κ errors (Eq. 14 fit, from M0) over
+    """smolagg against one run (``theta_source`` one of :data:`THETA_SOURCES`, optionally
+    with ``+breakage``: the head-on breakage law as in the design call's calibrated model):
+    the largest relative κ errors (Eq. 14 fit, from M0) over
     T_TRANSIENT ≤ t ≤ t_end, the agglomerated fraction's error at t_end, the mean Γ/Γ0 error
     over t > 1, and the prediction's run time [s]."""
     d = dns_metrics(run)
     t = d["t_T0"].to_numpy()
     kernel = KERNELS[kernel_name]
-    theta = theta_sources(run, kernel)[theta_source]  # Θ of the paper's N = 50 reference
-    p = predict(smolagg_scene(run), theta, t, sizes=sizes, kernel=kernel)
+    source, _, extra = theta_source.partition("+")
+    theta = theta_sources(run, kernel)[source]  # Θ of the paper's N = 50 reference
+    breakage = None
+    if extra == "breakage":  # the head-on law's β (smolagg.breakage), as the design call
+        from validation.breakage_fit import law_efficiencies
+
+        beta = law_efficiencies(run)["law_apriori"]
+        breakage = BreakageTerm(beta) if beta >= NEGLIGIBLE_BREAKAGE else None
+    elif extra:
+        raise ValueError(f"unknown addition {extra!r} to the Θ source {source!r}")
+    p = predict(smolagg_scene(run), theta, t, sizes=sizes, kernel=kernel, breakage=breakage)
     m = p.metrics
     win = t >= T_TRANSIENT
     g_dns = float(np.nanmean(d["gamma_over_gamma0"][t > 1]))

@@ -4,8 +4,8 @@ design call reads (``smolagg/data/validation_summary.json``, see :mod:`smolagg.v
 The region is spanned by the committed adhesive 128³ runs; the errors are those of
 :func:`validation.predict.prediction_errors` for the configurations a user can choose: each
 kernel with Θ of Eq. (21) on the a-priori ⟨v_cn⟩ or on a measured ⟨v_cn⟩, and with the
-head-on Θ of the gamma law at the calibrated ⟨v_cn⟩ (the calibrated model, the default
-inside the calibration's range).
+head-on Θ of the gamma law at the calibrated ⟨v_cn⟩, without and with the head-on breakage
+law (the calibrated model, the default inside the calibration's range).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from smolagg.validity import SUMMARY_FILE
 from validation.predict import KERNELS, measured_mean_normal_velocity, prediction_errors
 from validation.reference import paper_runs, smolagg_scene
 
-USER_THETA_SOURCES = ("eq21-apriori", "eq21-measured", "headon-gamma")
+USER_THETA_SOURCES = ("eq21-apriori", "eq21-measured", "headon-gamma", "headon-gamma+breakage")
 
 
 def summary() -> dict:

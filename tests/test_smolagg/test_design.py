@@ -353,7 +353,8 @@ def test_breakage_in_the_design_call(tmp_path, capsys):
     """β breaks agglomerates: fewer primaries agglomerated than without, the same Θ; the
     report says so; the CLI passes it on; breakage refuses solvers that do not carry it."""
     base = DesignInputs.paper(Ad=1.3, sizes=30, n_times=21, estimate_error=False)
-    plain = design_call(base)
+    plain = design_call(dataclasses.replace(base, breakage_efficiency=0.0))
+    assert plain.breakage_efficiency == 0.0
     broken = design_call(dataclasses.replace(base, breakage_efficiency=0.5))
     assert broken.theta == plain.theta
     f_plain = plain.timeseries.fraction_in_agglomerates.iloc[-1]
@@ -411,3 +412,32 @@ def test_model_choice_paper_calibrated_and_auto():
             dataclasses.replace(far, model="calibrated")
     with pytest.raises(ValueError, match="model"):
         dataclasses.replace(base, model="best")
+
+
+def test_the_calibrated_model_breaks_weak_bonds_by_the_head_on_law():
+    """The default (calibrated model) takes the head-on β where it matters: at Ad = 1.3 the
+    law's 0.59, at Ad = 64 nothing; asking for the law by name gives the same β; the validated
+    error is that of the configuration with breakage; a large-N call leaves it out and says so."""
+    from smolagg.breakage import breakage_efficiency_for_scene
+    from smolagg.calibration import load_kernel_calibration
+    from smolagg.design import NEGLIGIBLE_BREAKAGE
+
+    cal = load_kernel_calibration()
+    weak = DesignInputs.paper(Ad=1.3, n_times=11, estimate_error=False)
+    r = design_call(weak)
+    want = breakage_efficiency_for_scene(
+        weak.scene, cal.mean_normal_velocity(weak.scene), cal.impact_gamma_shape(weak.scene)
+    )
+    assert r.breakage_efficiency == pytest.approx(want) and 0.5 < want < 0.7
+    assert r.model_error.theta_source == "headon-gamma+breakage"
+    named = design_call(dataclasses.replace(weak, breakage_efficiency="head-on"))
+    assert named.breakage_efficiency == pytest.approx(want)
+    assert named.model_error is None  # set by hand
+    strong = design_call(DesignInputs.paper(Ad=64.0, n_times=11, estimate_error=False))
+    assert strong.breakage_efficiency == 0.0 and strong.model_error.theta_source == "headon-gamma"
+    paper = design_call(dataclasses.replace(weak, model="paper"))
+    assert paper.breakage_efficiency == 0.0
+    big = design_call(dataclasses.replace(weak, sizes=3000, t_end=2 * T0))
+    assert big.breakage_efficiency == 0.0
+    assert any("left out" in n for n in big.solver_notes)
+    assert NEGLIGIBLE_BREAKAGE < 0.01

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from validation.breakage_fit import fit_breakage
+from validation.breakage_fit import BreakageTerm, fit_breakage, law_efficiencies
 from validation.case import CaseResult, Check, markdown_table, new_figure
 from validation.metrics import T_TRANSIENT, dns_metrics, kappa_errors
 from validation.predict import KERNELS, predict, theta_sources
@@ -42,7 +42,12 @@ class Settings:
 
 
 def _prediction_rows(run, fit, settings: Settings) -> tuple[list[dict], list]:
-    """κ and agglomerated-fraction errors of the PBE without and with the measured breakage."""
+    """κ and agglomerated-fraction errors of the PBE without breakage, with the measured one
+    and with the a-priori head-on law (β of :mod:`smolagg.breakage`, no spontaneous breaks)."""
+    law = law_efficiencies(run)["law_apriori"]
+    variants = {"none": None, "measured": fit.term}
+    if np.isfinite(law):
+        variants["head-on law"] = BreakageTerm(law)
     d = dns_metrics(run)
     t = d["t_T0"].to_numpy()
     late = t >= T_TRANSIENT
@@ -53,10 +58,8 @@ def _prediction_rows(run, fit, settings: Settings) -> tuple[list[dict], list]:
         th = thetas[src]
         if not np.isfinite(th):
             continue
-        for with_breakage in (False, True):
-            p = predict(
-                smolagg_scene(run), th, t, kernel=kernel, breakage=fit if with_breakage else None
-            )
+        for label, term in variants.items():
+            p = predict(smolagg_scene(run), th, t, kernel=kernel, breakage=term)
             m = p.metrics
             rows.append(
                 {
@@ -64,7 +67,8 @@ def _prediction_rows(run, fit, settings: Settings) -> tuple[list[dict], list]:
                     "Ad": run.adhesion,
                     "theta_source": src,
                     "theta": th,
-                    "breakage": with_breakage,
+                    "breakage": label,
+                    "beta": 0.0 if term is None else term.efficiency,
                     **kappa_errors(m, d, late),
                     "agglomerated_end_dns": float(d["in_agglomerates"].iloc[-1]),
                     "agglomerated_end_pbe": float(m["in_agglomerates"].iloc[-1]),
@@ -72,7 +76,7 @@ def _prediction_rows(run, fit, settings: Settings) -> tuple[list[dict], list]:
                 }
             )
             if src == "dem-sticking":
-                curves.append((with_breakage, t, m["kappa_m0"].to_numpy()))
+                curves.append((label, t, m["kappa_m0"].to_numpy()))
     curves.append(("DNS-DEM", t, d["kappa_m0"].to_numpy()))
     return rows, curves
 
@@ -104,9 +108,23 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 "efficiency_std": fit.efficiency_std,
                 "bond_rate_S_per_T0": fit.bond_rate_T0,
                 "bond_rate_std": fit.bond_rate_std_T0,
+                **law_efficiencies(r),
             }
         )
         if r.adhesion < settings.strong_adhesion and r.contact == "jkr":
+            law = rows[-1]["law_on_measured_speeds"]
+            checks.append(
+                Check(
+                    f"β of the head-on law (on the measured hit speeds) against the measured β, "
+                    f"St_k = {r.stokes:g}, Ad = {r.adhesion:g}",
+                    law,
+                    fit.efficiency,
+                    0.20,
+                    required=False,
+                    note=f"counting error ±{fit.efficiency_std / max(fit.efficiency, 1e-300):.0%}"
+                    f"; a priori (gamma law, calibrated ⟨v_cn⟩): {rows[-1]['law_apriori']:.3g}",
+                )
+            )
             more, curves = _prediction_rows(r, fit, settings)
             pred_rows += more
             kappa_curves.append((r, curves))
@@ -175,8 +193,8 @@ def _prediction_checks(pred: pd.DataFrame, settings: Settings) -> list[Check]:
         return checks
     own = pred[pred["theta_source"] == "dem-sticking"]
     for run, sub in own.groupby("run", sort=False):
-        plain = sub[~sub["breakage"]].iloc[0]
-        broken = sub[sub["breakage"]].iloc[0]
+        plain = sub[sub["breakage"] == "none"].iloc[0]
+        broken = sub[sub["breakage"] == "measured"].iloc[0]
         checks.append(
             Check(
                 f"κ from M0 error with the measured breakage at most without it, Ad = "
@@ -201,6 +219,27 @@ def _prediction_checks(pred: pd.DataFrame, settings: Settings) -> list[Check]:
                     note=f"without: {plain[col]:.3f}; calibrated kernel, Θ = dem-sticking",
                 )
             )
+    # the route without any DNS input: calibrated kernel, head-on Θ and head-on β
+    prior = pred[pred["theta_source"] == "headon-gamma"]
+    for run, sub in prior.groupby("run", sort=False):
+        plain = sub[sub["breakage"] == "none"]
+        law = sub[sub["breakage"] == "head-on law"]
+        if plain.empty or law.empty:
+            continue
+        plain, law = plain.iloc[0], law.iloc[0]
+        for col, name in (("max_err_kappa_m0", "κ from M0"), ("max_err_kappa_fit", "κ fit")):
+            checks.append(
+                Check(
+                    f"{name} within 10 % for 2 ≤ t ≤ t_end, no DNS input (head-on Θ and β = "
+                    f"{law['beta']:.3g}), Ad = {plain['Ad']:g} ({run})",
+                    float(law[col]),
+                    0.0,
+                    settings.tolerance,
+                    kind="at-most",
+                    required=False,
+                    note=f"without breakage: {plain[col]:.3f}",
+                )
+            )
     return checks
 
 
@@ -211,7 +250,8 @@ def _kappa_figure(kappa_curves):
             if label == "DNS-DEM":
                 ax.plot(t, k, "ko", ms=3, label="DNS-DEM")
             else:
-                ax.plot(t, k, "-" if label else "--", label="PBE + breakage" if label else "PBE")
+                style = {"none": "--", "measured": "-", "head-on law": ":"}[label]
+                ax.plot(t, k, style, label=f"PBE, breakage: {label}")
         ax.set_title(r.label, fontsize=8)
         ax.set_xlabel("t [T0]")
         ax.set_ylabel("κ from M0")
