@@ -1,6 +1,7 @@
 """Seed Fig. 5(a): κ(t) of the DNS-DEM per Ad over the PBE curves Θ = 0 … 1, and κ's error for
 each source of Θ (Eq. 21 a-priori, Eq. 21 with the measured ⟨v_cn⟩, the head-on Θ of the gamma
-law at the calibrated ⟨v_cn⟩, the DEM's sticking fraction, Eq. 16).
+law at the calibrated ⟨v_cn⟩, the DEM's sticking fraction, Eq. 16), and the design call's
+calibrated model (calibrated kernel, head-on Θ, head-on breakage law).
 
 Both κ estimators on both sides: the Eq. (14) least-squares fit (points with n/n0 ≥ 0.3 %) and
 κ from M0 = Σ n(A) (the κ of the exponential with the same number of agglomerates).
@@ -13,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from smolagg.design import NEGLIGIBLE_BREAKAGE
+from validation.breakage_fit import BreakageTerm, law_efficiencies
 from validation.case import CaseResult, Check, markdown_table, new_figure
 from validation.metrics import T_TRANSIENT, dns_metrics, kappa_errors, max_abs_relative_error
 from validation.predict import KERNELS, THETA_SOURCES, predict, theta_sources
@@ -43,9 +46,17 @@ def run(settings: Settings = Settings()) -> CaseResult:
         for kname in settings.kernels:
             kernel = KERNELS[kname]
             thetas = theta_sources(r, kernel)
-            for src in settings.sources:
-                th = thetas[src]
-                p = predict(scene, th, t, kernel=kernel)
+            sources = list(settings.sources)
+            if kname == "calibrated" and "headon-gamma" in sources:
+                sources.append("headon-gamma+breakage")  # the design call's calibrated model
+            for src in sources:
+                base, _, extra = src.partition("+")
+                th = thetas[base]
+                term = None
+                if extra:
+                    beta = law_efficiencies(r)["law_apriori"]
+                    term = BreakageTerm(beta) if beta >= NEGLIGIBLE_BREAKAGE else None
+                p = predict(scene, th, t, kernel=kernel, breakage=term)
                 m = p.metrics
                 late = t >= T_TRANSIENT
                 early = late & (t <= 15)
@@ -64,11 +75,12 @@ def run(settings: Settings = Settings()) -> CaseResult:
                     "smolagg_ms": 1e3 * p.run_time,
                 }
                 rows.append(row)
-                if src == "headon-gamma" and kname == "calibrated" and np.isfinite(th):
+                if src == "headon-gamma+breakage" and np.isfinite(th):
                     checks.append(
                         Check(
                             f"κ fit within 10 % for 2 ≤ t ≤ 20, Ad = {r.adhesion:g}, calibrated "
-                            f"kernel, Θ = {th:.3g} (head-on, gamma law: no DNS input)",
+                            f"kernel, Θ = {th:.3g} (head-on, gamma law) and the head-on "
+                            "breakage law: no DNS input",
                             row["max_err_kappa_fit"],
                             0.0,
                             settings.tolerance,
