@@ -46,6 +46,7 @@ oscillation energy in the adhesive well.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import time
@@ -604,6 +605,31 @@ def critical_collision_parameter(
         raise ValueError(f"xtol must be in [1e-12, 1e-2], got {x!r}")
     rtol = _check_rtol(rtol)
     al = _finite_array("damping", damping, allow_zero=True)
+    if al.ndim == 0:  # one material asked again and again (a design sweep): kept
+        out = np.array([_critical_b_scalar(float(al), rule, x, rtol)])
+    else:
+        out = _critical_b_array(al, rule, x, rtol)
+    # the bracket's lower end, B_c(0) 2^-200, still stuck: no rebound at any resolvable B
+    floor = critical_collision_parameter_undamped(rule) * 2.0**-199
+    if np.any(out <= floor):
+        worst = float(np.ravel(al)[np.ravel(out) <= floor].min())
+        warnings.warn(
+            f"damping α = {worst:g} (and any larger) is past the range where a head-on "
+            f"collision can rebound: B_c < {floor:.2g}, the bisection floor, is returned as an "
+            f"upper bound and every head-on collision sticks (break_rule {rule!r})",
+            UserWarning,
+            stacklevel=2,
+        )
+    return float(out[0]) if al.ndim == 0 else out
+
+
+@functools.lru_cache(maxsize=128)
+def _critical_b_scalar(alpha: float, rule: str, xtol: float, rtol: float) -> float:
+    return float(_critical_b_array(np.asarray(alpha), rule, xtol, rtol)[0])
+
+
+def _critical_b_array(al: np.ndarray, rule: str, x: float, rtol: float) -> np.ndarray:
+    """B_c for every α of ``al`` (the shape of ``al``; flat for a scalar)."""
     af = np.ascontiguousarray(al, dtype=np.float64).ravel()
     out = np.empty(af.size)
     a_break = BREAK_RULES[rule]
@@ -617,20 +643,7 @@ def critical_collision_parameter(
         200_000,
         out,
     )
-    # the bracket's lower end, B_c(0) 2^-200, still stuck: no rebound at any resolvable B
-    floor = critical_collision_parameter_undamped(rule) * 2.0**-199
-    if np.any(out <= floor):
-        worst = float(af[out <= floor].min())
-        warnings.warn(
-            f"damping α = {worst:g} (and any larger) is past the range where a head-on "
-            f"collision can rebound: B_c < {floor:.2g}, the bisection floor, is returned as an "
-            f"upper bound and every head-on collision sticks (break_rule {rule!r})",
-            UserWarning,
-            stacklevel=2,
-        )
-    if al.ndim == 0:
-        return float(out[0])
-    return out.reshape(al.shape)
+    return out.reshape(al.shape) if al.ndim else out
 
 
 def critical_velocity_from_properties(

@@ -52,7 +52,6 @@ material actually simulated.
 
 from __future__ import annotations
 
-import functools
 import math
 from typing import TYPE_CHECKING
 
@@ -201,7 +200,7 @@ def head_on_sticking_probability(
         raise ValueError(f"n_nodes must be an integer in [10, 1000000], got {n_nodes!r}")
     b_n = jkr.B_PREFACTOR * s ** (-1.0 / 3.0) * ad ** (5.0 / 6.0)
     if meth == "threshold":
-        bc = _critical_parameter(al, rule)
+        bc = critical_collision_parameter(al, break_rule=rule)
         return _cdf(b_n / bc, dist, k)
     # quadrature over the actual head-on outcome
     if dist == "delta":
@@ -218,13 +217,6 @@ def head_on_sticking_probability(
         res = head_on(flat[live, None] / v[None, :], al, break_rule=rule, rtol=1e-10)
         theta[live] = res.stuck @ weights
     return theta.reshape(b_n.shape)
-
-
-@functools.lru_cache(maxsize=64)
-def _critical_parameter(alpha: float, break_rule: str) -> float:
-    """B_c(α) of :func:`smolagg.collision.critical_collision_parameter`, kept per (α, rule): a
-    design sweep asks for the same material at every point (a bisection costs a few ms)."""
-    return float(critical_collision_parameter(alpha, break_rule=break_rule))
 
 
 def theta_eq21_linear_bridge(Ad_n: object) -> np.ndarray:
