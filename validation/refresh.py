@@ -188,9 +188,10 @@ def main(argv: list[str] | None = None) -> int:
     if a.workers < 0:
         p.error(f"--workers must be >= 0, got {a.workers}")
     if a.list:
+        width = max(len(n) for n in SCENES)
         for s in SCENES.values():
             state = "committed" if is_complete(a.data / s.folder) else "missing"
-            print(f"{s.name:34s} {state:10s} {s.purpose}")
+            print(f"{s.name:{width}s} {state:10s} {s.purpose}")
         return 0
     unknown = [n for n in a.scenes if n not in SCENES]
     if unknown:
