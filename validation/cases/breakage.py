@@ -206,19 +206,13 @@ def _prediction_checks(pred: pd.DataFrame, settings: Settings) -> list[Check]:
                 note=f"without: {plain['max_err_kappa_m0']:.3f}; Θ = dem-sticking",
             )
         )
-        for col, name in (("max_err_kappa_m0", "κ from M0"), ("max_err_kappa_fit", "κ fit")):
-            checks.append(
-                Check(
-                    f"{name} within 10 % for 2 ≤ t ≤ t_end with the measured breakage, Ad = "
-                    f"{plain['Ad']:g} ({run})",
-                    float(broken[col]),
-                    0.0,
-                    settings.tolerance,
-                    kind="at-most",
-                    required=False,
-                    note=f"without: {plain[col]:.3f}; calibrated kernel, Θ = dem-sticking",
-                )
-            )
+        checks += _kappa_goals(
+            f"with the measured breakage, Ad = {plain['Ad']:g} ({run})",
+            broken,
+            plain,
+            settings.tolerance,
+            "; calibrated kernel, Θ = dem-sticking",
+        )
     # the route without any DNS input: calibrated kernel, head-on Θ and head-on β
     prior = pred[pred["theta_source"] == "headon-gamma"]
     for run, sub in prior.groupby("run", sort=False):
@@ -227,20 +221,30 @@ def _prediction_checks(pred: pd.DataFrame, settings: Settings) -> list[Check]:
         if plain.empty or law.empty:
             continue
         plain, law = plain.iloc[0], law.iloc[0]
-        for col, name in (("max_err_kappa_m0", "κ from M0"), ("max_err_kappa_fit", "κ fit")):
-            checks.append(
-                Check(
-                    f"{name} within 10 % for 2 ≤ t ≤ t_end, no DNS input (head-on Θ and β = "
-                    f"{law['beta']:.3g}), Ad = {plain['Ad']:g} ({run})",
-                    float(law[col]),
-                    0.0,
-                    settings.tolerance,
-                    kind="at-most",
-                    required=False,
-                    note=f"without breakage: {plain[col]:.3f}",
-                )
-            )
+        checks += _kappa_goals(
+            f"no DNS input (head-on Θ and β = {law['beta']:.3g}), Ad = {plain['Ad']:g} ({run})",
+            law,
+            plain,
+            settings.tolerance,
+            " without breakage",
+        )
     return checks
+
+
+def _kappa_goals(what: str, row, plain, tolerance: float, note: str) -> list[Check]:
+    """Goal checks: κ from M0 and the κ fit within ``tolerance`` for ``row``, beside ``plain``."""
+    return [
+        Check(
+            f"{name} within 10 % for 2 ≤ t ≤ t_end, {what}",
+            float(row[col]),
+            0.0,
+            tolerance,
+            kind="at-most",
+            required=False,
+            note=f"without: {plain[col]:.3f}{note}",
+        )
+        for col, name in (("max_err_kappa_m0", "κ from M0"), ("max_err_kappa_fit", "κ fit"))
+    ]
 
 
 def _kappa_figure(kappa_curves):
