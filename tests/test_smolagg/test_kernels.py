@@ -277,20 +277,24 @@ def test_shipped_kernel_calibration(tmp_path):
     assert 1.0 < cal.options["collision_radius_factor"] < 1.6
     sc = Scene.paper(St_k=5.8)
     k = ZWWKernel.for_scene(sc, **cal.options_for(sc))
-    assert k(1, 1) == pytest.approx(cal.options["kernel_scale"] * ZWWKernel.for_scene(sc)(1, 1))
+    c = cal.options_for(sc)["kernel_scale"]
+    assert k(1, 1) == pytest.approx(c * ZWWKernel.for_scene(sc)(1, 1))
+    # the paper scene's St_k = 5.76 lies between the calibrated 2.9 and 5.79: ln-St_k interpolation
+    assert c == pytest.approx(cal.value("kernel_scale", sc))
     with pytest.raises(ValueError, match="covers St_k"):
-        cal.options_for(Scene.paper(St_k=23))
+        cal.options_for(Scene.paper(St_k=0.72))
     # ⟨v_cn⟩: the a-priori Rayleigh mean times the measured ratio (2.03 m/s measured)
     from smolagg.sticking import mean_normal_collision_velocity, scene_sticking
 
     v = cal.mean_normal_velocity(sc)
-    assert v == pytest.approx(cal.collision_velocity_factor * mean_normal_collision_velocity(sc))
+    factor = cal.value("collision_velocity_factor", sc)
+    assert v == pytest.approx(factor * mean_normal_collision_velocity(sc))
     assert 1.9 < v < 2.2
     weak = Scene.paper(St_k=5.8, Ad=1.3)
     theta = scene_sticking(weak, mean_normal_velocity=cal.mean_normal_velocity(weak)).theta
     assert 0.03 < theta < 0.05
     with pytest.raises(ValueError, match="covers St_k"):
-        cal.mean_normal_velocity(Scene.paper(St_k=23))
+        cal.mean_normal_velocity(Scene.paper(St_k=0.72))
     # the ghost runs' ingredients: the monomer kernel takes the measured g11 and ⟨|w_r|⟩
     ing = ZWWKernel.for_scene(sc, **cal.ingredient_options_for(sc))
     p1 = ing.parts(1, 1)

@@ -406,9 +406,9 @@ def test_sweep_rows_carry_the_validated_model_error(tmp_path, monkeypatch):
     assert validated["model_error_kappa_m0"] == expected.kappa_m0_error
     assert validated["model_error_agglomerated"] == expected.agglomerated_error
     assert validated["model_error_basis"] == expected.basis
-    # ε ×10 moves St_k (and Re_λ) out of the validated range: no error, and why
+    # ε ×10 moves Re_λ (93 → 30) out of the validated range: no error, and why
     far = frame.loc[1]
-    assert far["model_validity"] == "extrapolated" and "St_k" in far["model_error_basis"]
+    assert far["model_validity"] == "extrapolated" and "Re_lambda" in far["model_error_basis"]
     assert np.isnan(far[list(MODEL_ERROR_COLUMNS[:3])].to_numpy(dtype=float)).all()
     # a given Θ has no validated model error
     given = evaluate_batch(
@@ -424,7 +424,7 @@ def test_sweep_rows_carry_the_validated_model_error(tmp_path, monkeypatch):
     monkeypatch.setattr(matplotlib, "use", no_backend_change)
     text = write_report(spec, frame, tmp_path)["summary"].read_text()
     assert "1 of 2 points lie in the region validated" in text
-    assert f"up to {expected.kappa_error:.0%}" in text and "St_k (1 points)" in text
+    assert f"up to {expected.kappa_error:.0%}" in text and "Re_lambda (1 points)" in text
 
 
 def test_output_quantiles():

@@ -30,7 +30,7 @@ def test_paper_scene_is_inside_and_gets_the_nearest_runs_error():
 
 
 def test_outside_the_region_is_extrapolated_with_reasons():
-    scene = Scene.paper(St_k=23, Ad=64)
+    scene = Scene.paper(St_k=0.72, Ad=64)
     est = model_error(scene, 10 * T20, 100.0)
     assert not est.inside
     text = est.describe()
@@ -80,7 +80,7 @@ def test_design_call_reports_the_validated_model_error():
     assert auto.model_error.kernel == "calibrated"
     assert auto.model_error.theta_source == "headon-gamma"
     assert auto.model_error.kappa_error < r.model_error.kappa_error
-    far = design_call(DesignInputs.paper(St_k=23, Ad=64))
+    far = design_call(DesignInputs.paper(St_k=0.72, Ad=64))
     assert not far.model_error.inside and "extrapolated" in far.headline()
     given = design_call(DesignInputs.paper(St_k=5.8, Ad=64, theta=0.5))
     assert given.model_error is None

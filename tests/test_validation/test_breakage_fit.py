@@ -14,6 +14,7 @@ from validation.breakage_fit import bond_time, fit_breakage, induced_mask
 def _log(rows):
     cols = ["time", "i", "j", "size_i", "size_j", "intra", "stuck", "t_break"]
     c = pd.DataFrame(rows, columns=cols)
+    c["v_cn"] = 0.2
     c["stuck"] = c["stuck"].astype("boolean")
     return c
 
