@@ -37,6 +37,7 @@ __all__ = [
     "breakage_efficiency",
     "breakage_efficiency_for_scene",
     "breakage_probability",
+    "scene_breakage_efficiency",
 ]
 
 #: Impact-speed laws that :func:`breakage_efficiency` integrates over.
@@ -91,3 +92,20 @@ def breakage_efficiency_for_scene(scene, mean_normal_velocity: float, gamma_shap
     return breakage_efficiency(
         float(critical_velocity(scene.particles)), mean_normal_velocity, gamma_shape=gamma_shape
     )
+
+
+def scene_breakage_efficiency(scene, mean_normal_velocity: float | None = None) -> float:
+    """β of the law with what smolagg knows of a scene: inside the shipped calibration's range
+    its ⟨v_cn⟩ and impact-speed shape (:mod:`smolagg.calibration`), outside the a-priori
+    ⟨v_cn⟩ and the default shape; a given ``mean_normal_velocity`` [m/s] replaces the model's."""
+    from smolagg.calibration import load_kernel_calibration
+    from smolagg.sticking import mean_normal_collision_velocity
+
+    cal = load_kernel_calibration()
+    try:
+        v_cn, shape = cal.mean_normal_velocity(scene), cal.impact_gamma_shape(scene)
+    except ValueError:  # outside the calibration's range
+        v_cn, shape = mean_normal_collision_velocity(scene), IMPACT_GAMMA_SHAPE
+    if mean_normal_velocity is not None:
+        v_cn = mean_normal_velocity
+    return breakage_efficiency_for_scene(scene, float(v_cn), shape)

@@ -285,14 +285,12 @@ class DesignInputs:
         elif self.breakage_efficiency is not None:
             in_closed_interval("breakage_efficiency", self.breakage_efficiency, 0.0, 1.0)
         non_negative("bond_failure_rate", self.bond_failure_rate, "1/s")
-        if self.breakage:
-            if self.solver not in ("auto", "discrete") or self.sizes > DENSE_SIZE_LIMIT:
-                raise ValueError(
-                    "breakage (breakage_efficiency or bond_failure_rate > 0) needs the discrete "
-                    f"solver: solver must be 'auto' or 'discrete' and sizes <= {DENSE_SIZE_LIMIT}"
-                )
-            if self.truncation != "drop":
-                raise ValueError("breakage needs truncation='drop'")
+        if self.breakage and not self.discrete_call:
+            raise ValueError(
+                "breakage (breakage_efficiency or bond_failure_rate > 0) needs the discrete "
+                f"solver: solver must be 'auto' or 'discrete', sizes <= {DENSE_SIZE_LIMIT} and "
+                "truncation='drop'"
+            )
         if self.solver == "fast" and self.truncation != "drop":
             raise ValueError("the fast solver supports truncation='drop' only")
         if self.solver == "fast" and self.sizes < 1000:
@@ -921,21 +919,11 @@ def _breakage_efficiency(inputs: DesignInputs, v_cn: float | None) -> tuple[floa
 
 
 def _head_on_breakage(inputs: DesignInputs, v_cn: float | None) -> float:
-    """β of the head-on law at the call's ⟨v_cn⟩ (the calibrated or the a-priori one when Θ was
-    given) with the calibrated impact-speed shape inside the calibration's range, the default
-    shape outside."""
-    from smolagg.breakage import breakage_efficiency_for_scene
-    from smolagg.calibration import load_kernel_calibration
-    from smolagg.sticking import mean_normal_collision_velocity
-    from smolagg.sticking_headon import IMPACT_GAMMA_SHAPE
+    """β of the head-on law at the call's ⟨v_cn⟩
+    (:func:`smolagg.breakage.scene_breakage_efficiency`)."""
+    from smolagg.breakage import scene_breakage_efficiency
 
-    scene = inputs.scene
-    cal = load_kernel_calibration()
-    inside = bool(_calibrated_options(scene))
-    if v_cn is None:
-        v_cn = cal.mean_normal_velocity(scene) if inside else mean_normal_collision_velocity(scene)
-    shape = cal.impact_gamma_shape(scene) if inside else IMPACT_GAMMA_SHAPE
-    return breakage_efficiency_for_scene(scene, float(v_cn), shape)
+    return scene_breakage_efficiency(inputs.scene, v_cn)
 
 
 def _head_on_theta(inputs: DesignInputs) -> tuple[float, float, float]:

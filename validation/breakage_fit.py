@@ -83,10 +83,9 @@ def agglomerate_hit_speeds(collisions) -> np.ndarray:
 
 def law_efficiencies(run: ReferenceRun) -> dict[str, float]:
     """β of the a-priori law (:mod:`smolagg.breakage`) for the run: on its measured speeds of
-    hits on agglomerates, and on the gamma law at the calibrated ⟨v_cn⟩ (what smolagg knows
-    without a DNS; NaN outside the calibration's range)."""
-    from smolagg.breakage import breakage_efficiency_for_scene, breakage_probability
-    from smolagg.calibration import load_kernel_calibration
+    hits on agglomerates, and as the design call takes it without a DNS
+    (:func:`smolagg.breakage.scene_breakage_efficiency`)."""
+    from smolagg.breakage import breakage_probability, scene_breakage_efficiency
     from smolagg.collision import critical_velocity
     from validation.reference import smolagg_scene
 
@@ -94,13 +93,7 @@ def law_efficiencies(run: ReferenceRun) -> dict[str, float]:
     v_c = float(critical_velocity(scene.particles))
     v = agglomerate_hit_speeds(run.collisions) * PAPER_UNITS.velocity
     measured = float(np.mean(breakage_probability(v, v_c))) if v.size else float("nan")
-    cal = load_kernel_calibration()
-    try:
-        v_cn, shape = cal.mean_normal_velocity(scene), cal.impact_gamma_shape(scene)
-        apriori = breakage_efficiency_for_scene(scene, v_cn, shape)
-    except ValueError:
-        apriori = float("nan")
-    return {"law_on_measured_speeds": measured, "law_apriori": apriori}
+    return {"law_on_measured_speeds": measured, "law_apriori": scene_breakage_efficiency(scene)}
 
 
 def induced_mask(collisions, window: float = INDUCING_WINDOW) -> np.ndarray:
