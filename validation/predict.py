@@ -212,6 +212,16 @@ def eq16_theta(
     return float(inf.theta_mean)
 
 
+def model_breakage(run: ReferenceRun) -> BreakageTerm | None:
+    """The breakage the design call's calibrated model adds for the run's scene: the head-on
+    law's β (:func:`smolagg.breakage.scene_breakage_efficiency`), None below
+    :data:`smolagg.design.NEGLIGIBLE_BREAKAGE`."""
+    from smolagg.breakage import scene_breakage_efficiency
+
+    beta = scene_breakage_efficiency(smolagg_scene(run))
+    return BreakageTerm(beta) if beta >= NEGLIGIBLE_BREAKAGE else None
+
+
 def prediction_errors(
     run: ReferenceRun, kernel_name: str, theta_source: str, sizes: int = PAPER_SIZES
 ) -> dict:
@@ -225,14 +235,9 @@ def prediction_errors(
     kernel = KERNELS[kernel_name]
     source, _, extra = theta_source.partition("+")
     theta = theta_sources(run, kernel)[source]  # Θ of the paper's N = 50 reference
-    breakage = None
-    if extra == "breakage":  # the head-on law's β (smolagg.breakage), as the design call
-        from validation.breakage_fit import law_efficiencies
-
-        beta = law_efficiencies(run)["law_apriori"]
-        breakage = BreakageTerm(beta) if beta >= NEGLIGIBLE_BREAKAGE else None
-    elif extra:
+    if extra and extra != "breakage":
         raise ValueError(f"unknown addition {extra!r} to the Θ source {source!r}")
+    breakage = model_breakage(run) if extra else None
     p = predict(smolagg_scene(run), theta, t, sizes=sizes, kernel=kernel, breakage=breakage)
     m = p.metrics
     win = t >= T_TRANSIENT

@@ -14,11 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from smolagg.design import NEGLIGIBLE_BREAKAGE
-from validation.breakage_fit import BreakageTerm, law_efficiencies
 from validation.case import CaseResult, Check, markdown_table, new_figure
 from validation.metrics import T_TRANSIENT, dns_metrics, kappa_errors, max_abs_relative_error
-from validation.predict import KERNELS, THETA_SOURCES, predict, theta_sources
+from validation.predict import KERNELS, THETA_SOURCES, model_breakage, predict, theta_sources
 from validation.reference import paper_runs, smolagg_scene
 
 TITLE = "Fig. 5(a): κ(t) of DNS-DEM against the PBE, per source of Θ"
@@ -52,10 +50,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
             for src in sources:
                 base, _, extra = src.partition("+")
                 th = thetas[base]
-                term = None
-                if extra:
-                    beta = law_efficiencies(r)["law_apriori"]
-                    term = BreakageTerm(beta) if beta >= NEGLIGIBLE_BREAKAGE else None
+                term = model_breakage(r) if extra else None
                 p = predict(scene, th, t, kernel=kernel, breakage=term)
                 m = p.metrics
                 late = t >= T_TRANSIENT
