@@ -927,19 +927,17 @@ def _head_on_breakage(inputs: DesignInputs, v_cn: float | None) -> float:
 
 
 def _head_on_theta(inputs: DesignInputs) -> tuple[float, float, float]:
-    """Θ, ⟨v_cn⟩ [m/s] and Ad_n of the calibrated model: P(v_cn < v_c) with the head-on v_c
-    (Eq. 18) and the gamma law of impact speeds, at the calibrated (or given) ⟨v_cn⟩."""
+    """Θ, ⟨v_cn⟩ [m/s] and Ad_n of the calibrated model
+    (:func:`smolagg.sticking_headon.calibrated_head_on_theta`) at the calibrated (or given)
+    ⟨v_cn⟩."""
     from smolagg.calibration import load_kernel_calibration
-    from smolagg.sticking_headon import head_on_theta_for_scene
+    from smolagg.sticking_headon import calibrated_head_on_theta
 
-    cal = load_kernel_calibration()
     scene = inputs.scene
     v = inputs.mean_normal_velocity
-    v = cal.mean_normal_velocity(scene) if v is None else v
-    theta = head_on_theta_for_scene(
-        scene, v, distribution="gamma", gamma_shape=cal.impact_gamma_shape(scene)
-    )
-    return float(theta), float(v), float(scene.adhesion_normal(v))
+    v = load_kernel_calibration().mean_normal_velocity(scene) if v is None else v
+    theta = calibrated_head_on_theta(scene, v)
+    return theta, float(v), float(scene.adhesion_normal(v))
 
 
 def design_call(inputs: DesignInputs | None = None, *, progress: bool = False) -> DesignResult:

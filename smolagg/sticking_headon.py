@@ -70,6 +70,7 @@ __all__ = [
     "DISTRIBUTIONS",
     "EQ21_COMPARISON_AD_N",
     "IMPACT_GAMMA_SHAPE",
+    "calibrated_head_on_theta",
     "compare_with_eq21",
     "compare_with_eq21_for_scene",
     "head_on_sticking_probability",
@@ -337,6 +338,19 @@ def head_on_theta_for_scene(
         gamma_shape=gamma_shape,
     )
     return float(th) if scalar else th
+
+
+def calibrated_head_on_theta(scene: Scene, mean_normal_velocity: float | None = None) -> float:
+    """Θ of the calibrated model: P(v_cn < v_c) with the head-on v_c of Eq. (18) under the gamma
+    law of impact speeds, at the shipped calibration's ⟨v_cn⟩ and shape for the scene
+    (:mod:`smolagg.calibration`); a given ``mean_normal_velocity`` [m/s] replaces the
+    calibrated one. Raises ValueError outside the calibration's range."""
+    from smolagg.calibration import load_kernel_calibration
+
+    cal = load_kernel_calibration()
+    shape = cal.impact_gamma_shape(scene)
+    v = cal.mean_normal_velocity(scene) if mean_normal_velocity is None else mean_normal_velocity
+    return float(head_on_theta_for_scene(scene, v, distribution="gamma", gamma_shape=shape))
 
 
 def compare_with_eq21_for_scene(

@@ -29,7 +29,7 @@ from smolagg.kernels import ZWWKernel
 from smolagg.params import Scene
 from smolagg.pbe import GelationWarning, solve_pbe
 from smolagg.sticking import scene_sticking
-from smolagg.sticking_headon import head_on_theta_for_scene
+from smolagg.sticking_headon import calibrated_head_on_theta
 from smolagg.units import PAPER_UNITS
 from validation.breakage_fit import BreakageTerm
 from validation.metrics import (
@@ -180,16 +180,13 @@ def _theta_sources(path, kernel: KernelChoice, sizes: int) -> tuple[tuple[str, f
 
 
 def headon_gamma_theta(scene: Scene) -> float:
-    """Θ = P(v_cn < v_c) without a DNS: the head-on critical velocity of Eq. (18), the gamma law
-    of impact speeds measured in dnsdem, and the calibrated ⟨v_cn⟩ (NaN outside the
-    calibration's range)."""
-    cal = load_kernel_calibration()
+    """Θ of the calibrated model without a DNS
+    (:func:`smolagg.sticking_headon.calibrated_head_on_theta`); NaN outside the calibration's
+    range."""
     try:
-        v_cn = cal.mean_normal_velocity(scene)
+        return calibrated_head_on_theta(scene)
     except ValueError:
         return float("nan")
-    shape = cal.impact_gamma_shape(scene)
-    return float(head_on_theta_for_scene(scene, v_cn, distribution="gamma", gamma_shape=shape))
 
 
 def eq16_theta(

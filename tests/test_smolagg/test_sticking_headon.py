@@ -183,6 +183,26 @@ def test_scene_theta_matches_the_dimensional_critical_velocity():
     )
 
 
+def test_calibrated_theta_uses_the_calibrated_speed_and_gamma_shape():
+    from smolagg.calibration import load_kernel_calibration
+    from smolagg.sticking import mean_normal_collision_velocity
+
+    scene = Scene.paper(Ad=1.3)
+    cal = load_kernel_calibration()
+    v = cal.mean_normal_velocity(scene)
+    assert v > mean_normal_collision_velocity(scene)  # the measured speeds exceed the a priori
+    k = cal.impact_gamma_shape(scene)
+    vc = collision.critical_velocity(scene.particles)
+    # gamma law of shape k and mean v: P(v_cn < v_c) is the regularized lower incomplete gamma
+    from scipy.special import gammainc
+
+    expected = gammainc(k, k * vc / v)
+    assert sh.calibrated_head_on_theta(scene) == pytest.approx(expected, rel=1e-6)
+    assert sh.calibrated_head_on_theta(scene, 2 * v) < sh.calibrated_head_on_theta(scene)
+    with pytest.raises(ValueError):
+        sh.calibrated_head_on_theta(Scene.paper(St_k=0.72, Ad=1.3))
+
+
 @pytest.mark.numba
 def test_quadrature_small():
     th = sh.head_on_sticking_probability(
