@@ -1,7 +1,7 @@
 """Error against run time: what smolagg's milliseconds buy against the DNS-DEM's half hour.
 
-For every reference run and every smolagg configuration (kernel × source of Θ × truncation
-size N), the prediction's largest relative κ error over 2 ≤ t ≤ 20 (Eq. 14 fit and κ from
+For every reference run and every smolagg configuration (kernel × source of Θ, with or
+without the head-on breakage law × truncation size N), the prediction's largest relative κ error over 2 ≤ t ≤ 20 (Eq. 14 fit and κ from
 M0), the error of the agglomerated fraction at t = 20, the error of the mean Γ/Γ0 over
 t = 1–20, and the run time of the prediction (kernel matrix, solve and estimators), beside the
 DNS-DEM run's wall time.
@@ -23,7 +23,13 @@ TITLE = "Error against run time: smolagg configurations against the DNS-DEM runs
 @dataclass(frozen=True)
 class Settings:
     sizes: tuple[int, ...] = (50, 200)
-    sources: tuple[str, ...] = ("eq21-apriori", "eq21-measured", "headon-gamma", "eq16")
+    sources: tuple[str, ...] = (
+        "eq21-apriori",
+        "eq21-measured",
+        "headon-gamma",
+        "headon-gamma+breakage",
+        "eq16",
+    )
     kernels: tuple[str, ...] = tuple(KERNELS)
     fast: bool = False
 
