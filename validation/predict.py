@@ -126,14 +126,18 @@ def predict(
     sizes: int = PAPER_SIZES,
     kernel: KernelChoice = KernelChoice(),
     breakage: BreakageTerm | None = None,
+    clock_T0: np.ndarray | None = None,
 ) -> Prediction:
     """Solve Eq. (11) with Γ_a = ΘΓ from monomers at t = 0 and measure at ``times_T0`` [T0];
-    with ``breakage``, also the measured breakage of agglomerates (:mod:`smolagg.pbe.breakage`).
-    ``run_time`` [s] covers the kernel matrix, the solve and the estimators."""
+    with ``breakage``, also the measured breakage of agglomerates (:mod:`smolagg.pbe.breakage`);
+    with ``clock_T0``, the stationary solution at those times τ(t) [T0] instead of t (a kernel
+    modulated in time, :mod:`validation.transient`). ``run_time`` [s] covers the kernel matrix,
+    the solve and the estimators."""
     start = time.perf_counter()
     gamma = kernel.kernel(scene).matrix(int(sizes))
     n0 = scene.number_density
-    t_si = np.asarray(times_T0, dtype=float) * PAPER_UNITS.time
+    solve_at = times_T0 if clock_T0 is None else clock_T0
+    t_si = np.asarray(solve_at, dtype=float) * PAPER_UNITS.time
     with warnings.catch_warnings():
         # truncation losses are reported in the result, not raised
         warnings.simplefilter("ignore", GelationWarning)

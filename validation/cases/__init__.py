@@ -23,6 +23,7 @@ ORDER = (
     "kernel_ingredients",
     "tracer_limit",
     "kernel_by_size",
+    "kernel_transient",
     "breakage",
     "rigid_vs_jkr",
     "ablation",

@@ -1,10 +1,10 @@
 """Error against run time: what smolagg's milliseconds buy against the DNS-DEM's half hour.
 
 For every reference run and every smolagg configuration (kernel × source of Θ, with or
-without the head-on breakage law × truncation size N), the prediction's largest relative κ error over 2 ≤ t ≤ 20 (Eq. 14 fit and κ from
-M0), the error of the agglomerated fraction at t = 20, the error of the mean Γ/Γ0 over
-t = 1–20, and the run time of the prediction (kernel matrix, solve and estimators), beside the
-DNS-DEM run's wall time.
+without the head-on breakage law × truncation size N), the prediction's largest relative κ
+error over 2 ≤ t ≤ 20 (Eq. 14 fit and κ from M0), the error of the agglomerated fraction at
+t = 20, the error of the mean Γ/Γ0 over t = 1–20, and the run time of the prediction (kernel
+matrix, solve and estimators), beside the DNS-DEM run's wall time.
 """
 
 from __future__ import annotations
