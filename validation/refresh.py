@@ -90,6 +90,29 @@ def import_run(
     return dest
 
 
+def wall_time_record(this_call: float, metadata: Path, resumed: bool) -> dict:
+    """``wall_time_s`` [s] of a run: this call's, or for a resumed run the time loop's wall time
+    summed over its calls up to their last checkpoints (dnsdem's ``wall_steps`` counter),
+    with this call's beside it."""
+    if not resumed:
+        return {"wall_time_s": round(this_call, 1)}
+    try:
+        steps = float(json.loads(metadata.read_text())["counters"]["wall_steps"])
+    except (OSError, ValueError, KeyError, TypeError):
+        steps = 0.0
+    if steps <= this_call:  # a checkpoint of an older dnsdem: no earlier calls counted
+        return {
+            "wall_time_s": round(this_call, 1),
+            "wall_time_note": "resumed; the earlier calls' wall time is not in this figure",
+        }
+    return {
+        "wall_time_s": round(steps, 1),
+        "wall_time_this_call_s": round(this_call, 1),
+        "wall_time_note": "resumed: the time loop summed over the calls up to their last "
+        "checkpoints (set-up and recomputed minutes not counted)",
+    }
+
+
 def run_scene(
     scene: ReferenceScene, work: Path, data_dir: Path, threads: int, progress: bool
 ) -> Path:
@@ -98,6 +121,7 @@ def run_scene(
     toml = folder / "scene.toml"
     toml.write_text(scene.config(threads).to_toml())
     out = folder / "out"
+    resumed = (out / "checkpoint.h5").exists()
     cmd = [sys.executable, "-m", "dnsdem.dem", "run", str(toml), "--output", str(out)]
     if not progress:
         cmd.append("--no-progress")
@@ -112,7 +136,7 @@ def run_scene(
         "purpose": scene.purpose,
         "command": " ".join(["python", "-m", "dnsdem.dem", "run", "scene.toml"]),
         "commit": code_commit(short=False),
-        "wall_time_s": round(wall, 1),
+        **wall_time_record(wall, out / "metadata.json", resumed),
         "threads": threads,
         "cores": os.cpu_count(),
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),

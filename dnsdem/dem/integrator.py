@@ -74,6 +74,9 @@ class StepCounters:
     breaks: int = 0
     wall_kernel: float = 0.0
     wall_neighbors: float = 0.0
+    #: wall time [s] of the time loop (fluid and particles) summed over the calls of a resumed
+    #: run up to its last checkpoint: what the run would have cost uninterrupted
+    wall_steps: float = 0.0
 
 
 def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, magnus: bool):

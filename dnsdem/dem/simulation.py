@@ -318,6 +318,13 @@ class Simulation:
         eps = 2.0 * solver.config.nu * solver.energies[2]
         return eps, saffman_turner_kernel(eps, solver.config.nu, self.scene.scene.radius)
 
+    def _count_wall(self, since: float) -> float:
+        """Add the time loop's wall time since ``since`` to the checkpointed counter; the time
+        lost after the last checkpoint of a killed call is not counted (it is recomputed)."""
+        now = time.perf_counter()
+        self.integrator.counters.wall_steps += now - since
+        return now
+
     # --- main loop ----------------------------------------------------------------------------
     def run(self, *, stop_after_steps: int | None = None) -> RunResult:
         """Run (or resume) to t_end; ``stop_after_steps`` (≥ 1) ends this call early
@@ -355,7 +362,7 @@ class Simulation:
             else min(self.n_steps, step + int(stop_after_steps))
         )
         bar = self._bar(step)
-        last_ck = time.perf_counter()
+        last_ck = segment = time.perf_counter()
         n_grid = solver.config.N
         force_avg = np.zeros((particles.n, 3))
         f_buffer = None
@@ -399,10 +406,12 @@ class Simulation:
                     time.perf_counter() - t_wall,
                 )
             if time.perf_counter() - last_ck > sc.scene.checkpoint_seconds:
+                segment = self._count_wall(segment)
                 self._save(solver, step, particles, pairs, log_, snaps, pstats, frozen_field, start)
                 last_ck = time.perf_counter()
         if bar is not None:
             bar.close()
+        self._count_wall(segment)
         self._save(solver, step, particles, pairs, log_, snaps, pstats, frozen_field, start)
         wall = time.perf_counter() - t_wall
         t_now = step * dt

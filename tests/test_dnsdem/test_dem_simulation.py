@@ -60,6 +60,7 @@ def test_two_way_run_outputs_and_bit_identical_resume(tmp_path, cache):
     assert full.collisions >= 1  # contacts exercised the roll-back path
     part = Simulation(sc, tmp_path / "b", cache_dir=cache, progress=False).run(stop_after_steps=17)
     assert not part.complete
+    wall_part = json.loads((tmp_path / "b" / "metadata.json").read_text())["counters"]["wall_steps"]
     rest = Simulation(sc, tmp_path / "b", cache_dir=cache, progress=False).run()
     assert rest.complete
     a, b = _arrays(tmp_path / "a"), _arrays(tmp_path / "b")
@@ -67,6 +68,10 @@ def test_two_way_run_outputs_and_bit_identical_resume(tmp_path, cache):
     for k in a:
         assert np.array_equal(a[k], b[k]), k
     _same_outputs(tmp_path / "a", tmp_path / "b")
+    # the time loop's wall time is summed over the two calls of the resumed run (the
+    # counters persist through the checkpoint, as the compared work counters show)
+    wall_b = json.loads((tmp_path / "b" / "metadata.json").read_text())["counters"]["wall_steps"]
+    assert 0 < wall_part < wall_b
     # rerunning a completed folder rewrites the same tables and metadata
     again = Simulation(sc, tmp_path / "b", cache_dir=cache, progress=False).run()
     assert again.complete and again.summary == full.summary

@@ -210,6 +210,22 @@ def test_reference_matrix_scenes_are_valid_and_refresh_cli(tmp_path, capsys):
         import_run(scene, out, tmp_path / "data", {})
 
 
+def test_wall_time_of_a_resumed_run_sums_its_calls(tmp_path):
+    import json
+
+    from validation.refresh import wall_time_record
+
+    meta = tmp_path / "metadata.json"
+    meta.write_text(json.dumps({"counters": {"wall_steps": 3600.0}}))
+    assert wall_time_record(900.0, meta, resumed=False) == {"wall_time_s": 900.0}
+    rec = wall_time_record(900.04, meta, resumed=True)
+    assert rec["wall_time_s"] == 3600.0 and rec["wall_time_this_call_s"] == 900.0
+    # an older dnsdem's checkpoint counted nothing before this call: say so
+    meta.write_text(json.dumps({"counters": {}}))
+    rec = wall_time_record(900.0, meta, resumed=True)
+    assert rec["wall_time_s"] == 900.0 and "not in this figure" in rec["wall_time_note"]
+
+
 def test_rigid_comparison_is_zero_for_a_run_against_itself_and_fails_across_adhesion():
     from validation.cases.rigid_vs_jkr import Settings, compare
 
