@@ -39,6 +39,7 @@ from validation.metrics import (
     max_abs_relative_error,
 )
 from validation.reference import ReferenceRun, load_run, smolagg_scene
+from validation.transient import collision_clock, monomer_kernel_history
 
 THETA_SOURCES = ("eq21-apriori", "eq21-measured", "headon-gamma", "dem-sticking", "eq16")
 #: The paper's agglomerate structure (Eq. 13) and truncation size.
@@ -194,22 +195,25 @@ def headon_gamma_theta(scene: Scene) -> float:
 
 
 def eq16_theta(
-    run: ReferenceRun, kernel: KernelChoice = KernelChoice(), sizes: int = PAPER_SIZES
+    run: ReferenceRun,
+    kernel: KernelChoice = KernelChoice(),
+    sizes: int = PAPER_SIZES,
+    *,
+    dns_clock: bool = False,
 ) -> float:
     """Θ of Eq. (16): the time average of the instantaneous Θ(t) read off the PBE κ(t; Θ) curves
-    for the run's fitted κ(t), t = 1 … t_end."""
+    for the run's fitted κ(t), t = 1 … t_end; with ``dns_clock`` the curves are read at the
+    DNS-DEM's collision clock τ(t) (:mod:`validation.transient`) instead of t."""
     d = dns_metrics(run)
     d = d[(d["t_T0"] > 0) & np.isfinite(d["kappa_fit"])]
     scene = smolagg_scene(run)
     g = kernel.kernel(scene).matrix(int(sizes))
+    t = d["t_T0"].to_numpy()
+    if dns_clock:
+        t = collision_clock(monomer_kernel_history(run), t)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GelationWarning)
-        inf = infer_theta(
-            d["t_T0"].to_numpy() * PAPER_UNITS.time,
-            d["kappa_fit"].to_numpy(),
-            g,
-            scene.number_density,
-        )
+        inf = infer_theta(t * PAPER_UNITS.time, d["kappa_fit"].to_numpy(), g, scene.number_density)
     return float(inf.theta_mean)
 
 

@@ -2,8 +2,9 @@
 with the fitted slope of the linear regime against the paper's 0.017 (Eq. 21) and the DEM's
 directly measured per-collision sticking fraction beside the Eq. (16) Θ. Eq. (16) reads Θ off
 the PBE's κ(t; Θ) curves, so its Θ carries the kernel's error: it is given with the paper's
-kernel (the paper's method) and with the calibrated one; the saturation Θ = 1 at Ad_n > 50 is
-checked on the per-collision sticking fraction.
+kernel (the paper's method) and with the calibrated one, and with the calibrated one on the
+DNS-DEM's collision clock (:mod:`validation.transient`); the saturation Θ = 1 at Ad_n > 50 is
+checked on the per-collision sticking fraction and on that last Θ.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from validation.case import CaseResult, Check, markdown_table, new_figure
-from validation.predict import KERNELS, measured_mean_normal_velocity, theta_sources
+from validation.predict import KERNELS, eq16_theta, measured_mean_normal_velocity, theta_sources
 from validation.reference import paper_runs, smolagg_scene
 
 TITLE = "Figs. 5(b), 6: Θ by Eq. (16) against Ad and Ad_n; the Θ = 0.017 Ad_n law"
@@ -45,6 +46,9 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 "Ad_n": ad_n,
                 "theta_eq16": th["eq16"],
                 "theta_eq16_calibrated": th_cal["eq16"],
+                "theta_eq16_calibrated_dns_clock": eq16_theta(
+                    r, KERNELS["calibrated"], dns_clock=True
+                ),
                 "dem_sticking": th["dem-sticking"],
                 "theta_eq21": th["eq21-measured"],
             }
@@ -93,8 +97,19 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 1.0,
                 0.05,
                 required=False,
-                note="below 1 where the PBE over-predicts κ at Θ = 1: the kernel's error, not "
-                "the sticking",
+                note="below 1 where the PBE over-predicts κ at Θ = 1: the DNS-DEM's start-up "
+                "(next row), not the sticking",
+            )
+        )
+        checks.append(
+            Check(
+                f"Θ of Eq. (16), calibrated kernel, on the DNS-DEM's collision clock 1 for "
+                f"Ad_n > 50 ({where})",
+                row.theta_eq16_calibrated_dns_clock,
+                1.0,
+                0.05,
+                note="the PBE read at τ(t) = ∫ f dt of the measured monomer collision rate "
+                "(case kernel_transient)",
             )
         )
     fig, axes = new_figure(ncols=2, width=4.6)
