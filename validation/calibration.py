@@ -23,7 +23,7 @@ from scipy.optimize import least_squares
 
 from smolagg.calibration import CALIBRATION_FILE
 from smolagg.kernels import ZWWKernel
-from validation.cases.kernel_by_size import measured_kernel
+from validation.collision_rates import measured_kernel
 from validation.reference import ReferenceRun, code_commit, load_run, paper_runs, smolagg_scene
 
 

@@ -32,6 +32,7 @@ from smolagg.sticking import scene_sticking
 from smolagg.sticking_headon import calibrated_head_on_theta
 from smolagg.units import PAPER_UNITS
 from validation.breakage_fit import BreakageTerm
+from validation.collision_rates import monomer_kernel_history
 from validation.metrics import (
     T_TRANSIENT,
     distribution_metrics,
@@ -39,7 +40,7 @@ from validation.metrics import (
     max_abs_relative_error,
 )
 from validation.reference import ReferenceRun, load_run, smolagg_scene
-from validation.transient import collision_clock, monomer_kernel_history
+from validation.transient import collision_clock
 
 THETA_SOURCES = ("eq21-apriori", "eq21-measured", "headon-gamma", "dem-sticking", "eq16")
 #: The paper's agglomerate structure (Eq. 13) and truncation size.

@@ -5,7 +5,8 @@ import pandas as pd
 import pytest
 
 from smolagg.pbe import solve_pbe
-from validation.transient import collision_clock, pair_kernel_history, rate_factor
+from validation.collision_rates import pair_kernel_history
+from validation.transient import collision_clock, rate_factor
 
 
 def _synthetic_collisions(gamma, f, times, counts, volume):

@@ -16,10 +16,11 @@ import numpy as np
 import pandas as pd
 
 from validation.case import CaseResult, Check, markdown_table, new_figure
+from validation.collision_rates import monomer_kernel_history
 from validation.metrics import T_TRANSIENT, dns_metrics, max_abs_relative_error
 from validation.predict import KERNELS, model_breakage, predict, theta_sources
 from validation.reference import paper_runs, smolagg_scene
-from validation.transient import collision_clock, monomer_kernel_history, rate_factor
+from validation.transient import collision_clock, rate_factor
 
 TITLE = "Start-up of the collision rate: the PBE on the DNS-DEM's collision clock"
 
