@@ -15,6 +15,7 @@ ORDER = (
     "table1_fluid",
     "sec3a_kernel_ratio",
     "fig2_kernel",
+    "fig3_stokes",
     "fig4_collapse",
     "fig5a_kappa",
     "fig6_theta",
