@@ -8,8 +8,9 @@
 
 Each scene runs ``python -m dnsdem.dem run`` in ``--work DIR/<scene>`` (a killed run resumes
 from its checkpoint there). A finished run's tables, ``scene.toml`` and ``metadata.json`` are
-copied to ``dnsdem/data/dem_<scene>/`` with ``run.json``: the command, the commit, the wall
-time, the thread count and the date. By default the scenes run one after another in this
+copied to ``dnsdem/data/dem_<scene>/`` with ``run.json``: the command, the commit of the first
+call and every call's start, commit and threads (``calls.jsonl`` in the work folder), the wall
+time (of a resumed run: summed over its calls), the thread count and the date. By default the scenes run one after another in this
 process; with ``--workers N`` (a local Dask cluster of N single-threaded worker processes) or
 ``--scheduler ADDRESS`` (an existing ``dask.distributed`` cluster) each scene is one task, so
 each worker runs one scene at a time. The workers write into the same work and data folders,
@@ -90,6 +91,29 @@ def import_run(
     return dest
 
 
+#: One JSON line per call of a scene's run in its work folder (start time, commit, threads):
+#: a resumed run's record names the code of every call, the first one as its commit.
+CALLS_LOG = "calls.jsonl"
+
+
+def record_call(log: Path, threads: int) -> list[dict]:
+    """Append this call (UTC start, the checkout's commit, threads) to ``log``; all calls."""
+    entry = {
+        "start": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
+        "commit": code_commit(short=False),
+        "threads": threads,
+    }
+    with log.open("a", encoding="utf-8") as f:
+        f.write(json.dumps(entry) + "\n")
+    calls = []
+    for line in log.read_text(encoding="utf-8").splitlines():
+        try:
+            calls.append(json.loads(line))
+        except ValueError:  # a line cut by a kill: skip it
+            continue
+    return calls
+
+
 def wall_time_record(this_call: float, metadata: Path, resumed: bool) -> dict:
     """``wall_time_s`` [s] of a run: this call's, or for a resumed run the time loop's wall time
     summed over its calls up to their last checkpoints (dnsdem's ``wall_steps`` counter),
@@ -125,6 +149,7 @@ def run_scene(
     cmd = [sys.executable, "-m", "dnsdem.dem", "run", str(toml), "--output", str(out)]
     if not progress:
         cmd.append("--no-progress")
+    calls = record_call(folder / CALLS_LOG, threads)
     start = time.time()
     rc = subprocess.run(cmd, check=False).returncode
     wall = time.time() - start
@@ -135,7 +160,8 @@ def run_scene(
         "preset": scene.preset,
         "purpose": scene.purpose,
         "command": " ".join(["python", "-m", "dnsdem.dem", "run", "scene.toml"]),
-        "commit": code_commit(short=False),
+        "commit": calls[0]["commit"],
+        "calls": calls,
         **wall_time_record(wall, out / "metadata.json", resumed),
         "threads": threads,
         "cores": os.cpu_count(),

@@ -213,7 +213,14 @@ def test_reference_matrix_scenes_are_valid_and_refresh_cli(tmp_path, capsys):
 def test_wall_time_of_a_resumed_run_sums_its_calls(tmp_path):
     import json
 
-    from validation.refresh import wall_time_record
+    from validation.refresh import record_call, wall_time_record
+
+    log = tmp_path / "calls.jsonl"
+    first = record_call(log, 1)
+    log.write_text(log.read_text() + '{"start": "cut by a ki\n')  # a kill mid-write
+    calls = record_call(log, 2)
+    assert len(first) == 1 and [c["threads"] for c in calls] == [1, 2]
+    assert calls[0]["commit"] == first[0]["commit"] and "UTC" in calls[1]["start"]
 
     meta = tmp_path / "metadata.json"
     meta.write_text(json.dumps({"counters": {"wall_steps": 3600.0}}))
