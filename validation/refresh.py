@@ -10,13 +10,13 @@ Each scene runs ``python -m dnsdem.dem run`` in ``--work DIR/<scene>`` (a killed
 from its checkpoint there). A finished run's tables, ``scene.toml`` and ``metadata.json`` are
 copied to ``dnsdem/data/dem_<scene>/`` with ``run.json``: the command, the commit of the first
 call and every call's start, commit and threads (``calls.jsonl`` in the work folder), the wall
-time (of a resumed run: summed over its calls), the thread count and the date. By default the scenes run one after another in this
-process; with ``--workers N`` (a local Dask cluster of N single-threaded worker processes) or
-``--scheduler ADDRESS`` (an existing ``dask.distributed`` cluster) each scene is one task, so
-each worker runs one scene at a time. The workers write into the same work and data folders,
-so on a remote cluster these must be on a file system the workers share. A failed scene is
-reported and the others go on (a rerun resumes it from its checkpoint). Bad input: one line,
-exit code 2.
+time (of a resumed run: summed over its calls), the thread count and the date. By default the
+scenes run one after another in this process; with ``--workers N`` (a local Dask cluster of N
+single-threaded worker processes) or ``--scheduler ADDRESS`` (an existing ``dask.distributed``
+cluster) each scene is one task, so each worker runs one scene at a time. The workers write
+into the same work and data folders, so on a remote cluster these must be on a file system the
+workers share. A failed scene is reported and the others go on (a rerun resumes it from its
+checkpoint). Bad input: one line, exit code 2.
 """
 
 from __future__ import annotations
