@@ -279,13 +279,15 @@ def _spread(forces, pos, order, h, code, support, out):  # pragma: no cover - co
         _weights_1d(pos[p, 0], h, n, code, ix, wx)
         _weights_1d(pos[p, 1], h, n, code, iy, wy)
         _weights_1d(pos[p, 2], h, n, code, iz, wz)
-        for a in range(support):
-            for b in range(support):
-                wab = wx[a] * wy[b] * inv_h3
-                for d in range(support):
-                    wabd = wab * wz[d]
-                    for c in range(nc):
-                        out[c, ix[a], iy[b], iz[d]] += wabd * forces[p, c]
+        # one component at a time: its support cells are close in memory (the components of
+        # a node are N³ apart); each node gets the same sums in the same order
+        for c in range(nc):
+            fc = forces[p, c]
+            for a in range(support):
+                for b in range(support):
+                    wab = wx[a] * wy[b] * inv_h3
+                    for d in range(support):
+                        out[c, ix[a], iy[b], iz[d]] += (wab * wz[d]) * fc
 
 
 def _check(field_shape: tuple[int, ...], pos: np.ndarray, box: float, kernel: str):
