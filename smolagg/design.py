@@ -650,10 +650,15 @@ class DesignResult(DesignPoint):
         last = self.timeseries.iloc[-1]
         err = self.pbe.error_estimate
         err_text = f"error estimate {err:.1e}" if math.isfinite(err) else "no error estimate"
+        kappa_text = (
+            f"kappa = {last.kappa:.3f}"
+            if math.isfinite(last.kappa)
+            else "kappa not fitted (no size above the fit's cut)"
+        )
         text = (
             f"St_k = {self.inputs.scene.stokes:.3g}, Ad = {self.inputs.scene.adhesion:.3g}, "
             f"Theta = {self.theta:.3g} ({self.regime}); at t = {format_time(last.t_s)}: "
-            f"kappa = {last.kappa:.3f}, {100 * last.fraction_in_agglomerates:.1f} % of "
+            f"{kappa_text}, {100 * last.fraction_in_agglomerates:.1f} % of "
             f"primaries in agglomerates, Gamma/Gamma0 = {last.gamma_over_gamma0:.3g}; "
             f"solver {self.pbe.solver}, run time {self.run_time:.2f} s, {err_text}, mass "
             f"defect {np.nanmax(np.abs(self.pbe.mass_defect)):.1e}"
@@ -1517,7 +1522,7 @@ def summary_markdown(result: DesignResult, paths: dict[str, Path] | None = None)
         r = ts.iloc[int(np.argmin(np.abs(ts.t_s - t_snap)))]
         t0col = f" {r.t_T0:.4g} |" if paper else ""
         lines.append(
-            f"| {r.t_s:.4g} |{t0col} {r.kappa:.3f} ± {r.kappa_error:.3f} | "
+            f"| {r.t_s:.4g} |{t0col} {_kappa_cell(r.kappa, r.kappa_error)} | "
             f"{r.mean_size:.3f} | {100 * r.fraction_in_agglomerates:.1f} % | "
             f"{r.gamma_over_gamma0:.3g} | {r.truncation_loss:.1e} |"
         )
@@ -1552,6 +1557,13 @@ def summary_markdown(result: DesignResult, paths: dict[str, Path] | None = None)
         if "plot_distributions" in paths:
             lines += ["", "![n(A)/n0](distributions.png)", "", "![kappa](kappa.png)"]
     return "\n".join(lines) + "\n"
+
+
+def _kappa_cell(kappa: float, error: float) -> str:
+    """κ ± its fit error for the summary table; "not fitted" where there is no κ."""
+    if not math.isfinite(kappa):
+        return "not fitted"
+    return f"{kappa:.3f} ± {error:.3f}" if math.isfinite(error) else f"{kappa:.3f}"
 
 
 def _model_error_text(result) -> str:

@@ -252,6 +252,14 @@ def test_scene_file_method_is_not_overridden_by_the_cli_default(tmp_path):
     assert DesignInputs.from_cli(Args).method == "bdf"
 
 
+def test_summary_says_where_kappa_is_not_fitted():
+    from smolagg.design import _kappa_cell
+
+    assert _kappa_cell(float("nan"), float("nan")) == "not fitted"
+    assert _kappa_cell(1.23456, float("nan")) == "1.235"
+    assert _kappa_cell(1.23456, 0.01) == "1.235 ± 0.010"
+
+
 def test_auto_grows_the_size_range_and_carries_the_gelation_caveat():
     inp = DesignInputs.paper(
         sizes=10, t_end=400 * T0, n_times=21, snapshot_times=(400 * T0,), estimate_error=False
