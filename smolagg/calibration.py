@@ -140,7 +140,9 @@ def load_kernel_calibration(path: str | Path = CALIBRATION_FILE) -> KernelCalibr
         stamp = p.stat().st_mtime_ns
     except OSError as exc:
         raise ValueError(f"{p}: not a readable kernel calibration ({exc})") from exc
-    return _parse_calibration(str(p.resolve()), stamp)
+    # keyed by the path as given: resolve() would cost a system call per path part at every
+    # point of a sweep
+    return _parse_calibration(str(p), stamp)
 
 
 @functools.lru_cache(maxsize=8)

@@ -168,6 +168,11 @@ def fit_kappa(
             k = math.exp(x[0])
             return w * (ly - (_log_beta(k) - aa / k))
 
+        def jac(x: np.ndarray) -> np.ndarray:
+            # d ln β/d ln κ = −coth(1/(2κ))/κ, so d resid/d ln κ = −w (A − coth(1/(2κ)))/κ
+            k = math.exp(x[0])
+            return (-w * (aa - 1.0 / math.tanh(0.5 / k)) / k)[:, None]
+
         x0 = np.array([math.log(k0)])
     else:
 
@@ -175,8 +180,12 @@ def fit_kappa(
             k = math.exp(x[0])
             return w * (ly - (x[1] - aa / k))
 
+        def jac(x: np.ndarray) -> np.ndarray:
+            k = math.exp(x[0])
+            return np.column_stack([-w * aa / k, -w])
+
         x0 = np.array([math.log(k0), _log_beta(k0)])
-    sol = least_squares(resid, x0, method="lm" if m > p else "trf", xtol=1e-15, ftol=1e-15)
+    sol = least_squares(resid, x0, jac=jac, method="lm" if m > p else "trf", xtol=1e-15, ftol=1e-15)
     kappa = math.exp(sol.x[0])
     res = sol.fun
     jac = sol.jac

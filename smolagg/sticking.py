@@ -26,6 +26,7 @@ low at St_k = 5.8: the impact speeds of inertial particles are heavy-tailed, not
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -123,11 +124,23 @@ def relative_velocity_variance(scene: Scene, **zww_options) -> float:
     """σ² = ⟨w_r²⟩_S + ⟨w_r²⟩_A [m²/s²] of monomer pairs at contact (R = 2r_p), from the ZWW
     relative-velocity model (``docs/kernels.md`` W1–W3) with the given
     :class:`~smolagg.kernels.ZWWOptions`."""
+    key = tuple(sorted(zww_options.items()))
+    try:
+        return _memoised_variance(scene, key)
+    except TypeError:  # an unhashable option value: no memo
+        return _variance(scene, key)
+
+
+def _variance(scene: Scene, zww_options: tuple) -> float:
     from smolagg.kernels import ZWWKernel
 
-    k = ZWWKernel.for_scene(scene, **zww_options)
+    k = ZWWKernel.for_scene(scene, **dict(zww_options))
     w = float(k.parts(1, 1)["mean_radial_velocity"])
     return (w / math.sqrt(2.0 / math.pi)) ** 2
+
+
+# memoised per (frozen) scene: a design call asks for it for Θ and again for breakage
+_memoised_variance = functools.lru_cache(maxsize=256)(_variance)
 
 
 def mean_normal_collision_velocity(scene: Scene, **zww_options) -> float:

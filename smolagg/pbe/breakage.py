@@ -33,11 +33,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from smolagg._checks import in_closed_interval, non_negative
+from smolagg.pbe.numba_kernels import breakage_apply
 
 __all__ = [
     "Breakage",
     "ScaledBreakage",
     "breakage_rhs_reference",
+    "breakage_terms_reference",
     "collision_breakage_matrix",
     "fragment_weights",
 ]
@@ -130,22 +132,13 @@ class ScaledBreakage:
         r[0] = 0.0
         return r
 
-    def _apply(self, g: np.ndarray, out: np.ndarray) -> None:
-        """out += −g + Σ_{A>i} w(A) g(A) for the breaks per unit time g(A)."""
-        wg = self.weights * g
-        above = np.cumsum(wg[::-1])[::-1]  # Σ_{A≥i}
-        out[:-1] += above[1:]
-        out -= g
-
     def add_rhs(self, u: np.ndarray, out: np.ndarray) -> None:
         """Add dn/dt|_b (scaled) to ``out`` (length N)."""
-        self._apply(self.rates(u) * u, out)
+        breakage_apply(self.collision, self.bond_rate, self.weights, u, u, False, out)
 
     def add_jvp(self, u: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
         """Add J_b v to ``out`` without forming J_b."""
-        dv = self.collision @ v
-        dv[0] = 0.0
-        self._apply(self.rates(u) * v + u * dv, out)
+        breakage_apply(self.collision, self.bond_rate, self.weights, u, v, True, out)
 
     def add_jacobian(self, u: np.ndarray, out: np.ndarray) -> None:
         """Add the dense J_b = (T − I) G to ``out`` (N, N), where G = ∂(r u)/∂u =
@@ -169,6 +162,24 @@ class ScaledBreakage:
             block = p[rows, None] * self.collision[rows] * (cols[None, :] < rows[:, None])
             d += block.sum(axis=0)
         return d
+
+
+def breakage_terms_reference(
+    scaled: ScaledBreakage, u: np.ndarray, v: np.ndarray | None = None
+) -> np.ndarray:
+    """The plain-numpy twin of the compiled breakage loop: the scaled rhs (``v`` None) or J_b v,
+    as −g + Σ_{A>i} w(A) g(A) by matrix products and a reversed cumulative sum (tests)."""
+    r = scaled.rates(u)
+    if v is None:
+        g = r * u
+    else:
+        dv = scaled.collision @ v
+        dv[0] = 0.0
+        g = r * v + u * dv
+    above = np.cumsum((scaled.weights * g)[::-1])[::-1]  # Σ_{A≥i}
+    out = -g
+    out[:-1] += above[1:]
+    return out
 
 
 def breakage_rhs_reference(collision: np.ndarray, bond_rate: float, n: np.ndarray) -> np.ndarray:

@@ -14,6 +14,7 @@ import numpy as np
 
 __all__ = [
     "BLAS_FROM",
+    "breakage_apply",
     "cell_average_share",
     "coagulation_gain",
     "coagulation_gain_tangent",
@@ -345,3 +346,37 @@ def flux_past_end(lam: np.ndarray, w: np.ndarray, v: np.ndarray) -> float:
             acc += (k + 1.0) * w[r, k] * suffix
         total += lam[r] * acc
     return total
+
+
+# --- breakage of agglomerates (smolagg.pbe.breakage) -------------------------------------------
+@numba.jit(**_JIT)
+def breakage_apply(
+    collision: np.ndarray,
+    bond_rate: float,
+    weights: np.ndarray,
+    u: np.ndarray,
+    v: np.ndarray,
+    tangent: bool,
+    out: np.ndarray,
+) -> None:
+    """out += −g + Σ_{A>i} w(A) g(A), the breakage terms of
+    :class:`smolagg.pbe.breakage.ScaledBreakage`: g = r u (the rhs; ``tangent`` False, ``v``
+    unused) or g = r v + u (B v) (the product J_b v), with r(A) = Σ_l B(A, l) u(l) + S (A − 1)
+    and r(1) = 0. One backward pass over the sizes, no temporaries."""
+    n = u.shape[0]
+    above = 0.0  # Σ_{A > i} w(A) g(A)
+    for k in range(n - 1, -1, -1):
+        g = 0.0
+        if k > 0:
+            r = bond_rate * k
+            for j in range(n):
+                r += collision[k, j] * u[j]
+            if tangent:
+                bv = 0.0
+                for j in range(n):
+                    bv += collision[k, j] * v[j]
+                g = r * v[k] + u[k] * bv
+            else:
+                g = r * u[k]
+        out[k] += above - g
+        above += weights[k] * g

@@ -9,6 +9,7 @@ from smolagg.pbe import PBESystem, solve_pbe
 from smolagg.pbe.breakage import (
     Breakage,
     breakage_rhs_reference,
+    breakage_terms_reference,
     collision_breakage_matrix,
     fragment_weights,
 )
@@ -21,6 +22,20 @@ def _random_case(n=12, seed=3):
     b = collision_breakage_matrix(rng.uniform(0.1, 1.0, (n, n)), 0.4)
     u = rng.uniform(0.01, 1.0, n)
     return k, b, u
+
+
+@pytest.mark.numba
+def test_compiled_breakage_loop_against_its_numpy_twin():
+    from smolagg.pbe.numba_kernels import breakage_apply
+
+    _, b, u = _random_case(n=17)
+    scaled = Breakage(b, 0.3).scaled(17, 2.0, 0.5)
+    v = np.random.default_rng(1).normal(size=17)
+    for tangent in (False, True):
+        out = np.full(17, 0.25)  # the loop adds to what is there
+        breakage_apply(scaled.collision, scaled.bond_rate, scaled.weights, u, v, tangent, out)
+        ref = breakage_terms_reference(scaled, u, v if tangent else None)
+        np.testing.assert_allclose(out - 0.25, ref, rtol=1e-12, atol=1e-14)
 
 
 def test_fragments_conserve_mass():
