@@ -185,10 +185,15 @@ def fit_kappa(
             return np.column_stack([-w * aa / k, -w])
 
         x0 = np.array([math.log(k0), _log_beta(k0)])
-    sol = least_squares(resid, x0, jac=jac, method="lm" if m > p else "trf", xtol=1e-15, ftol=1e-15)
-    kappa = math.exp(sol.x[0])
-    res = sol.fun
-    jac = sol.jac
+    x_opt = _gauss_newton_1d(resid, jac, x0) if tie_beta and m > p else None
+    if x_opt is None:  # two parameters, or the 1-D iteration did not settle
+        sol = least_squares(
+            resid, x0, jac=jac, method="lm" if m > p else "trf", xtol=1e-15, ftol=1e-15
+        )
+        x_opt = sol.x
+    kappa = math.exp(x_opt[0])
+    res = resid(x_opt)
+    jac = jac(x_opt)
     dof = m - p
     rss = float(res @ res)
     try:
@@ -198,12 +203,12 @@ def fit_kappa(
     if sigma is None:
         cov = cov * (rss / dof if dof > 0 else math.nan)
     kappa_std = kappa * math.sqrt(cov[0, 0]) if np.isfinite(cov[0, 0]) else math.nan
-    model = _log_beta(kappa) - aa / kappa if tie_beta else sol.x[1] - aa / kappa
+    model = _log_beta(kappa) - aa / kappa if tie_beta else x_opt[1] - aa / kappa
     r = ly - model
     ss_tot = float(np.sum((ly - ly.mean()) ** 2))
     r2 = 1.0 - float(r @ r) / ss_tot if ss_tot > 0 else math.nan
     chi2 = rss / dof if (sigma is not None and dof > 0) else math.nan
-    beta = math.exp(min(_log_beta(kappa), 700.0)) if tie_beta else math.exp(sol.x[1])
+    beta = math.exp(min(_log_beta(kappa), 700.0)) if tie_beta else math.exp(x_opt[1])
     return KappaFit(
         kappa=kappa,
         kappa_std=kappa_std,
@@ -251,6 +256,38 @@ def fit_kappa_series(
         f = fit_kappa(row, threshold=threshold, tie_beta=tie_beta)
         out[:, i] = f.kappa, f.kappa_std, f.beta, f.rms_log_residual, f.n_points
     return KappaSeries(tt, out[0], out[1], out[2], out[3], out[4])
+
+
+def _gauss_newton_1d(resid, jac, x0: np.ndarray, max_iter: int = 80) -> np.ndarray | None:
+    """Minimise |resid(x)|² over one parameter by Gauss–Newton steps with halving (the κ fit
+    needs a few; scipy's least_squares costs ~1 ms of set-up per call); None if it does not
+    settle to a relative step of 1e-14."""
+    x = np.array(x0, dtype=float)
+    r = resid(x)
+    f = float(r @ r)
+    for _ in range(max_iter):
+        j = jac(x)[:, 0]
+        jj = float(j @ j)
+        if not (jj > 0 and math.isfinite(jj)):
+            return None
+        step = -float(j @ r) / jj
+        t = 1.0
+        while True:
+            xn = x + t * step
+            rn = resid(xn)
+            fn = float(rn @ rn)
+            if fn <= f or t < 1e-10:
+                break
+            t *= 0.5
+        if not math.isfinite(fn):
+            return None
+        if fn > f:  # no step lowers the sum: x is the minimum to round-off
+            return x
+        done = abs(t * step) <= 1e-14 * (1.0 + abs(float(x[0])))
+        x, r, f = xn, rn, fn
+        if done:
+            return x
+    return None
 
 
 def _log_beta(kappa: float) -> float:

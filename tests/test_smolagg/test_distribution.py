@@ -99,3 +99,35 @@ def test_kappa_from_number_lives_beside_the_fit():
     m0 = distribution.exponential_distribution(sizes, 2.0).sum()
     assert float(distribution.kappa_from_number(m0)) == pytest.approx(2.0, rel=1e-10)
     assert float(distribution.kappa_from_number(1.0)) == 0.0
+
+
+def test_one_parameter_fit_reaches_the_least_squares_minimum():
+    """The κ fit's 1-D Gauss–Newton iteration lands where scipy's least_squares does (to the
+    flatness of the minimum) and never at a larger sum of squares."""
+    import math
+
+    from scipy.optimize import least_squares
+
+    from smolagg.distribution import PAPER_THRESHOLD, _initial_kappa, _log_beta
+
+    rng = np.random.default_rng(7)
+    a = np.arange(1, 80)
+    for _ in range(40):
+        k = math.exp(rng.uniform(-2.0, 4.0))
+        y = exponential_distribution(a, k) * np.exp(rng.normal(0.0, 0.2, a.size))
+        use = y >= PAPER_THRESHOLD
+        if use.sum() < 2:
+            continue
+        ly, aa = np.log(y[use]), a[use]
+
+        def resid(x, ly=ly, aa=aa):
+            kk = math.exp(x[0])
+            return ly - (_log_beta(kk) - aa / kk)
+
+        ref = least_squares(
+            resid, [math.log(_initial_kappa(aa, ly))], method="lm", xtol=1e-15, ftol=1e-15
+        )
+        fit = fit_kappa(y)
+        assert fit.kappa == pytest.approx(math.exp(ref.x[0]), rel=1e-7)
+        ours = resid([math.log(fit.kappa)])
+        assert ours @ ours <= ref.fun @ ref.fun * (1 + 1e-12)
