@@ -54,7 +54,7 @@ def _free_flight(contact, fluid, field, n, interpolate_every=1):
     integ.fluid_step(p, pairs, field, 0.005, force)
     per = (integ.counters.wall_kernel - k0) / (integ.counters.particle_steps - s0)
     t_sp = math.inf
-    f_buffer = np.zeros((3,) + field.shape[1:])  # reused and zeroed, as in the simulation
+    f_buffer = np.zeros((3, *field.shape[1:]))  # reused and zeroed, as in the simulation
     for _ in range(3):
         t0 = time.perf_counter()
         f_buffer.fill(0.0)
