@@ -193,11 +193,11 @@ def fit_kappa(
         x_opt = sol.x
     kappa = math.exp(x_opt[0])
     res = resid(x_opt)
-    jac = jac(x_opt)
+    jmat = jac(x_opt)
     dof = m - p
     rss = float(res @ res)
     try:
-        cov = np.linalg.inv(jac.T @ jac)
+        cov = np.linalg.inv(jmat.T @ jmat)
     except np.linalg.LinAlgError:
         cov = np.full((p, p), np.nan)
     if sigma is None:

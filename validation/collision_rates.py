@@ -41,12 +41,18 @@ def pair_kernel_history(
         raise ValueError("snapshot_times must hold at least two increasing times")
     if edges.size < 2 or np.any(np.diff(edges) <= 0):
         raise ValueError("edges must hold at least two increasing times")
-    # exposure on a fine grid: n_i and n_j are linear between snapshots, their product is not
-    fine = np.union1d(np.linspace(edges[0], edges[-1], 40 * edges.size), edges)
-    fine = fine[(fine >= t[0]) & (fine <= t[-1])]
-    prod = np.interp(fine, t, ni) * np.interp(fine, t, nj) * (0.5 if like else 1.0)
-    cum = np.concatenate([[0.0], np.cumsum(0.5 * (prod[1:] + prod[:-1]) * np.diff(fine))])
-    exposure = volume * np.diff(np.interp(edges, fine, cum))
+    # exposure, exact: between consecutive knots (snapshots and edges) n_i and n_j are linear,
+    # so ∫ n_i n_j dt = h (2 a0 b0 + a0 b1 + a1 b0 + 2 a1 b1)/6
+    knots = np.union1d(edges, t)
+    knots = knots[(knots >= t[0]) & (knots <= t[-1])]
+    a, b = np.interp(knots, t, ni), np.interp(knots, t, nj)
+    seg = (
+        np.diff(knots)
+        * (2 * a[:-1] * b[:-1] + a[:-1] * b[1:] + a[1:] * b[:-1] + 2 * a[1:] * b[1:])
+        / 6.0
+    )
+    cum = np.concatenate([[0.0], np.cumsum(seg)]) * (0.5 if like else 1.0)
+    exposure = volume * np.diff(np.interp(edges, knots, cum))
     hits = np.histogram(np.asarray(collision_times, dtype=float), bins=edges)[0]
     with np.errstate(divide="ignore", invalid="ignore"):
         gamma = np.where(exposure > 0, hits / exposure, np.nan)

@@ -38,6 +38,21 @@ def test_history_recovers_a_stepped_rate():
     np.testing.assert_allclose(f_est, [0.4, 0.4, 1, 1, 1, 1], rtol=3e-3)
 
 
+def test_exposure_is_the_exact_integral_of_the_interpolated_densities():
+    # N(t) linear between snapshots at t = 0, 2, 3: V ∫ (N/V)² / 2 dt in closed form per piece
+    t = np.array([0.0, 2.0, 3.0])
+    counts = np.array([100.0, 60.0, 30.0])
+    volume = 4.0
+    h = pair_kernel_history(t, counts, None, np.array([]), volume, [0.0, 1.0, 3.0])
+
+    def piece(n0, n1, length):  # ∫ N² over a linear piece
+        return length * (n0 * n0 + n0 * n1 + n1 * n1) / 3.0
+
+    first = piece(100.0, 80.0, 1.0)
+    second = piece(80.0, 60.0, 1.0) + piece(60.0, 30.0, 1.0)
+    np.testing.assert_allclose(h["exposure"], [first, second] / np.array(2 * volume), rtol=1e-13)
+
+
 def test_clock_integrates_the_rate_factor():
     h = pd.DataFrame(
         {
