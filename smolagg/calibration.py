@@ -8,6 +8,7 @@ validation, with its provenance: the runs, the fitted pairs Γ(i, j), the commit
     kernel = ZWWKernel.for_scene(scene, **cal.options_for(scene))
     v_cn = cal.mean_normal_velocity(scene)   # ⟨v_cn⟩ for Ad_n, Eq. (20)
     k = cal.impact_gamma_shape(scene)         # shape of the impact-speed gamma law
+    a, c = cal.impact_gengamma_shapes(scene)  # shapes of its generalised gamma law (Θ)
 
 ``options_for`` refuses a scene outside the calibration's St_k and Re_λ range (ValueError),
 since the fitted factors describe the turbulence and inertia they were measured at. When the
@@ -52,6 +53,8 @@ class KernelCalibration:
         "collision_radius_factor",
         "collision_velocity_factor",
         "impact_gamma_shape",
+        "impact_gengamma_a",
+        "impact_gengamma_c",
     )
 
     def value(self, key: str, scene: Scene) -> float:
@@ -130,6 +133,16 @@ class KernelCalibration:
         ``"gamma"`` distribution of :mod:`smolagg.sticking_headon`); ValueError outside the
         calibrated range."""
         return self.value("impact_gamma_shape", scene)
+
+    def impact_gengamma_shapes(self, scene: Scene) -> tuple[float, float] | None:
+        """Shapes (a, c) of the generalised gamma law of normal impact speeds measured at the
+        scene's St_k (the ``"gengamma"`` law of :mod:`smolagg.sticking_headon`), None when the
+        calibration has no such columns; ValueError outside the calibrated range."""
+        tab = self.stokes_table or {}
+        if "impact_gengamma_a" not in tab or "impact_gengamma_c" not in tab:
+            self._check_range(scene)
+            return None
+        return self.value("impact_gengamma_a", scene), self.value("impact_gengamma_c", scene)
 
 
 def load_kernel_calibration(path: str | Path = CALIBRATION_FILE) -> KernelCalibration:

@@ -17,7 +17,7 @@ model: the ZWW kernel as published and Θ of Eq. (21) on the a-priori ⟨v_cn⟩
 accurate without a DNS of one's own (``docs/validation.md``): the kernel factors of the
 ``dnsdem-128`` calibration at the scene's St_k, ⟨v_cn⟩ from the calibrated ratio to the
 a-priori value, and Θ = P(v_cn < v_c) with the head-on critical velocity v_c of Eq. (18) and
-the gamma law of impact speeds (:mod:`smolagg.sticking_headon`). ``"auto"`` takes the
+the generalised gamma law of impact speeds (:mod:`smolagg.sticking_headon`). ``"auto"`` takes the
 calibrated model inside the calibration's St_k and Re_λ range and the paper's outside it.
 Given ``kernel_options`` override the calibrated factors one by one; a given Θ or ⟨v_cn⟩
 replaces the model's.
@@ -1474,7 +1474,8 @@ def summary_markdown(result: DesignResult, paths: dict[str, Path] | None = None)
             f"Model `calibrated` (the DNS-DEM calibration at St_k = {sc.stokes:.3g}): "
             f"⟨v_cn⟩ = {result.mean_normal_velocity:.4g} m/s ({src}), Ad_n = "
             f"{result.adhesion_normal:.4g} → Θ = {result.theta:.4g}, the share of impacts slower "
-            "than the head-on critical velocity (Eq. 18) under the gamma law of impact speeds."
+            "than the head-on critical velocity (Eq. 18) under the generalised gamma law of "
+            "impact speeds."
         )
     else:
         src = (

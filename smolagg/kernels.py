@@ -434,8 +434,10 @@ class ZWWOptions:
         its response time keeps R_g. Fractal agglomerates reach further than their gyration
         sphere (the outer radius of a fractal is ((D_f + 2)/D_f)^{1/2} R_g); the DNS-DEM
         calibration (``docs/validation.md``) fits k to the measured Γ(i, j).
-    kernel_scale : c [-], default 1: Γ multiplied by c for every pair, the monomer-level
-        calibration of g11⟨|w_r|⟩ against a measured Γ(1, 1).
+    kernel_scale : c [-] in [0.01, 10], default 1: Γ multiplied by c for every pair, the
+        monomer-level calibration of g11⟨|w_r|⟩ against a measured Γ(1, 1). It also carries
+        what the ZWW model leaves out, such as the lubrication film that keeps weakly inertial
+        particles apart (c ≈ 0.03 at St_k = 0.72, ``docs/validation.md``).
     """
 
     accel_factor: float = 1.0
@@ -450,7 +452,7 @@ class ZWWOptions:
     def __post_init__(self) -> None:
         non_negative("accel_factor", self.accel_factor)
         in_closed_interval("collision_radius_factor", self.collision_radius_factor, 0.5, 3.0)
-        in_closed_interval("kernel_scale", self.kernel_scale, 0.1, 10.0)
+        in_closed_interval("kernel_scale", self.kernel_scale, 0.01, 10.0)
         choice("g11_model", self.g11_model, G11_MODELS)
         choice("g12_mode", self.g12_mode, ("normalised", "raw"))
         if self.g11_model == "tabulated" and self.g11_table is None:

@@ -25,6 +25,15 @@ isotropic 3-D Gaussian relative velocity, mean ⟨v_cn⟩), ``"delta"`` (every c
 the shape measured on dnsdem's impact speeds (``docs/validation.md``). Turbulent impact speeds
 are far from Gaussian: at St_k = 5.8 a collision is 3× more likely than by the Rayleigh law
 to arrive below ⟨v_cn⟩/4, and those are the collisions that stick at weak adhesion.
+``"gengamma"`` is the generalised gamma law of mean ⟨v_cn⟩ and shapes (a, c)
+(:data:`IMPACT_GENGAMMA_SHAPES`; c = 1 is the gamma law of shape a),
+
+    p(v) = c v^(ac−1) exp(−(v/s)^c) / (s^(ac) Γ(a)),   s = ⟨v_cn⟩ Γ(a)/Γ(a + 1/c),
+    P(v < x) = P(a, (x/s)^c)  (regularised lower incomplete gamma),
+
+whose slow tail P(v < x) ∝ x^(ac) is fitted separately from the fast one: the gamma law's
+tail exponent k is too steep at St_k ≥ 5.8 (a c = 1.16 against k = 1.5) and too shallow near
+k = 1, so it misses the slowest impacts, which decide Θ at weak adhesion.
 
 Sticking law
 ------------
@@ -57,7 +66,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import special, stats
 
 from smolagg import jkr
 from smolagg._checks import choice, non_negative, positive
@@ -70,6 +79,7 @@ __all__ = [
     "DISTRIBUTIONS",
     "EQ21_COMPARISON_AD_N",
     "IMPACT_GAMMA_SHAPE",
+    "IMPACT_GENGAMMA_SHAPES",
     "calibrated_head_on_theta",
     "compare_with_eq21",
     "compare_with_eq21_for_scene",
@@ -82,11 +92,14 @@ __all__ = [
 ]
 
 #: Normal-velocity distributions of colliding pairs (module docstring).
-DISTRIBUTIONS = ("rayleigh", "maxwell", "delta", "gamma")
+DISTRIBUTIONS = ("rayleigh", "maxwell", "delta", "gamma", "gengamma")
 #: Shape k of the ``"gamma"`` law: the maximum-likelihood fit to the normal impact speeds of the
 #: dnsdem 128³ runs at St_k = 5.8 with lubrication (k = 1.49-1.50 at Ad = 1.3, 13 and 64,
 #: t > 2 T0; 1.75 without lubrication).
 IMPACT_GAMMA_SHAPE = 1.5
+#: Shapes (a, c) of the ``"gengamma"`` law: the maximum-likelihood fit at St_k = 5.8 (the
+#: paper scene; per St_k in :meth:`smolagg.calibration.KernelCalibration.impact_gengamma_shapes`).
+IMPACT_GENGAMMA_SHAPES = (0.696, 1.668)
 #: Ad_n values of the default comparison table, inside 1 < Ad_n < 50.
 EQ21_COMPARISON_AD_N = (
     1.5,
@@ -125,13 +138,31 @@ def mean_normal_velocity_from_radial(mean_abs_radial_velocity: float) -> float:
     return 0.5 * math.pi * positive("mean_abs_radial_velocity", mean_abs_radial_velocity, "m/s")
 
 
+def _gengamma_shapes(shapes: tuple[float, float]) -> tuple[float, float]:
+    try:
+        a, c = (float(x) for x in shapes)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"gengamma_shapes must be a pair (a, c), got {shapes!r}") from exc
+    return positive("gengamma_shapes[0] (a)", a), positive("gengamma_shapes[1] (c)", c)
+
+
+def _gengamma_scale(a: float, c: float) -> float:
+    # s of the law of mean 1: mean = s Γ(a + 1/c)/Γ(a)
+    return math.exp(math.lgamma(a) - math.lgamma(a + 1.0 / c))
+
+
 def normal_velocity_quantile(
-    u: np.ndarray, distribution: str = "rayleigh", gamma_shape: float = IMPACT_GAMMA_SHAPE
+    u: np.ndarray,
+    distribution: str = "rayleigh",
+    gamma_shape: float = IMPACT_GAMMA_SHAPE,
+    gengamma_shapes: tuple[float, float] = IMPACT_GENGAMMA_SHAPES,
 ) -> np.ndarray:
     """v/⟨v_cn⟩ at cumulative probability u ∈ (0, 1) for a distribution of mean 1 [-];
-    ``gamma_shape`` k > 0 is the shape of the ``"gamma"`` law (unused by the others)."""
+    ``gamma_shape`` k > 0 is the shape of the ``"gamma"`` law, ``gengamma_shapes`` (a, c) those
+    of the ``"gengamma"`` law (each unused by the other laws)."""
     dist = choice("distribution", distribution, DISTRIBUTIONS)
     k = positive("gamma_shape", gamma_shape)
+    a, c = _gengamma_shapes(gengamma_shapes)
     u = np.asarray(u, dtype=float)
     if np.any(~(u > 0.0) | ~(u < 1.0)):
         raise ValueError("u must contain probabilities in (0, 1)")
@@ -142,10 +173,12 @@ def normal_velocity_quantile(
         return stats.maxwell.ppf(u, scale=math.sqrt(math.pi / 8.0))
     if dist == "gamma":
         return stats.gamma.ppf(u, k, scale=1.0 / k)
+    if dist == "gengamma":
+        return _gengamma_scale(a, c) * special.gammaincinv(a, u) ** (1.0 / c)
     return np.ones_like(u)
 
 
-def _cdf(x: np.ndarray, dist: str, k: float) -> np.ndarray:
+def _cdf(x: np.ndarray, dist: str, k: float, shapes: tuple[float, float]) -> np.ndarray:
     # P(v < x ⟨v_cn⟩) for the distribution of mean 1.
     if dist == "rayleigh":
         return -np.expm1(-0.25 * math.pi * x * x)
@@ -153,6 +186,9 @@ def _cdf(x: np.ndarray, dist: str, k: float) -> np.ndarray:
         return stats.maxwell.cdf(x, scale=math.sqrt(math.pi / 8.0))
     if dist == "gamma":
         return stats.gamma.cdf(x, k, scale=1.0 / k)
+    if dist == "gengamma":
+        a, c = shapes
+        return special.gammainc(a, (np.asarray(x, dtype=float) / _gengamma_scale(a, c)) ** c)
     return (x > 1.0).astype(float)
 
 
@@ -166,6 +202,7 @@ def head_on_sticking_probability(
     method: str = "threshold",
     n_nodes: int = 2000,
     gamma_shape: float = IMPACT_GAMMA_SHAPE,
+    gengamma_shapes: tuple[float, float] = IMPACT_GENGAMMA_SHAPES,
 ) -> np.ndarray:
     """A-priori Θ(Ad_n): probability that a collision sticks, head-on outcome averaged over v_cn.
 
@@ -174,8 +211,8 @@ def head_on_sticking_probability(
     Ad_n : γ/(ρ_p⟨v_cn⟩² r_p) [-] ≥ 0, scalar or array (seed Eq. 20)
     stiffness_ratio : S = E_ij/(ρ_p⟨v_cn⟩²) [-] > 0 (see :func:`stiffness_ratio`)
     alpha : normal damping α [-] ≥ 0
-    distribution : "rayleigh" (flux-weighted Gaussian, default), "maxwell", "delta" or
-        "gamma" (the shape measured in dnsdem)
+    distribution : "rayleigh" (flux-weighted Gaussian, default), "maxwell", "delta",
+        "gamma" or "gengamma" (shapes measured in dnsdem)
     break_rule : "jkr" or "force-max" (:mod:`smolagg.collision`)
     method : "threshold" (Θ = CDF(v_c), exact given B_c) or "quadrature" (integrate the
         integrated outcome over the distribution with ``n_nodes`` points; error ≤ 1/(2N))
@@ -183,6 +220,8 @@ def head_on_sticking_probability(
     gamma_shape : shape k > 0 of the ``"gamma"`` law (default :data:`IMPACT_GAMMA_SHAPE`, the
         St_k = 5.8 value; :meth:`smolagg.calibration.KernelCalibration.impact_gamma_shape`
         gives it per St_k)
+    gengamma_shapes : shapes (a, c), both > 0, of the ``"gengamma"`` law (default
+        :data:`IMPACT_GENGAMMA_SHAPES`, the St_k = 5.8 values)
 
     Returns
     -------
@@ -197,19 +236,20 @@ def head_on_sticking_probability(
     rule = choice("break_rule", break_rule, BREAK_RULES)
     meth = choice("method", method, _METHODS)
     k = positive("gamma_shape", gamma_shape)
+    shapes = _gengamma_shapes(gengamma_shapes)
     if int(n_nodes) != n_nodes or not (10 <= n_nodes <= 1_000_000):
         raise ValueError(f"n_nodes must be an integer in [10, 1000000], got {n_nodes!r}")
     b_n = jkr.B_PREFACTOR * s ** (-1.0 / 3.0) * ad ** (5.0 / 6.0)
     if meth == "threshold":
         bc = critical_collision_parameter(al, break_rule=rule)
-        return _cdf(b_n / bc, dist, k)
+        return _cdf(b_n / bc, dist, k, shapes)
     # quadrature over the actual head-on outcome
     if dist == "delta":
         v = np.ones(1)
         weights = np.ones(1)
     else:
         u = (np.arange(int(n_nodes)) + 0.5) / int(n_nodes)
-        v = normal_velocity_quantile(u, dist, k)
+        v = normal_velocity_quantile(u, dist, k, shapes)
         weights = np.full(u.size, 1.0 / u.size)
     flat = b_n.ravel()
     theta = np.zeros(flat.size)
@@ -318,6 +358,7 @@ def head_on_theta_for_scene(
     break_rule: str = "jkr",
     method: str = "threshold",
     gamma_shape: float = IMPACT_GAMMA_SHAPE,
+    gengamma_shapes: tuple[float, float] = IMPACT_GENGAMMA_SHAPES,
 ) -> np.ndarray | float:
     """Θ for a :class:`~smolagg.params.Scene` at a mean normal collision velocity ⟨v_cn⟩ [m/s].
 
@@ -336,21 +377,26 @@ def head_on_theta_for_scene(
         break_rule=break_rule,
         method=method,
         gamma_shape=gamma_shape,
+        gengamma_shapes=gengamma_shapes,
     )
     return float(th) if scalar else th
 
 
 def calibrated_head_on_theta(scene: Scene, mean_normal_velocity: float | None = None) -> float:
-    """Θ of the calibrated model: P(v_cn < v_c) with the head-on v_c of Eq. (18) under the gamma
-    law of impact speeds, at the shipped calibration's ⟨v_cn⟩ and shape for the scene
+    """Θ of the calibrated model: P(v_cn < v_c) with the head-on v_c of Eq. (18) under the
+    generalised gamma law of impact speeds (the gamma law for a calibration without its
+    shapes), at the shipped calibration's ⟨v_cn⟩ and shapes for the scene
     (:mod:`smolagg.calibration`); a given ``mean_normal_velocity`` [m/s] replaces the
     calibrated one. Raises ValueError outside the calibration's range."""
     from smolagg.calibration import load_kernel_calibration
 
     cal = load_kernel_calibration()
-    shape = cal.impact_gamma_shape(scene)
     v = cal.mean_normal_velocity(scene) if mean_normal_velocity is None else mean_normal_velocity
-    return float(head_on_theta_for_scene(scene, v, distribution="gamma", gamma_shape=shape))
+    shapes = cal.impact_gengamma_shapes(scene)
+    if shapes is None:
+        shape = cal.impact_gamma_shape(scene)
+        return float(head_on_theta_for_scene(scene, v, distribution="gamma", gamma_shape=shape))
+    return float(head_on_theta_for_scene(scene, v, distribution="gengamma", gengamma_shapes=shapes))
 
 
 def compare_with_eq21_for_scene(

@@ -22,6 +22,10 @@ from smolagg.params import Scene
 SUMMARY_FILE = Path(__file__).resolve().parent / "data" / "validation_summary.json"
 #: Relative margin around the validated St_k, Re_λ and φ ranges.
 MARGIN = 0.10
+#: Largest factor between a scene's St_k and the nearest validated run's: the runs sit a
+#: factor 2 apart from St_k = 2.9 to 23, and 4 apart below (0.72, 2.9), where lubrication
+#: changes the kernel 20-fold; a scene in that hole is an extrapolation.
+MAX_STOKES_GAP = 1.5
 #: Ad_n above which Θ = 1 (Eq. 21): all such scenes are one validated regime.
 SATURATED_AD_N = 50.0
 
@@ -115,6 +119,13 @@ def model_error(
     if not rows:
         known = sorted({(e["kernel"], e["theta_source"]) for e in s["errors"]})
         raise ValueError(f"no validation for kernel {kernel!r}, Θ {theta_source!r}; known: {known}")
+    validated_st = sorted({float(e["stokes"]) for e in rows})
+    gap = min(abs(math.log(st / x)) for x in validated_st)
+    if not reasons and gap > math.log(MAX_STOKES_GAP):
+        listed = ", ".join(f"{x:.3g}" for x in validated_st)
+        reasons.append(
+            f"St_k = {st:.3g} more than {MAX_STOKES_GAP:g}× from every validated St_k ({listed})"
+        )
     nan = math.nan
     if reasons:
         return ModelErrorEstimate(False, tuple(reasons), kernel, theta_source, nan, nan, nan, "")

@@ -77,7 +77,9 @@ def agglomerate_hit_speeds(collisions) -> np.ndarray:
     """Normal impact speeds of the hits on agglomerates [U0], one per partner of ≥ 2 primaries
     of every collision that is not a re-contact inside an agglomerate."""
     x = collisions[~collisions["intra"].to_numpy(dtype=bool, na_value=False)]
-    v = x["v_cn"].to_numpy(dtype=float)
+    # a touch reached by creeping against the lubrication film can log v_cn ≈ −1e-6 U0
+    # (St_k = 0.72): a zero-speed impact
+    v = np.maximum(x["v_cn"].to_numpy(dtype=float), 0.0)
     return np.concatenate([v[x["size_i"].to_numpy() >= 2], v[x["size_j"].to_numpy() >= 2]])
 
 

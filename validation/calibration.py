@@ -7,7 +7,8 @@ uniform factor c on Γ (the monomer level, g11⟨|w_r|⟩) and the collision-rad
 agglomerates (R_c = k R_g for A ≥ 2). Least squares in ln Γ weighted by the collision counts
 (the Poisson variance of ln C is 1/C). Beside them, from every adhesive run at that St_k: the
 ratio of the measured ⟨v_cn⟩ to the a-priori (π/2)⟨|w_r|⟩, and the maximum-likelihood shape of
-a gamma law for the normal impact speeds. The per-St_k values ship as the ``stokes_table`` of
+a gamma law for the normal impact speeds, and the shapes (a, c) of a generalised gamma law
+for the same speeds (the head-on Θ's law). The per-St_k values ship as the ``stokes_table`` of
 ``smolagg/data/kernel_calibration.json`` (the top-level values are those of the paper's
 St_k = 5.8) with their provenance; ``python -m validation calibrate`` rewrites it, and the
 tests refit it from the committed data.
@@ -94,7 +95,7 @@ def fit_calibration(
             out.append(np.sqrt(f["collisions"]) * (np.log(model) - np.log(f["dns"])))
         return np.concatenate(out)
 
-    sol = least_squares(residuals, [1.0, 1.0], bounds=([0.1, 0.5], [10.0, 3.0]))
+    sol = least_squares(residuals, [1.0, 1.0], bounds=([0.01, 0.5], [10.0, 3.0]))
     res = sol.fun
     dof = max(res.size - 2, 1)
     cov = np.linalg.inv(sol.jac.T @ sol.jac) * float(res @ res) / dof
@@ -149,6 +150,19 @@ def impact_gamma_shape(runs: list[ReferenceRun]) -> float:
     return float(shape)
 
 
+def impact_gengamma_shapes(runs: list[ReferenceRun]) -> tuple[float, float]:
+    """Maximum-likelihood shapes (a, c) of a generalised gamma law (location 0) for the same
+    impact speeds as :func:`impact_gamma_shape` [-]."""
+    from scipy import stats
+
+    from validation.metrics import T_TRANSIENT
+
+    v = np.concatenate([r.primary_collisions(T_TRANSIENT)["v_cn"].to_numpy() for r in runs])
+    v = v[v > 0.0]
+    a, c, _, _ = stats.gengamma.fit(v / v.mean(), floc=0.0)
+    return float(a), float(c)
+
+
 def ingredient_table(runs: list[ReferenceRun]) -> dict[str, list[float]]:
     """g(2r_p) and ⟨|w_r|⟩/⟨|w_r|⟩₀ at contact of ghost runs (t ≥ T_TRANSIENT), by St_k, with
     ⟨|w_r|⟩₀ = (2/π)^{1/2} 2r_p (ε/15ν)^{1/2} the zero-inertia value (docs/kernels.md W1, W2)."""
@@ -179,6 +193,7 @@ class StokesCalibration:
     velocity_runs: list[ReferenceRun]
     velocity_factor: float
     gamma_shape: float
+    gengamma_shapes: tuple[float, float]
 
 
 def calibrate_stokes(label: float) -> StokesCalibration:
@@ -192,6 +207,7 @@ def calibrate_stokes(label: float) -> StokesCalibration:
         speed_runs,
         collision_velocity_factor(speed_runs),
         impact_gamma_shape(speed_runs),
+        impact_gengamma_shapes(speed_runs),
     )
 
 
@@ -207,7 +223,8 @@ def calibration_record(per_stokes: list[StokesCalibration]) -> dict:
             "ZWW kernel with gyration-radius spheres calibrated to the collision kernel by "
             "agglomerate sizes of smolagg's embedded DNS-DEM (128³, 40 000 particles, the most "
             "adhesive run per St_k), the ratio of the measured mean impact speed to the "
-            "a-priori (π/2)⟨|w_r|⟩ and the gamma shape of the impact speeds, per St_k "
+            "a-priori (π/2)⟨|w_r|⟩ and the gamma and generalised gamma shapes of the impact "
+            "speeds, per St_k "
             "(stokes_table; interpolated in ln St_k); valid near the calibration's St_k and Re_λ"
         ),
         "options": {
@@ -224,6 +241,8 @@ def calibration_record(per_stokes: list[StokesCalibration]) -> dict:
             ],
             "collision_velocity_factor": [round(c.velocity_factor, 6) for c in per_stokes],
             "impact_gamma_shape": [round(c.gamma_shape, 6) for c in per_stokes],
+            "impact_gengamma_a": [round(c.gengamma_shapes[0], 6) for c in per_stokes],
+            "impact_gengamma_c": [round(c.gengamma_shapes[1], 6) for c in per_stokes],
             "kernel_scale_std": [round(c.fit.kernel_scale_std, 6) for c in per_stokes],
             "collision_radius_factor_std": [
                 round(c.fit.collision_radius_factor_std, 6) for c in per_stokes

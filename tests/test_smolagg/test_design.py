@@ -106,7 +106,7 @@ def test_write_outputs(paper_result, tmp_path):
     ts = pd.read_parquet(paths["timeseries"])
     assert len(ts) == len(paper_result.timeseries)
     text = paths["summary"].read_text()
-    assert "Error estimate" in text and "whole call" in text and "Θ = 0.9996" in text
+    assert "Error estimate" in text and "whole call" in text and "Θ = 1," in text
     assert "head-on" in paper_result.headline()
 
 

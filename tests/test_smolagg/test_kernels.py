@@ -282,7 +282,7 @@ def test_shipped_kernel_calibration(tmp_path):
     # the paper scene's St_k = 5.76 lies between the calibrated 2.9 and 5.79: ln-St_k interpolation
     assert c == pytest.approx(cal.value("kernel_scale", sc))
     with pytest.raises(ValueError, match="covers St_k"):
-        cal.options_for(Scene.paper(St_k=0.72))
+        cal.options_for(Scene.paper(St_k=0.3))
     # ⟨v_cn⟩: the a-priori Rayleigh mean times the measured ratio (2.03 m/s measured)
     from smolagg.sticking import mean_normal_collision_velocity, scene_sticking
 
@@ -294,7 +294,7 @@ def test_shipped_kernel_calibration(tmp_path):
     theta = scene_sticking(weak, mean_normal_velocity=cal.mean_normal_velocity(weak)).theta
     assert 0.03 < theta < 0.05
     with pytest.raises(ValueError, match="covers St_k"):
-        cal.mean_normal_velocity(Scene.paper(St_k=0.72))
+        cal.mean_normal_velocity(Scene.paper(St_k=0.3))
     # the ghost runs' ingredients: the monomer kernel takes the measured g11 and ⟨|w_r|⟩
     ing = ZWWKernel.for_scene(sc, **cal.ingredient_options_for(sc))
     p1 = ing.parts(1, 1)

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import special
 
 from smolagg import collision, jkr
 from smolagg import sticking_headon as sh
@@ -35,7 +36,7 @@ def test_rayleigh_is_the_flux_weighted_gaussian():
         assert cdf == pytest.approx(1.0 - math.exp(-math.pi / 4 * x * x), abs=5e-3)
 
 
-@pytest.mark.parametrize("dist", ["rayleigh", "maxwell", "gamma"])
+@pytest.mark.parametrize("dist", ["rayleigh", "maxwell", "gamma", "gengamma"])
 def test_quantiles_have_unit_mean(dist):
     n = 20_000
     u = (np.arange(n) + 0.5) / n
@@ -85,6 +86,42 @@ def test_gamma_law_closed_form():
     assert q[0] == pytest.approx(math.log(2.0))
     with pytest.raises(ValueError, match="gamma_shape"):
         sh.head_on_sticking_probability(ad, stiffness_ratio=S_PAPER, alpha=0.2, gamma_shape=0)
+
+
+def test_generalised_gamma_law_closed_forms():
+    ad = np.array([0.01, 0.3, 2.0, 8.0, 20.0])
+    b_n = jkr.B_PREFACTOR * S_PAPER ** (-1 / 3) * ad ** (5 / 6)
+    x = b_n / collision.critical_collision_parameter(0.2)
+
+    def theta(shapes):
+        return sh.head_on_sticking_probability(
+            ad, stiffness_ratio=S_PAPER, alpha=0.2, distribution="gengamma", gengamma_shapes=shapes
+        )
+
+    # c = 1 is the gamma law of shape a
+    gam = sh.head_on_sticking_probability(
+        ad, stiffness_ratio=S_PAPER, alpha=0.2, distribution="gamma", gamma_shape=1.7
+    )
+    np.testing.assert_allclose(theta((1.7, 1.0)), gam, rtol=1e-10)
+    # a = 1, c = 2 is a Rayleigh law: mean s Γ(3/2) = 1 → P(v < x) = 1 − exp(−π x²/4)
+    np.testing.assert_allclose(theta((1.0, 2.0)), -np.expm1(-math.pi / 4 * x**2), rtol=1e-10)
+    # a = 1, general c: the Weibull law, s = 1/Γ(1 + 1/c), P = 1 − exp(−(x/s)^c)
+    c = 1.6
+    s = 1.0 / math.gamma(1.0 + 1.0 / c)
+    np.testing.assert_allclose(theta((1.0, c)), -np.expm1(-((x / s) ** c)), rtol=1e-10)
+    # the slow tail: P ∝ x^(a c), so the law with the shallower exponent sticks more when weak
+    shallow, steep = theta((0.7, 1.67)), theta((1.5, 1.0))
+    assert shallow[0] > 2.0 * steep[0]
+    # the quantile inverts the CDF
+    u = np.array([0.01, 0.3, 0.9])
+    q = sh.normal_velocity_quantile(u, "gengamma", gengamma_shapes=(0.7, 1.67))
+    s = math.gamma(0.7) / math.gamma(0.7 + 1 / 1.67)
+    np.testing.assert_allclose(special.gammainc(0.7, (q / s) ** 1.67), u, rtol=1e-10)
+    for bad in ((0.0, 1.0), (1.0, -1.0), (1.0,), "ab"):
+        with pytest.raises(ValueError, match="gengamma_shapes"):
+            sh.head_on_sticking_probability(
+                1.0, stiffness_ratio=S_PAPER, alpha=0.2, gengamma_shapes=bad
+            )
 
 
 def test_maxwell_and_delta_quadrature_agree_with_threshold():
@@ -183,7 +220,7 @@ def test_scene_theta_matches_the_dimensional_critical_velocity():
     )
 
 
-def test_calibrated_theta_uses_the_calibrated_speed_and_gamma_shape():
+def test_calibrated_theta_uses_the_calibrated_speed_and_impact_law():
     from smolagg.calibration import load_kernel_calibration
     from smolagg.sticking import mean_normal_collision_velocity
 
@@ -191,16 +228,16 @@ def test_calibrated_theta_uses_the_calibrated_speed_and_gamma_shape():
     cal = load_kernel_calibration()
     v = cal.mean_normal_velocity(scene)
     assert v > mean_normal_collision_velocity(scene)  # the measured speeds exceed the a priori
-    k = cal.impact_gamma_shape(scene)
+    a, c = cal.impact_gengamma_shapes(scene)
+    assert 0.5 < a < 1.0 and 1.3 < c < 2.0  # St_k = 5.8: a c < k of the gamma law (1.5)
     vc = collision.critical_velocity(scene.particles)
-    # gamma law of shape k and mean v: P(v_cn < v_c) is the regularized lower incomplete gamma
-    from scipy.special import gammainc
-
-    expected = gammainc(k, k * vc / v)
+    # generalised gamma law of mean v: P(v_cn < v_c) = P(a, (v_c/s)^c), s = v Γ(a)/Γ(a + 1/c)
+    s = v * math.gamma(a) / math.gamma(a + 1.0 / c)
+    expected = special.gammainc(a, (vc / s) ** c)
     assert sh.calibrated_head_on_theta(scene) == pytest.approx(expected, rel=1e-6)
     assert sh.calibrated_head_on_theta(scene, 2 * v) < sh.calibrated_head_on_theta(scene)
     with pytest.raises(ValueError):
-        sh.calibrated_head_on_theta(Scene.paper(St_k=0.72, Ad=1.3))
+        sh.calibrated_head_on_theta(Scene.paper(St_k=0.3, Ad=1.3))
 
 
 @pytest.mark.numba

@@ -30,14 +30,19 @@ def test_paper_scene_is_inside_and_gets_the_nearest_runs_error():
 
 
 def test_outside_the_region_is_extrapolated_with_reasons():
-    scene = Scene.paper(St_k=0.72, Ad=64)
+    scene = Scene.paper(St_k=0.3, Ad=64)
     est = model_error(scene, 10 * T20, 100.0)
     assert not est.inside
     text = est.describe()
     assert text.startswith("extrapolated") and "St_k" in text and "n0Γ0·t" in text
     assert math.isnan(est.kappa_error)
-    weak = model_error(Scene.paper(St_k=5.8, Ad=0.013), T20, 0.1)
+    weak = model_error(Scene.paper(St_k=5.8, Ad=0.001), T20, 0.01)
     assert not weak.inside and "Ad_n" in weak.describe()
+    # inside the St_k range but in the hole between its validated runs (0.72 and 2.9)
+    hole = model_error(Scene.paper(St_k=1.45, Ad=64), T20, 100.0, kernel="calibrated")
+    assert not hole.inside and "from every validated St_k" in hole.describe()
+    between = model_error(Scene.paper(St_k=8.2, Ad=64), T20, 100.0, kernel="calibrated")
+    assert between.inside
 
 
 def test_unknown_configuration_and_bad_file(tmp_path):
@@ -80,7 +85,7 @@ def test_design_call_reports_the_validated_model_error():
     assert auto.model_error.kernel == "calibrated"
     assert auto.model_error.theta_source == "headon-gamma"
     assert auto.model_error.kappa_error < r.model_error.kappa_error
-    far = design_call(DesignInputs.paper(St_k=0.72, Ad=64))
+    far = design_call(DesignInputs.paper(St_k=0.3, Ad=64))
     assert not far.model_error.inside and "extrapolated" in far.headline()
     given = design_call(DesignInputs.paper(St_k=5.8, Ad=64, theta=0.5))
     assert given.model_error is None

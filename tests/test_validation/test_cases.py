@@ -105,8 +105,19 @@ def test_shipped_calibration_refits_from_the_committed_data():
         )
         assert c.velocity_factor == pytest.approx(tab["collision_velocity_factor"][n], abs=2e-6)
         assert c.gamma_shape == pytest.approx(tab["impact_gamma_shape"][n], abs=2e-6)
+        np.testing.assert_allclose(
+            c.gengamma_shapes,
+            (tab["impact_gengamma_a"][n], tab["impact_gengamma_c"][n]),
+            atol=2e-6,
+        )
         assert c.fit.rms_log_residual < 0.1
-        assert 1.0 < c.gamma_shape < 3.0 and c.velocity_factor > 1.0
+        assert c.velocity_factor > 1.0
+        if label < 1.0:
+            # lubrication keeps weakly inertial particles apart: ~1/30 of the ZWW rate, and
+            # many impacts creep in at almost no speed (a gamma shape well below 1)
+            assert c.fit.kernel_scale < 0.1 and 0.1 < c.gamma_shape < 0.5
+        else:
+            assert 0.5 < c.fit.kernel_scale < 2.0 and 1.0 < c.gamma_shape < 3.0
         if label == 5.8:  # the top-level values are the paper scene's
             assert c.fit.kernel_scale == pytest.approx(cal.options["kernel_scale"], abs=2e-6)
             assert c.velocity_factor == pytest.approx(cal.collision_velocity_factor, abs=2e-6)

@@ -132,12 +132,14 @@ def run(settings: Settings = Settings()) -> CaseResult:
         if r.adhesion >= settings.strong_adhesion:
             checks.append(
                 Check(
-                    f"no bond breaks at Ad = {r.adhesion:g} (strong adhesion)",
-                    float(r.metadata["counters"]["breaks"]),
+                    f"no stuck bond breaks, St_k = {r.stokes:g}, Ad = {r.adhesion:g} "
+                    "(strong adhesion)",
+                    float(len(broken)),
                     0.0,
                     0.0,
                     kind="at-most",
-                    note="so breakage cannot explain the κ error there",
+                    note="so breakage cannot explain the κ error there; contacts that ended "
+                    f"(rebounds included): {int(r.metadata['counters']['breaks'])}",
                 )
             )
         else:

@@ -1,7 +1,7 @@
 """Seed Fig. 5(a): κ(t) of the DNS-DEM per Ad over the PBE curves Θ = 0 … 1, and κ's error for
-each source of Θ (Eq. 21 a-priori, Eq. 21 with the measured ⟨v_cn⟩, the head-on Θ of the gamma
-law at the calibrated ⟨v_cn⟩, the DEM's sticking fraction, Eq. 16), and the design call's
-calibrated model (calibrated kernel, head-on Θ, head-on breakage law).
+each source of Θ (Eq. 21 a-priori, Eq. 21 with the measured ⟨v_cn⟩, the head-on Θ of the
+impact-speed law at the calibrated ⟨v_cn⟩, the DEM's sticking fraction, Eq. 16), and the design
+call's calibrated model (calibrated kernel, head-on Θ, head-on breakage law).
 
 Both κ estimators on both sides: the Eq. (14) least-squares fit (points with n/n0 ≥ 0.3 %) and
 κ from M0 = Σ n(A) (the κ of the exponential with the same number of agglomerates).
@@ -21,6 +21,14 @@ from validation.reference import paper_runs, smolagg_scene
 
 TITLE = "Fig. 5(a): κ(t) of DNS-DEM against the PBE, per source of Θ"
 PAPER_THETAS = (0.0, 0.2, 0.4, 0.8, 1.0)
+#: The Eq. (16) shape check is a promise where the DNS-DEM's κ(t) is resolved: 2σ counting
+#: error of the merges at the last time ≤ 10 % (≥ 400 merges; at Ad = 0.013 there are ~30).
+MAX_COUNTING_ERROR = 0.10
+
+
+def merges_by(run, metrics: pd.DataFrame) -> float:
+    """Agglomeration events net of breaks by the last time of ``metrics``: N0 (1 − M0/N0)."""
+    return float(run.n_particles * (1.0 - metrics["m0_over_n0"].iloc[-1]))
 
 
 @dataclass(frozen=True)
@@ -74,8 +82,8 @@ def run(settings: Settings = Settings()) -> CaseResult:
                     checks.append(
                         Check(
                             f"κ fit within 10 % for 2 ≤ t ≤ 20, Ad = {r.adhesion:g}, calibrated "
-                            f"kernel, Θ = {th:.3g} (head-on, gamma law) and the head-on "
-                            "breakage law: no DNS input",
+                            f"kernel, Θ = {th:.3g} (head-on, generalised gamma law) and the "
+                            "head-on breakage law: no DNS input",
                             row["max_err_kappa_fit"],
                             0.0,
                             settings.tolerance,
@@ -105,13 +113,15 @@ def run(settings: Settings = Settings()) -> CaseResult:
         curves.append((r, d))
     frame = pd.DataFrame(rows)
     # the best a constant Θ can do, with the default kernel: the gap that the kernel leaves
-    for r, _ in curves:
+    for r, d in curves:
         sub = frame[
             (frame["run"] == r.label)
             & (frame["theta_source"] == "eq16")
             & (frame["kernel"] == "a-priori")
         ]
         if len(sub):
+            merges = merges_by(r, d)
+            counting = 2.0 / np.sqrt(max(merges, 1.0))  # 2σ of κ from M0 at the last time
             checks.append(
                 Check(
                     f"κ from M0 within 15 % for 2 ≤ t ≤ 20 with Θ of Eq. (16), Ad = {r.adhesion:g}",
@@ -119,7 +129,10 @@ def run(settings: Settings = Settings()) -> CaseResult:
                     0.0,
                     0.15,
                     kind="at-most",
-                    note="kernel shape check: Θ fitted, structure of Γ(i, j) tested",
+                    # a curve of a few dozen merges tests the counting, not the kernel
+                    required=counting <= MAX_COUNTING_ERROR,
+                    note="kernel shape check: Θ fitted, structure of Γ(i, j) tested; "
+                    f"{merges:.0f} merges by t = {d['t_T0'].iloc[-1]:g} (counting ±{counting:.0%})",
                 )
             )
     fig, axes = new_figure(ncols=2, width=5.0)

@@ -6,8 +6,8 @@ of the run's material (r_p, ρ_p, E, σ, γ, α). The DNS-DEM logs every collisi
 whether it stuck. This case bins the primary–primary collisions by v_cn, and compares the
 per-collision sticking fraction with P(v_cn < v_c) of the measured impact speeds, of a
 Rayleigh law with the same mean (the distribution behind the a-priori ⟨v_cn⟩), and of the
-gamma law of smolagg.sticking_headon (shape fitted to dnsdem's speeds) at the calibrated
-⟨v_cn⟩: the last is a Θ with no DNS input beyond the kernel calibration.
+generalised gamma law of smolagg.sticking_headon (shapes fitted to dnsdem's speeds) at the
+calibrated ⟨v_cn⟩: the last is a Θ with no DNS input beyond the kernel calibration.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from validation.reference import paper_runs, smolagg_scene
 TITLE = "Head-on sticking: the DNS-DEM's collisions against the critical velocity of Eq. (18)"
 
 
-#: Bound on the a-priori Θ's relative error at every St_k (10 % is the goal where the gamma
+#: Bound on the a-priori Θ's relative error at every St_k (10 % is the goal where the impact
 #: law was established, St_k = 5.8).
 APRIORI_BOUND = 0.15
 
@@ -37,6 +37,10 @@ class Settings:
     stationary_from: float = 2.0
     max_adhesion: float = 20.0  # runs where not every collision sticks
     established_stokes: float = 5.8  # where the head-on rule is a promise, not a measurement
+    # below it v_c ≪ ⟨v_cn⟩ (Ad = 0.013: v_c/⟨v_cn⟩ = 0.005) and the few impacts that stick sit
+    # in the far tail of the speeds, where a fifth of those below v_c rebound (the tangential
+    # motion that a head-on rule leaves out): measured there, not promised
+    min_adhesion_number: float = 0.1
     fast: bool = False
 
 
@@ -66,7 +70,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 "stuck_fraction": float(stuck.mean()),
                 "P_below_vc_measured": below,
                 "P_below_vc_rayleigh": rayleigh,
-                "P_below_vc_gamma_calibrated": gamma_apriori,
+                "P_below_vc_gengamma_calibrated": gamma_apriori,
                 "outcome_agreement": agree,
             }
         )
@@ -86,7 +90,10 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 )
         panels.append((r, v / v_c, stuck))
         # the rule was established at St_k = 5.8; at other Stokes numbers it is measured
-        established = abs(r.stokes / settings.established_stokes - 1.0) < 0.05
+        adhesion_controlled = float(r.summary["Ad_n"]) >= settings.min_adhesion_number
+        established = (
+            abs(r.stokes / settings.established_stokes - 1.0) < 0.05 and adhesion_controlled
+        )
         where = f"St_k = {r.stokes:g}, Ad = {r.adhesion:g}"
         checks += [
             Check(
@@ -113,7 +120,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 note="the Gaussian relative-velocity assumption",
             ),
             Check(
-                f"a-priori Θ: gamma law at the calibrated ⟨v_cn⟩, {where}",
+                f"a-priori Θ: generalised gamma law at the calibrated ⟨v_cn⟩, {where}",
                 gamma_apriori,
                 float(stuck.mean()),
                 0.10,
@@ -121,20 +128,21 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 note="no DNS input beyond the kernel calibration",
             ),
         ]
-        if np.isfinite(gamma_apriori):
+        if np.isfinite(gamma_apriori) and adhesion_controlled:
             apriori_errors.append((where, abs(gamma_apriori / float(stuck.mean()) - 1.0)))
     if apriori_errors:
         worst, err = max(apriori_errors, key=lambda e: e[1])
         checks.append(
             Check(
-                "a-priori Θ (gamma law, calibrated ⟨v_cn⟩) within 15 % of the DEM's sticking at "
-                "every St_k",
+                "a-priori Θ (generalised gamma law, calibrated ⟨v_cn⟩) within 15 % of the DEM's "
+                "sticking at "
+                f"every St_k, Ad_n ≥ {settings.min_adhesion_number:g}",
                 err,
                 0.0,
                 APRIORI_BOUND,
                 kind="at-most",
-                note=f"largest at {worst}; near k = 1 (St_k = 2.9) the gamma law puts too many "
-                "impacts below v_c (docs/validation.md)",
+                note=f"largest at {worst}; the one-shape gamma law was 11 % off at St_k = 2.9 "
+                "(docs/validation.md)",
             )
         )
     frame = pd.DataFrame(rows)

@@ -26,6 +26,7 @@ from validation.reference import paper_runs, smolagg_scene
 
 TITLE = "Sec. III E: the mean normal collision velocity ⟨v_cn⟩ behind Ad_n (Eq. 20)"
 PAPER_WEAK_AGGLOMERATED_T15 = 0.04  # Fig. 2(b), Ad = 1.3: "~4 %" in A ≥ 2 at t = 15
+PAPER_WEAK_ADHESION = 1.3  # the Ad of that statement
 RAYLEIGH_CV = math.sqrt(4.0 / math.pi - 1.0)  # std/mean of a Rayleigh law
 
 
@@ -78,7 +79,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 note="Gaussian (π/2)⟨|w_r|⟩ on the ZWW ⟨|w_r|⟩",
             )
         )
-        if r.adhesion <= 2.0:
+        if math.isclose(r.adhesion, PAPER_WEAK_ADHESION):
             d = dns_metrics(r, times=[15.0])
             agg_dns = float(d["in_agglomerates"].iloc[0])
             t = np.array([0.0, 15.0])
