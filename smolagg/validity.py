@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
@@ -43,6 +43,10 @@ class ModelErrorEstimate:
     kappa_m0_error : the same for κ from M0 [-]
     agglomerated_error : relative error of the agglomerated fraction at the run's end [-]
     basis : the run the errors come from
+    reference_spread : the DNS-DEM's own error bar, the relative seed-to-seed spread of the
+        same measures (keys ``kappa_fit``, ``kappa_m0``, ``agglomerated``, ``gamma`` [-] and
+        ``basis``, the ensemble); empty when the summary has none. A model error below it is
+        not resolved by the reference.
     """
 
     inside: bool
@@ -53,15 +57,23 @@ class ModelErrorEstimate:
     kappa_m0_error: float
     agglomerated_error: float
     basis: str
+    reference_spread: dict = field(default_factory=dict)
 
     def describe(self) -> str:
         if not self.inside:
             return "extrapolated: " + "; ".join(self.reasons)
-        return (
+        text = (
             f"validated: κ within {self.kappa_error:.0%} (Eq. 14 fit) and {self.kappa_m0_error:.0%}"
             f" (from M0), agglomerated fraction within {abs(self.agglomerated_error):.0%} "
             f"({self.kernel} kernel, Θ {self.theta_source}; {self.basis})"
         )
+        sp = self.reference_spread
+        if sp:
+            text += (
+                f"; the DNS-DEM's seed-to-seed spread: ±{sp['kappa_fit']:.1%} / "
+                f"±{sp['kappa_m0']:.1%} / ±{sp['agglomerated']:.1%} ({sp['basis']})"
+            )
+        return text
 
 
 @lru_cache(maxsize=4)
@@ -152,4 +164,5 @@ def model_error(
         float(best["err_kappa_m0"]),
         float(best["err_agglomerated_end"]),
         f"nearest run {best['run']} (St_k = {best['stokes']:.3g}, Ad_n = {best[key]:.3g})",
+        dict(s.get("reference_spread", {})),
     )

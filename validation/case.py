@@ -93,8 +93,10 @@ def markdown_table(frame: pd.DataFrame, float_format: str = "{:.4g}") -> str:
     return "\n".join(lines) + "\n"
 
 
-def new_figure(ncols: int = 1, width: float = 5.0, height: float = 3.6) -> tuple[Figure, list]:
-    """A backend-free matplotlib Figure with ``ncols`` axes side by side."""
-    fig = Figure(figsize=(width * ncols, height), layout="constrained")
-    axes = [fig.add_subplot(1, ncols, i + 1) for i in range(ncols)]
+def new_figure(
+    ncols: int = 1, width: float = 5.0, height: float = 3.6, nrows: int = 1
+) -> tuple[Figure, list]:
+    """A backend-free matplotlib Figure with ``nrows`` × ``ncols`` axes (row by row)."""
+    fig = Figure(figsize=(width * ncols, height * nrows), layout="constrained")
+    axes = [fig.add_subplot(nrows, ncols, i + 1) for i in range(nrows * ncols)]
     return fig, axes

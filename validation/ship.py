@@ -5,7 +5,9 @@ The region is spanned by the committed adhesive 128³ runs; the errors are those
 :func:`validation.predict.prediction_errors` for the configurations a user can choose: each
 kernel with Θ of Eq. (21) on the a-priori ⟨v_cn⟩ or on a measured ⟨v_cn⟩, and with the
 head-on Θ of the gamma law at the calibrated ⟨v_cn⟩, without and with the head-on breakage
-law (the calibrated model, the default inside the calibration's range).
+law (the calibrated model, the default inside the calibration's range). Beside them, the
+reference's own error bar: the seed-to-seed spread of the largest committed seed ensemble
+(:func:`validation.ensemble.reference_spread`).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import json
 
 from smolagg.sticking import adhesion_normal
 from smolagg.validity import SUMMARY_FILE
+from validation.ensemble import reference_spread
 from validation.predict import KERNELS, measured_mean_normal_velocity, prediction_errors
 from validation.reference import paper_runs, smolagg_scene
 
@@ -66,6 +69,9 @@ def summary() -> dict:
             "n0_gamma0_t": [0.0, round(max(tau.values()), 6)],
         },
         "errors": errors,
+        "reference_spread": {
+            k: round(v, 6) if isinstance(v, float) else v for k, v in reference_spread().items()
+        },
     }
 
 

@@ -89,3 +89,27 @@ def test_design_call_reports_the_validated_model_error():
     assert not far.model_error.inside and "extrapolated" in far.headline()
     given = design_call(DesignInputs.paper(St_k=5.8, Ad=64, theta=0.5))
     assert given.model_error is None
+
+
+def test_the_reference_error_bar_travels_with_the_estimate(tmp_path):
+    data = validation_summary()
+    scene = Scene.paper(St_k=5.8, Ad=64)
+    spread = {
+        "kappa_fit": 0.0615,
+        "kappa_m0": 0.0081,
+        "agglomerated": 0.0049,
+        "gamma": 0.0046,
+        "basis": "3 seeds",
+    }
+    with_spread = tmp_path / "with.json"
+    with_spread.write_text(json.dumps({**data, "reference_spread": spread}), encoding="utf-8")
+    est = model_error(scene, T20, 100.0, path=with_spread)
+    assert est.reference_spread == spread
+    assert "seed-to-seed spread: ±6.2% / ±0.8% / ±0.5% (3 seeds)" in est.describe()
+    bare = tmp_path / "bare.json"
+    bare.write_text(
+        json.dumps({k: v for k, v in data.items() if k != "reference_spread"}), encoding="utf-8"
+    )
+    plain = model_error(scene, T20, 100.0, path=bare)
+    assert plain.reference_spread == {} and "seed-to-seed" not in plain.describe()
+    assert plain.kappa_error == est.kappa_error

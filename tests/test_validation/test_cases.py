@@ -296,6 +296,33 @@ def test_seed_spread_is_zero_for_copies_and_fails_for_different_scenes():
     assert [c.status for c in checks] == ["open", "FAIL", "open"]
 
 
+def test_reference_spread_is_the_ensembles_relative_spread():
+    import dataclasses
+
+    from validation.ensemble import reference_spread, seed_table
+
+    runs = {r.adhesion: r for r in paper_runs(contacts=("jkr",))}
+
+    def as_seed(run, seed, like=None):
+        scene = json.loads(json.dumps((like or run).scene))
+        scene["scene"]["seed"] = seed
+        return dataclasses.replace(run, scene=scene)
+
+    assert reference_spread([runs[13.0]]) == {}  # one seed: no ensemble
+    copies = [as_seed(runs[13.0], s) for s in (1, 2, 3)]
+    same = reference_spread(copies)
+    assert same["basis"].startswith("3 seeds of St_k = 5.8, Ad = 13")
+    assert max(abs(same[k]) for k in ("kappa_fit", "kappa_m0", "agglomerated", "gamma")) < 1e-12
+    # two different scenes posing as seeds: the spread is that of the two rows
+    mixed = [runs[13.0], as_seed(runs[64.0], 2, like=runs[13.0])]
+    sp = reference_spread(mixed)
+    t = seed_table(mixed, fast=True)
+    col = t["kappa_m0_t20"]
+    assert sp["kappa_m0"] >= col.std(ddof=1) / col.mean() - 1e-12
+    g = t["gamma_over_gamma0"]
+    assert sp["gamma"] == pytest.approx(g.std(ddof=1) / g.mean(), rel=1e-12)
+
+
 def test_ablation_scenes_change_one_switch_each():
     import dataclasses
 

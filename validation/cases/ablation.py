@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from validation.case import CaseResult, Check, markdown_table, new_figure
-from validation.cases.seed_spread import ensembles, seed_table, spread
+from validation.ensemble import ensembles, seed_table, spread
 from validation.matrix import ABLATION_BASE, ABLATIONS
 from validation.reference import ReferenceRun, paper_runs
 

@@ -4,7 +4,9 @@ For every reference run and every smolagg configuration (kernel × source of Θ,
 without the head-on breakage law × truncation size N), the prediction's largest relative κ
 error over 2 ≤ t ≤ 20 (Eq. 14 fit and κ from M0), the error of the agglomerated fraction at
 t = 20, the error of the mean Γ/Γ0 over t = 1–20, and the run time of the prediction (kernel
-matrix, solve and estimators), beside the DNS-DEM run's wall time.
+matrix, solve and estimators), beside the DNS-DEM run's wall time, and the reference's own
+error bar: the seed-to-seed spread of the same measures (:mod:`validation.ensemble`), drawn as
+a band in the figure.
 """
 
 from __future__ import annotations
@@ -12,12 +14,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import pandas as pd
+from matplotlib import colormaps
 
 from validation.case import CaseResult, Check, markdown_table, new_figure
+from validation.ensemble import reference_spread
 from validation.predict import KERNELS, prediction_errors
 from validation.reference import paper_runs
 
 TITLE = "Error against run time: smolagg configurations against the DNS-DEM runs"
+COLORS = colormaps["tab20"]
 
 
 @dataclass(frozen=True)
@@ -49,8 +54,14 @@ def run(settings: Settings = Settings()) -> CaseResult:
                         | {"dnsdem_s": r.wall_time}
                     )
     frame = pd.DataFrame(rows)
+    noise = reference_spread()
+    for key in ("kappa_fit", "kappa_m0", "agglomerated"):
+        frame[f"seed_spread_{key}"] = noise.get(key, float("nan"))
     best = frame.loc[frame.groupby("run")["err_kappa_fit"].idxmin()]
     checks = []
+    spread_note = (
+        f"the DNS-DEM's seed spread ±{noise['kappa_fit']:.1%} ({noise['basis']})" if noise else ""
+    )
     for row in best.itertuples():
         checks.append(
             Check(
@@ -61,6 +72,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 0.10,
                 kind="at-most",
                 required=False,
+                note=spread_note,
             )
         )
     speed = float((frame["dnsdem_s"] / frame["smolagg_s"]).min())
@@ -74,9 +86,13 @@ def run(settings: Settings = Settings()) -> CaseResult:
         )
     )
     runs_in = list(dict.fromkeys(frame["run"]))
-    fig, axes = new_figure(ncols=len(runs_in), width=4.8)
+    ncols = min(len(runs_in), 4)
+    nrows = -(-len(runs_in) // ncols)
+    fig, axes = new_figure(ncols=ncols, width=4.2, height=3.4, nrows=nrows)
+    for ax in axes[len(runs_in) :]:
+        ax.set_visible(False)
     markers = {50: "o", 200: "s"}
-    for ax, name in zip(axes, runs_in, strict=True):
+    for ax, name in zip(axes, runs_in, strict=False):
         sub_run = frame[frame["run"] == name]
         for k, ((kname, src), sub) in enumerate(
             sub_run.groupby(["kernel", "theta_source"], sort=False)
@@ -86,19 +102,33 @@ def run(settings: Settings = Settings()) -> CaseResult:
                     s2["smolagg_s"],
                     100 * s2["err_kappa_fit"],
                     markers.get(n, "^"),
-                    color=f"C{k}",
+                    color=COLORS(k % 20),
                     label=f"{kname}, {src}" if n == min(sub["N"]) else None,
                 )
         wall = float(sub_run["dnsdem_s"].iloc[0])
-        ax.axvline(wall, color="k", ls=":", lw=1.5, label=f"DNS-DEM wall time {wall / 60:.0f} min")
+        ax.axvline(wall, color="k", ls=":", lw=1.5, label="DNS-DEM wall time")
         ax.axhline(10.0, color="0.6", lw=0.8, label="10 % goal")
+        if noise:
+            ax.axhspan(
+                1.0, 100 * noise["kappa_fit"], color="0.85", zorder=0, label="DNS-DEM seed spread"
+            )
+        ax.set_ylim(bottom=1.0)
         ax.set_xlim(0.05, 3 * wall)
-        ax.set_title(name, fontsize=9)
+        ax.set_title(f"{name} (DNS-DEM {wall / 60:.0f} min)", fontsize=9)
         ax.set_xlabel("run time [s] (o: N = 50, □: N = 200)")
         ax.set_ylabel("max κ error, 2 ≤ t ≤ 20 [%]")
-        ax.legend(fontsize=6)
+    # one legend for all panels: the configurations are the same in each
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=4, fontsize=7)
     text = (
         f"Slowest smolagg prediction against the fastest DNS-DEM run: {speed:.3g}× faster.\n\n"
+        + (
+            f"The reference's own error bar ({noise['basis']}): seed-to-seed spread of κ "
+            f"±{noise['kappa_fit']:.1%} (Eq. 14 fit) and ±{noise['kappa_m0']:.1%} (from M0), of "
+            f"the agglomerated fraction at t = 20 ±{noise['agglomerated']:.1%}.\n\n"
+            if noise
+            else ""
+        )
         + markdown_table(frame)
     )
     return CaseResult(

@@ -10,69 +10,23 @@ beside its Poisson counting error 1/√(collisions), which a single run can esti
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-import numpy as np
 import pandas as pd
 
 from validation.case import CaseResult, Check, markdown_table, new_figure
-from validation.metrics import T_TRANSIENT, dns_metrics, kernel_mean
-from validation.predict import theta_sources
-from validation.reference import ReferenceRun, paper_runs
+from validation.ensemble import TIMES, ensembles, seed_table, spread
+from validation.metrics import dns_metrics
+from validation.reference import ReferenceRun
 
 TITLE = "Seed ensemble: the run-to-run spread of Γ/Γ0, κ(t) and Θ (the reference's error bar)"
-TIMES = (5.0, 10.0, 15.0, 20.0)
 MIN_SEEDS = 3
+__all__ = ["MIN_SEEDS", "TIMES", "Settings", "assess", "ensembles", "run", "seed_table", "spread"]
 
 
 @dataclass(frozen=True)
 class Settings:
     fast: bool = False
-
-
-def ensembles(runs: list[ReferenceRun] | None = None) -> dict[tuple, list[ReferenceRun]]:
-    """Runs of the same scene (St_k, Ad, contact) with different seeds, two or more each."""
-    runs = paper_runs(contacts=("jkr",), seeds=None) if runs is None else runs
-    groups: dict[tuple, list[ReferenceRun]] = {}
-    for r in runs:
-        groups.setdefault((r.stokes, r.adhesion, r.contact), []).append(r)
-    return {k: sorted(v, key=lambda r: r.seed) for k, v in groups.items() if len(v) >= 2}
-
-
-def seed_table(runs: list[ReferenceRun], fast: bool = False) -> pd.DataFrame:
-    """One row per seed: Γ/Γ0 (t ≥ 2), its counting error, sticking, ⟨v_cn⟩, Θ (Eq. 16, not
-    in fast mode), and κ fit, κ from M0, fraction in agglomerates at :data:`TIMES`."""
-    rows = []
-    for r in runs:
-        m = dns_metrics(r, np.array(TIMES))
-        n_coll = len(r.primary_collisions(T_TRANSIENT))
-        row = {
-            "seed": r.seed,
-            "gamma_over_gamma0": kernel_mean(r, T_TRANSIENT),
-            "counting_error": 1.0 / math.sqrt(max(n_coll, 1)),
-            "sticking": float(r.summary["sticking_fraction"]),
-            "mean_v_cn": float(r.summary["mean_v_cn"]),
-            "theta_eq16": math.nan if fast else theta_sources(r)["eq16"],
-        }
-        for t, kf, km, fa in zip(
-            m["t_T0"], m["kappa_fit"], m["kappa_m0"], m["in_agglomerates"], strict=True
-        ):
-            row[f"kappa_fit_t{t:g}"] = kf
-            row[f"kappa_m0_t{t:g}"] = km
-            row[f"in_agglomerates_t{t:g}"] = fa
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
-def spread(table: pd.DataFrame) -> pd.DataFrame:
-    """Mean, sample standard deviation and relative spread (std/mean) of every column."""
-    cols = [c for c in table.columns if c != "seed"]
-    mean = table[cols].mean()
-    std = table[cols].std(ddof=1)
-    return pd.DataFrame(
-        {"quantity": cols, "mean": mean.values, "std": std.values, "relative": (std / mean).values}
-    )
 
 
 def assess(
