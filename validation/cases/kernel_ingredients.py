@@ -6,6 +6,11 @@ Gaussian (Rayleigh) relation ⟨v_cn⟩ = (π/2)⟨|w_r|⟩ behind smolagg's a-p
 g and ⟨|w_r|⟩ are measured in the shell 2r_p ≤ r < 2.2 r_p at every output time t ≥ 2; the
 kinematic kernel 2πR²⟨|w_r|⟩g (R = 2r_p) of those measurements must agree with the directly
 counted Γ of the same run (overlap formations per unit time), which checks the counting.
+
+Beside each ghost run, the adhesive JKR run of the same St_k with the highest sticking
+fraction (the kernel calibration's run): the ratio of their monomer kernels Γ(1, 1) is the
+collision efficiency that the lubrication film (and the rebounds' re-collisions) leave, the
+part of the calibrated kernel factor that is not turbulence kinematics.
 """
 
 from __future__ import annotations
@@ -19,8 +24,9 @@ import pandas as pd
 from smolagg.kernels import ZWWKernel
 from smolagg.units import PAPER_UNITS
 from validation.case import CaseResult, Check, markdown_table, new_figure
+from validation.collision_rates import measured_kernel
 from validation.metrics import T_TRANSIENT, kernel_mean
-from validation.reference import paper_runs, smolagg_scene
+from validation.reference import ReferenceRun, paper_runs, smolagg_scene
 
 TITLE = "Kernel ingredients: g(2r_p) and ⟨|w_r|⟩ of ghost particles against the ZWW model"
 
@@ -29,6 +35,22 @@ TITLE = "Kernel ingredients: g(2r_p) and ⟨|w_r|⟩ of ghost particles against 
 class Settings:
     tolerance: float = 0.20
     fast: bool = False
+    # the paper (Sec. III B): at St_k = 0.72 "the lubrication force ... significantly reduces
+    # the collision rate for particles with small inertia"
+    weak_inertia: float = 1.0
+    max_weak_inertia_efficiency: float = 0.5
+
+
+def monomer_kernel(run: ReferenceRun) -> float:
+    """Γ(1, 1)/Γ0 of a run over t ≥ 1 (:func:`validation.collision_rates.measured_kernel`)."""
+    k = measured_kernel(run, 1, 1.0)
+    return float(k["dns"].iloc[0])
+
+
+def adhesive_partner(ghost: ReferenceRun) -> ReferenceRun | None:
+    """The JKR run of the ghost's St_k with the highest sticking fraction, or None."""
+    same = [r for r in paper_runs(contacts=("jkr",)) if r.stokes == ghost.stokes]
+    return max(same, key=lambda r: r.summary["sticking_fraction"], default=None)
 
 
 def run(settings: Settings = Settings()) -> CaseResult:
@@ -66,6 +88,27 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 "rayleigh_ratio": math.pi / 2.0,
             }
         )
+        partner = adhesive_partner(r)
+        if partner is not None:
+            g11_ghost, g11_jkr = monomer_kernel(r), monomer_kernel(partner)
+            rows[-1] |= {
+                "adhesive_run": partner.label,
+                "gamma11_ghost": g11_ghost,
+                "gamma11_adhesive": g11_jkr,
+                "collision_efficiency": g11_jkr / g11_ghost,
+            }
+            if r.stokes < settings.weak_inertia:
+                checks.append(
+                    Check(
+                        f"lubrication cuts the monomer collision rate at St_k = {r.stokes:g}: "
+                        f"Γ(1, 1) of {partner.label} / ghost",
+                        g11_jkr / g11_ghost,
+                        0.0,
+                        settings.max_weak_inertia_efficiency,
+                        kind="at-most",
+                        note="the paper's Sec. III B statement at St_k = 0.72",
+                    )
+                )
         checks += [
             Check(
                 f"kinematic 2πR²⟨|w_r|⟩g vs counted Γ/Γ0, St_k = {r.stokes:g}",
