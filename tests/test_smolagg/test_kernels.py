@@ -298,15 +298,19 @@ def test_shipped_kernel_calibration(tmp_path):
     # the ghost runs' ingredients: the monomer kernel takes the measured g11 and ⟨|w_r|⟩
     ing = ZWWKernel.for_scene(sc, **cal.ingredient_options_for(sc))
     p1 = ing.parts(1, 1)
-    _st, g = cal.ingredient_options["g11_table"]
-    assert float(p1["g11"]) == pytest.approx(g[0])
+    st_tab, g = cal.ingredient_options["g11_table"]
+    # linear in ln St_k between the ghost runs, the paper scene's 5.76 just below the 5.79 run
+    expected = np.interp(math.log(sc.stokes), np.log(st_tab), g)
+    assert float(p1["g11"]) == pytest.approx(expected, rel=1e-12)
+    assert min(g) < float(p1["g11"]) < max(g)
     w0 = (
         math.sqrt(2 / math.pi)
         * 2
         * R_P
         * math.sqrt(TURB.dissipation_rate / (15 * TURB.kinematic_viscosity))
     )
-    ratio = cal.ingredient_options["velocity_table"][1][0]
+    st_w, w_tab = cal.ingredient_options["velocity_table"]
+    ratio = np.interp(math.log(sc.stokes), np.log(st_w), w_tab)
     assert float(p1["mean_radial_velocity"]) == pytest.approx(ratio * w0, rel=0.02)
     for text in ("", "{", '{"name": "x"}', "[1, 2]"):
         bad = tmp_path / "cal.json"
