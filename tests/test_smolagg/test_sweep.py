@@ -257,6 +257,19 @@ def test_sweep_file_with_scene_file(tmp_path):
     ]
 
 
+def test_example_sweep_files_parse():
+    from pathlib import Path
+
+    examples = Path(__file__).resolve().parents[2] / "examples"
+    paper = SweepSpec.from_toml(examples / "sweep_paper.toml")
+    engineer = SweepSpec.from_toml(examples / "sweep_engineer.toml")
+    assert paper.n_points == engineer.n_points == 128 * (5 + 2)
+    # the engineer's sweep varies the engineer's own scene file
+    scene = DesignInputs.from_toml(examples / "engineer_scene.toml")
+    assert engineer.base.scene == scene.scene and engineer.base.t_end == scene.t_end == 10.0
+    assert engineer.design_base().snapshot_times == (1.0, 3.0, 10.0)
+
+
 def test_batch_size_rule():
     assert choose_batch_size(0.04, 10_000, 2) == 7  # 0.25 s of work
     assert choose_batch_size(0.04, 10, 2) == 3  # balanced, but still >= 0.1 s
