@@ -144,8 +144,10 @@ def run_scene(
     folder.mkdir(parents=True, exist_ok=True)
     toml = folder / "scene.toml"
     toml.write_text(scene.config(threads).to_toml())
+    from dnsdem.dem.simulation import CHECKPOINT
+
     out = folder / "out"
-    resumed = (out / "checkpoint.h5").exists()
+    resumed = (out / CHECKPOINT).exists()
     cmd = [sys.executable, "-m", "dnsdem.dem", "run", str(toml), "--output", str(out)]
     if not progress:
         cmd.append("--no-progress")
