@@ -4,7 +4,9 @@ Prints, in one run:
 
 * free flight: cost per particle per particle step (interpolation of u, ω with the Roma kernel
   from a 128³ field + fluid forces + update + the neighbour check), 40 000 particles, and the
-  isolated particles' back-to-back flights against stepping all particles together (1 thread);
+  isolated particles' back-to-back flights against stepping all particles together (1 thread),
+  and the one-step flight exact for linear drag (``isolated_flight = "exact"``) against the
+  n_p particle steps, per particle-step equivalent, in the same run;
 * contacts: cost per contact per collision step (JKR with sliding, twisting, rolling and
   lubrication, plus the updates of the two particles), on 2 000 bonded doublets;
 * the neighbour list (per fluid step) and the spreading of f_P (per fluid step);
@@ -39,8 +41,14 @@ from smolagg import jkr
 BOX = 2.0 * math.pi
 
 
-def _free_flight(contact, fluid, field, n, interpolate_every=1):
-    integ = DEMIntegrator(contact, fluid, box=BOX, interpolate_every=interpolate_every)
+def _free_flight(contact, fluid, field, n, interpolate_every=1, isolated_flight="substeps"):
+    integ = DEMIntegrator(
+        contact,
+        fluid,
+        box=BOX,
+        interpolate_every=interpolate_every,
+        isolated_flight=isolated_flight,
+    )
     x = S.random_positions(n, contact.radius, BOX, seed=5, gap=0.05)  # no pair near contact
     p = S.ParticleState(x, np.zeros((n, 3)), np.zeros((n, 3)))
     pairs = integ.pairs(p)
@@ -84,7 +92,7 @@ def _flight_order_cost(contact, fluid, field, n, interpolate_every=20, repeat=3)
     x = S.random_positions(n, contact.radius, BOX, seed=5, gap=0.05)
     code, sup = KERNELS[integ.kernel]
     h = BOX / field.shape[1]
-    fld = (field, h, code, sup, cell_order(x, h, field.shape[1]), interpolate_every)
+    fld = (field, h, code, sup, cell_order(x, h, field.shape[1]), interpolate_every, 0)
     _taylor, buf, inv_m, inv_i, _ = step_setup(
         x, interpolate_every, contact.mass, contact.moment_of_inertia, 1
     )
@@ -209,6 +217,9 @@ def main() -> None:
     n = scene.scene.n_particles
     c_free, t_nb, t_sp = _free_flight(contact, fluid, field, n)
     c_free20, _, _ = _free_flight(contact, fluid, field, n, interpolate_every=20)
+    c_exact, _, _ = _free_flight(
+        contact, fluid, field, n, interpolate_every=20, isolated_flight="exact"
+    )
     c_pair, n_bonds = _contacts(contact, fluid, field, 2000)
     c_iso, c_stepwise = _flight_order_cost(contact, fluid, field, n)
     dt_f, dt_p = 0.005, 2.5e-4
@@ -227,6 +238,10 @@ def main() -> None:
     print(
         f"  ... interpolating once per fluid step  : {c_free20 * 1e9:8.1f} ns  "
         f"(ratio {c_free / c_free20:.1f}x)"
+    )
+    print(
+        f"  ... one exact step per fluid step      : {c_exact * 1e9:8.1f} ns  "
+        f"(ratio {c_free20 / c_exact:.1f}x; isolated particles only, the others step)"
     )
     print(
         f"  free flight back to back (1 thread)    : {c_iso * 1e9:8.1f} ns  against "
@@ -282,6 +297,13 @@ def main() -> None:
     print(
         f"  whole matrix: {m['total_min'].sum() / 60:.1f} h (goal 4 h; the fluid alone "
         f"{m['fluid_min'].sum() / 60:.1f} h at this machine's FFT floor)"
+    )
+    # the same with the isolated particles' exact one-step flight (free steps at its cost)
+    me = matrix_projection(t_fluid + t_nb + t_sp, c_exact, c_pair)
+    print(
+        f"  whole matrix with isolated_flight = 'exact': {me['total_min'].sum() / 60:.1f} h "
+        f"(particles {me['particles_min'].sum() / 60:.1f} h against "
+        f"{m['particles_min'].sum() / 60:.1f} h)"
     )
 
 

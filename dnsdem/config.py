@@ -15,7 +15,8 @@ an error::
     [fluid]       N, mode ("dynamic" | "frozen"), spinup_steps, average_steps, threads,
                   compute_spinup, u_rms
     [numerics]    dt_fluid, dt_particle, dt_collision, kernel ("roma3" | "peskin4"),
-                  v_max, flag_gap_ratio, min_contact_steps, stick_time, interpolate_every
+                  v_max, flag_gap_ratio, min_contact_steps, stick_time, interpolate_every,
+                  isolated_flight ("substeps" | "exact")
 
 Units are the seed paper's (L0 = 1 mm, U0 = 10 m/s, M0 = ρ_f L0³). Material defaults are
 those of :class:`smolagg.params.Particles` converted with :data:`smolagg.units.PAPER_UNITS`
@@ -77,6 +78,8 @@ PAPER_STOKES: tuple[float, ...] = tuple(PAPER_STOKES_DENSITIES)
 PAPER_ADHESION: tuple[float, ...] = PAPER_ADHESION_NUMBERS
 
 _DEFAULT_PARTICLES = Particles()
+#: How an isolated particle crosses a fluid step (the index is the kernels' code).
+ISOLATED_FLIGHTS = ("substeps", "exact")
 
 
 @dataclass(frozen=True)
@@ -232,7 +235,10 @@ class NumericsSection:
     """[numerics]: dt_F, dt_p, dt_C [T0]; interpolation kernel; v_max [U0] of the search
     radius; flag_gap_ratio (gap/r_p below which a pair is resolved with dt_C);
     min_contact_steps (stop if t_c/dt_C is lower); stick_time [T0] of the collision log;
-    interpolate_every: particle steps between interpolations of u, ω (1 = every step)."""
+    interpolate_every: particle steps between interpolations of u, ω (1 = every step);
+    isolated_flight: how a particle with no neighbour in reach crosses the fluid step —
+    ``"substeps"`` (default: the n_p particle steps of everyone else) or ``"exact"`` (one step,
+    exact for linear drag under the step's frozen fluid velocity: docs/dem-models.md)."""
 
     dt_fluid: float = 0.005
     dt_particle: float = 2.5e-4
@@ -243,9 +249,11 @@ class NumericsSection:
     min_contact_steps: float = 20.0
     stick_time: float = 0.01
     interpolate_every: int = 1
+    isolated_flight: str = "substeps"
 
     def __post_init__(self) -> None:
         _integer("interpolate_every", self.interpolate_every, 1)
+        choice("isolated_flight", self.isolated_flight, ISOLATED_FLIGHTS)
         for name in ("dt_fluid", "dt_particle", "dt_collision", "v_max", "flag_gap_ratio"):
             positive(name, getattr(self, name))
         positive("min_contact_steps", self.min_contact_steps)

@@ -99,6 +99,11 @@ ABLATIONS: dict[str, tuple[str, dict[str, dict[str, Any]]]] = {
         "shortcut off: u, ω and ∇u interpolated every particle step",
         {"numerics": {"interpolate_every": 1}},
     ),
+    "exact_flight": (
+        "shortcut on: particles with no neighbour in reach cross a fluid step in one step, "
+        "exact for linear drag",
+        {"numerics": {"isolated_flight": "exact"}},
+    ),
     "hit_and_stick": (
         "shortcut on: rigid agglomerates, no contact mechanics",
         {"physics": {"contact": "hit-and-stick", "lubrication": False}},

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from dnsdem.config import ISOLATED_FLIGHTS
 from dnsdem.dem import contact as C
 from dnsdem.dem.events import (
     ERR_OK,
@@ -86,12 +87,12 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
     numba removes the disabled branches. Every kernel is called as
     ``kernel(state, fluid, pairs, model, steps, next_id, events, force_avg, counters, threads)``
     with the tuples state = (x, v, Ω), fluid = (field (6, N, N, N), h, kernel code, kernel
-    support, cell order, interpolate_every), pairs = (i, j, contact, hist), model = (contact
-    coefficients, fluid coefficients, m, I, L), steps = (dt_p, dt_F/dt_p, dt_p/dt_C, t0,
-    flag_gap, min_contact_steps), the event buffers of :func:`dnsdem.dem.events.event_buffers`
-    and the counters (particle steps, free particle steps, collision particle sub-steps,
-    collision pair sub-steps, agglomerate steps, isolated particle steps); it returns (events,
-    error code, next id).
+    support, cell order, interpolate_every, isolated-flight code), pairs = (i, j, contact,
+    hist), model = (contact coefficients, fluid coefficients, m, I, L), steps = (dt_p,
+    dt_F/dt_p, dt_p/dt_C, t0, flag_gap, min_contact_steps), the event buffers of
+    :func:`dnsdem.dem.events.event_buffers` and the counters (particle steps, free particle
+    steps, collision particle sub-steps, collision pair sub-steps, agglomerate steps, isolated
+    particle steps); it returns (events, error code, next id).
     """
     if kind == C.KIND_STICK:
         return make_rigid_step_kernel(fluid_on, saffman, magnus)
@@ -119,6 +120,9 @@ class DEMIntegrator:
         step, so the Taylor error is O(0.03²) of the variation of u over a cell.
     threads : threads of the per-particle loops (interpolation, fluid forces, free flight),
         capped by numba's pool (default: the whole pool); results do not depend on it.
+    isolated_flight : ``"substeps"`` (default) or ``"exact"``: a particle with no pair in the
+        neighbour list crosses the fluid step in the n_p particle steps, or in one step exact
+        for linear drag (:func:`dnsdem.dem.particle_step.exact_flight`)
     """
 
     def __init__(
@@ -138,6 +142,7 @@ class DEMIntegrator:
         event_capacity: int = 200_000,
         interpolate_every: int = 1,
         threads: int | None = None,
+        isolated_flight: str = "substeps",
     ) -> None:
         if not isinstance(contact, C.ContactModel):
             raise ValueError("contact must be a ContactModel")
@@ -171,6 +176,8 @@ class DEMIntegrator:
         if self.n_particle % int(interpolate_every):
             raise ValueError("interpolate_every must divide dt_fluid/dt_particle")
         self.interpolate_every = int(interpolate_every)
+        self.isolated_flight = choice("isolated_flight", isolated_flight, ISOLATED_FLIGHTS)
+        self._flight = ISOLATED_FLIGHTS.index(self.isolated_flight)
         pool = numba.config.NUMBA_NUM_THREADS
         if threads is not None and (int(threads) != threads or threads < 1):
             raise ValueError(f"threads must be an integer >= 1, got {threads}")
@@ -249,7 +256,7 @@ class DEMIntegrator:
         t_start = time.perf_counter()
         nev, err, nxt = self._kernel(
             (particles.position, particles.velocity, particles.angular_velocity),
-            (fld, h, code, sup, order, self.interpolate_every),
+            (fld, h, code, sup, order, self.interpolate_every, self._flight),
             (pairs.i, pairs.j, pairs.contact, pairs.hist),
             (self._pc, self._pf, self.contact.mass, self.contact.moment_of_inertia, self.box),
             (

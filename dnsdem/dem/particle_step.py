@@ -5,7 +5,9 @@ interpolated from the frozen field (every ``interp_every`` steps; in between u i
 to first order with the gradient of the same interpolant, u(X) = u(X_ref) + ∇u·(X − X_ref), and
 ω is held), the fluid force and torque are evaluated (:func:`dnsdem.dem.fluid_forces.
 particle_fluid_force`), and every particle takes a trial free flight by symplectic Euler
-(v, Ω from the forces at the start, then X). The functions here work on one chunk of particles;
+(v, Ω from the forces at the start, then X). A particle with no neighbour in reach may instead
+cross the whole fluid step in one step exact for linear drag (:func:`exact_flight`). The
+functions here work on one chunk of particles;
 the kernels call them inside their ``prange`` loops, one chunk per thread, and every particle's
 update is independent of the others, so results do not depend on the thread count.
 """
@@ -18,15 +20,22 @@ import numba
 import numpy as np
 
 from dnsdem.dem.events import ERR_NAN, ERR_OK
-from dnsdem.dem.fluid_forces import linear_drag_coefficient, particle_fluid_force
+from dnsdem.dem.fluid_forces import (
+    linear_drag_coefficient,
+    particle_fluid_force,
+    rotational_drag_coefficient,
+)
 from dnsdem.dem.neighbors import minimum_image
 from dnsdem.interpolation import interpolate_chunk
 from smolagg._jit import JIT
 
 __all__ = [
+    "FLIGHT_EXACT",
+    "FLIGHT_SUBSTEPS",
     "FlightBuffers",
     "all_finite",
     "commit_flight",
+    "exact_flight",
     "flight_buffers",
     "isolated_flight",
     "isolated_flights",
@@ -34,6 +43,11 @@ __all__ = [
     "step_opening",
     "step_setup",
 ]
+
+
+#: Codes of :data:`dnsdem.config.ISOLATED_FLIGHTS`, the 7th entry of the ``fluid`` tuple.
+FLIGHT_SUBSTEPS = 0
+FLIGHT_EXACT = 1
 
 
 @numba.extending.register_jitable
@@ -111,7 +125,8 @@ def step_opening(
 ):  # fmt: skip
     """The opening of a particle step for the particles ``order[lo:hi]`` (one thread's chunk).
 
-    ``fluid`` = (field, h, kernel code, kernel support, cell order, interp_every) and ``buf``
+    ``fluid`` = (field, h, kernel code, kernel support, cell order, interp_every, isolated
+    flight code) and ``buf``
     (:func:`flight_buffers`); ``taylor``: u is extrapolated between interpolations; ``fresh``:
     interpolate u, ω (and ∇u with ``taylor``) at this step; n_p particle steps make the fluid
     step. Then each particle's fluid force
@@ -120,7 +135,7 @@ def step_opening(
     particle steps of the fluid step. Particles are visited in grid-cell order (memory
     locality); each update is independent of the others.
     """
-    field, h, kcode, ksup, order, _every = fluid
+    field, h, kcode, ksup, order, _every, _flight = fluid
     uo, _ff, _fm, _xt, _vt, _wt, _cd, grad, _xr, _ur = buf
     if fresh:
         interpolate_chunk(field, x, order, lo, hi, h, kcode, ksup, uo, grad, taylor)
@@ -160,9 +175,19 @@ def isolated_flight(
     u, ω (and ∇u) interpolated for the whole chunk at the same steps as the step-by-step loop
     (every ``interp_every``) and at the same positions. Step by step, each particle sees the
     arithmetic of :func:`step_opening` followed by :func:`commit_flight`, in the same order, so
-    the result is bit for bit that of the step-by-step loop."""
-    field, h, kcode, ksup, order, every = fluid
+    the result is bit for bit that of the step-by-step loop. With the flight code
+    ``FLIGHT_EXACT`` each particle takes the fluid step in one :func:`exact_flight` instead."""
+    field, h, kcode, ksup, order, every, flight = fluid
     uo, _ff, _fm, _xt, _vt, _wt, _cd, grad, _xr, _ur = buf
+    if flight == FLIGHT_EXACT:
+        if fluid_on:
+            interpolate_chunk(field, x, order, lo, hi, h, kcode, ksup, uo, grad, taylor)
+        for k in range(lo, hi):
+            exact_flight(
+                order[k], fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box, dt_p * n_p,
+                inv_m, inv_i, force_avg,
+            )  # fmt: skip
+        return
     for s0 in range(0, n_p, every):
         if fluid_on:
             interpolate_chunk(field, x, order, lo, hi, h, kcode, ksup, uo, grad, taylor)
@@ -174,6 +199,60 @@ def isolated_flight(
                     box, dt_p, n_p, inv_m, inv_i, force_avg,
                 )  # fmt: skip
                 commit_flight(q, buf, x, v, w, box)
+
+
+@numba.extending.register_jitable
+def exact_flight(
+    q, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box, dt, inv_m, inv_i, force_avg
+):  # fmt: skip
+    """Particle q across a whole fluid step dt [T0] in one step, exact for linear drag.
+
+    With u, ω (and ∇u) interpolated at the start, the force is split into the linear drag
+    b m (u − v) (b = 3πμd_p f/m at the start's crowding factor f, seed Eq. 4a) and the rest L
+    (lift: Saffman, Magnus, held at the start's value), and dv/dt = b(u − v) + L/m is solved
+    exactly: with the terminal velocity U = u + L/(b m) and e = exp(−b dt),
+
+        v(dt) = U + (v0 − U) e,    X(dt) = X0 + U dt + (v0 − U)(1 − e)/b.
+
+    u is taken at the step's midpoint, u0 + ∇u·ΔX/2 with ΔX the displacement under u0 (second
+    order in the Taylor extrapolation; without it u0). The rotation relaxes to half the
+    vorticity in the same way (seed Eq. 4b): Ω(dt) = ω/2 + (Ω0 − ω/2) exp(−b_r dt). The fluid
+    force averaged over the step, m (v(dt) − v0)/dt, enters ``force_avg`` (the particle's
+    whole momentum change is the fluid's)."""
+    uo, ff, _fm, _xt, _vt, _wt, _cd, grad, _xr, _ur = buf
+    fcrowd = _fluid_force(q, fluid_on, saffman, magnus, taylor, True, pf, x, v, w, buf, box)
+    if not fluid_on:
+        for c in range(3):
+            x[q, c] = (x[q, c] + dt * v[q, c]) % box
+        return
+    b = linear_drag_coefficient(pf, fcrowd) * inv_m
+    br = rotational_drag_coefficient(pf) * inv_i
+    e = math.exp(-b * dt)
+    g = -math.expm1(-b * dt) / b  # (1 − e)/b
+    er = math.exp(-br * dt)
+    # the lift per mass: the whole force less the drag b m (u0 − v0)
+    lx = ff[q, 0] * inv_m - b * (uo[q, 0] - v[q, 0])
+    ly = ff[q, 1] * inv_m - b * (uo[q, 1] - v[q, 1])
+    lz = ff[q, 2] * inv_m - b * (uo[q, 2] - v[q, 2])
+    ux, uy, uz = uo[q, 0], uo[q, 1], uo[q, 2]
+    if taylor:
+        hx = 0.5 * ((ux + lx / b) * dt + (v[q, 0] - ux - lx / b) * g)
+        hy = 0.5 * ((uy + ly / b) * dt + (v[q, 1] - uy - ly / b) * g)
+        hz = 0.5 * ((uz + lz / b) * dt + (v[q, 2] - uz - lz / b) * g)
+        ux, uy, uz = (
+            uo[q, 0] + grad[q, 0] * hx + grad[q, 1] * hy + grad[q, 2] * hz,
+            uo[q, 1] + grad[q, 3] * hx + grad[q, 4] * hy + grad[q, 5] * hz,
+            uo[q, 2] + grad[q, 6] * hx + grad[q, 7] * hy + grad[q, 8] * hz,
+        )
+    term = (ux + lx / b, uy + ly / b, uz + lz / b)
+    for c in range(3):
+        v0 = v[q, c]
+        v1 = term[c] + (v0 - term[c]) * e
+        x[q, c] = (x[q, c] + term[c] * dt + (v0 - term[c]) * g) % box
+        v[q, c] = v1
+        force_avg[q, c] += (v1 - v0) / (dt * inv_m)
+        half = 0.5 * uo[q, 3 + c]
+        w[q, c] = half + (w[q, c] - half) * er
 
 
 @numba.extending.register_jitable
@@ -202,7 +281,7 @@ def split_isolated(pi, pj, fluid, n, n_p, n_threads, counters):
     (``fluid`` with the isolated ones in cell order, ``fluid`` with the others in cell order,
     the others ascending, the number of chunks for the isolated flights), and counts the
     isolated particles' steps as particle, free and isolated steps."""
-    field, h, kcode, ksup, order, every = fluid
+    field, h, kcode, ksup, order, every, flight = fluid
     paired = np.zeros(n, np.bool_)
     for k in range(pi.shape[0]):
         paired[pi[k]] = True
@@ -214,8 +293,8 @@ def split_isolated(pi, pj, fluid, n, n_p, n_threads, counters):
     counters[1] += n_iso * n_p
     counters[5] += n_iso * n_p
     return (
-        (field, h, kcode, ksup, order_iso, every),
-        (field, h, kcode, ksup, order[in_list], every),
+        (field, h, kcode, ksup, order_iso, every, flight),
+        (field, h, kcode, ksup, order[in_list], every, flight),
         np.nonzero(paired)[0],
         max(1, min(n_threads, n_iso // 512)),
     )

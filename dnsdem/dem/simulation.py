@@ -209,6 +209,7 @@ class Simulation:
             min_contact_steps=num.min_contact_steps,
             interpolate_every=num.interpolate_every,
             threads=scene.fluid.threads,
+            isolated_flight=num.isolated_flight,
         )
 
     # --- set-up -------------------------------------------------------------------------------

@@ -247,7 +247,7 @@ def _reference_free_flights(integ, p, field, force_avg):
     code, sup = KERNELS[integ.kernel]
     h = integ.box / field.shape[1]
     order = cell_order(p.position, h, field.shape[1])
-    fluid = (field, h, code, sup, order, integ.interpolate_every)
+    fluid = (field, h, code, sup, order, integ.interpolate_every, 0)
     x, v, w = p.position, p.velocity, p.angular_velocity
     taylor, buf, inv_m, inv_i, _ = step_setup(
         x, integ.interpolate_every, integ.contact.mass, integ.contact.moment_of_inertia, 1
@@ -289,3 +289,76 @@ def test_particles_without_neighbours_take_the_fluid_step_at_once_bit_identicall
     assert np.max(np.abs(p.velocity - v)) > 1e-4  # the flow acted
     c = integ.counters
     assert c.isolated_particle_steps == c.particle_steps == c.free_particle_steps == 40 * 20
+
+
+def _uniform_flow(n, u):
+    field = np.zeros((6, n, n, n))
+    for c in range(3):
+        field[c] = u[c]
+    return field
+
+
+@pytest.mark.numba
+def test_exact_isolated_flight_is_the_linear_drag_solution(rng):
+    # a uniform flow, no vorticity, no crowding (φ = 0, f = 1), no lift: dv/dt = b (u − v) with
+    # b = 6πμr_p/m has v = u + (v0 − u)e^(−b dt), X = X0 + u dt + (v0 − u)(1 − e^(−b dt))/b
+    u = np.array([0.3, -0.2, 0.1])
+    fluid = FluidForceModel(volume_fraction=0.0, saffman=False, magnus=False)
+    n_p = 40
+    x = S.random_positions(30, RP, 2 * math.pi, seed=3, gap=0.4)
+    v = rng.normal(0.0, 0.5, (30, 3))
+    w = rng.normal(0.0, 2.0, (30, 3))
+    integ = I.DEMIntegrator(_model(), fluid, interpolate_every=20, isolated_flight="exact")
+    p = S.ParticleState(x.copy(), v.copy(), w.copy())
+    fa = np.zeros((30, 3))
+    integ.fluid_step(p, integ.pairs(p), _uniform_flow(8, u), 0.0, fa)
+    m, inertia = integ.contact.mass, integ.contact.moment_of_inertia
+    b = 6 * math.pi * fluid.viscosity * RP / m
+    dt = integ.dt_fluid
+    e = math.exp(-b * dt)
+    v_exact = u + (v - u) * e
+    x_exact = (x + u * dt + (v - u) * (1 - e) / b) % (2 * math.pi)
+    np.testing.assert_allclose(p.velocity, v_exact, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(p.position, x_exact, rtol=1e-12, atol=1e-14)
+    # rotation relaxes to half the vorticity (zero): Ω = Ω0 exp(−πμd³ dt / I)
+    br = math.pi * fluid.viscosity * (2 * RP) ** 3 / inertia
+    np.testing.assert_allclose(p.angular_velocity, w * math.exp(-br * dt), rtol=1e-12)
+    # the fluid gets the particles' whole momentum change, as the mean force of the step
+    np.testing.assert_allclose(fa * dt, m * (p.velocity - v), rtol=1e-10, atol=1e-18)
+    assert n_p and integ.counters.isolated_particle_steps == 30 * integ.n_particle
+
+
+@pytest.mark.numba
+@pytest.mark.parametrize("every", [1, 20])
+def test_exact_isolated_flight_follows_the_substeps_in_a_sheared_flow(rng, every):
+    # a smooth frozen flow with vorticity and lift: one exact step against n_p = 20 particle
+    # steps; their difference is far below the distance travelled
+    n = 8
+    g = np.arange(n) * 2 * math.pi / n
+    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
+    field = np.zeros((6, n, n, n))
+    for c in range(6):
+        field[c] = 0.3 * np.sin((c + 1) * X + Y) * np.cos(Z - c)
+    x = S.random_positions(40, RP, 2 * math.pi, seed=8, gap=0.3)
+    v = rng.normal(0.0, 0.3, (40, 3))
+    out = {}
+    for mode in ("substeps", "exact"):
+        integ = I.DEMIntegrator(
+            _model(), FluidForceModel(), interpolate_every=every, isolated_flight=mode
+        )
+        p = S.ParticleState(x.copy(), v.copy(), np.zeros((40, 3)))
+        fa = np.zeros((40, 3))
+        integ.fluid_step(p, integ.pairs(p), field, 0.0, fa)
+        out[mode] = (p, fa)
+    sub, exact = out["substeps"][0], out["exact"][0]
+    moved = np.linalg.norm(sub.position - x, axis=1)
+    gap = np.linalg.norm(exact.position - sub.position, axis=1)
+    assert np.all(gap < 1e-3 * moved)
+    dv = np.linalg.norm(sub.velocity - v, axis=1)
+    assert np.all(np.linalg.norm(exact.velocity - sub.velocity, axis=1) < 0.05 * dv)
+    np.testing.assert_allclose(out["exact"][1], out["substeps"][1], rtol=0.05, atol=1e-3)
+
+
+def test_isolated_flight_choice_is_checked():
+    with pytest.raises(ValueError, match="isolated_flight"):
+        I.DEMIntegrator(_model(), FluidForceModel(), isolated_flight="leapfrog")

@@ -3,7 +3,8 @@
 The base is the committed St_k = 5.8, Ad = 13 run (seed 1); each ablation run
 (``validation.matrix.ABLATIONS``) switches one thing: the full JKR stiffness with the paper's
 dt_C instead of the reduced stiffness, interpolation of the fluid every particle step instead
-of once per fluid step, hit-and-stick rigid agglomerates instead of JKR contacts, one-way
+of once per fluid step, one exact step per fluid step for particles with no neighbour in reach
+instead of the particle steps, hit-and-stick rigid agglomerates instead of JKR contacts, one-way
 instead of two-way coupling, no lift, no lubrication. For each: the change of Γ/Γ0 (t ≥ 2), κ
 at t_end (Eq. 14 fit and from M0), the fraction in agglomerates, the per-collision sticking
 fraction, Θ of Eq. (16), in units of the seed ensemble's run-to-run spread σ of the same
