@@ -31,6 +31,10 @@ from validation.reference import ReferenceRun, paper_runs, smolagg_scene
 TITLE = "Kernel ingredients: g(2r_p) and ⟨|w_r|⟩ of ghost particles against the ZWW model"
 
 
+#: The ZWW options without measured input (``smolagg.kernels.G11_MODELS`` less the table).
+APRIORI_G11_MODELS = ("onishi", "reade-collins", "reade-collins-relambda", "none")
+
+
 @dataclass(frozen=True)
 class Settings:
     tolerance: float = 0.20
@@ -87,6 +91,23 @@ def run(settings: Settings = Settings()) -> CaseResult:
                 "v_cn_over_w": v_cn / w,
                 "rayleigh_ratio": math.pi / 2.0,
             }
+        )
+        # the a-priori ZWW options (their g11 models) against the ghost's counted monomer rate
+        options = {}
+        for model in APRIORI_G11_MODELS:
+            k = ZWWKernel.for_scene(scene, g11_model=model)
+            options[model] = float(k.parts(1, 1)["kernel"]) / scene.saffman_turner_kernel
+            rows[-1][f"gamma11_zww_{model}"] = options[model]
+        best = min(options, key=lambda m: abs(math.log(options[m] / counted)))
+        checks.append(
+            Check(
+                f"best a-priori ZWW Γ(1, 1)/Γ0 (g11 {best}) vs ghost, St_k = {r.stokes:g}",
+                options[best],
+                counted,
+                settings.tolerance,
+                required=False,
+                note=", ".join(f"{m}: {g:.3g}" for m, g in options.items()),
+            )
         )
         partner = adhesive_partner(r)
         if partner is not None:
