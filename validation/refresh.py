@@ -41,6 +41,7 @@ TABLES = (
     "size_distribution.parquet",
     "agglomerates.parquet",
     "pair_statistics.parquet",
+    "fluid_history.parquet",
     "metadata.json",
 )
 

@@ -23,7 +23,8 @@ bit-identical to an uninterrupted run (same threads, same FFTW wisdom), and so a
 and metadata (wall-clock fields aside): ε and Γ0 are those of the field at t = 0, stored in the
 checkpoint and read back on a resume (``docs/dem-models.md``, run bookkeeping). Outputs:
 parquet tables ``collisions``, ``agglomerates``, ``size_distribution``, ``kernel``,
-``pair_statistics`` (non-adhesive kinds) and ``metadata.json``.
+``pair_statistics`` (non-adhesive kinds), ``fluid_history`` (ε, u′ and ε/ε(0) of the fluid at
+every output time: the turbulence the particles saw, two-way coupled) and ``metadata.json``.
 
 The output folder (and the spin-up cache folder, if the spin-up is to be computed) must be
 writable and have room for a checkpoint; otherwise the run is refused before any work.
@@ -235,7 +236,7 @@ class Simulation:
 
     # --- checkpoints --------------------------------------------------------------------------
     def _save(
-        self, solver, step, particles, pairs, log_, snaps, pstats, frozen_field, start
+        self, solver, step, particles, pairs, log_, snaps, pstats, fhist, frozen_field, start
     ) -> None:
         from dnsdem.io import save_checkpoint
 
@@ -253,6 +254,7 @@ class Simulation:
             "break": brk,
             "snapshots": np.array(snaps, dtype=float).reshape(-1, 3),
             "pair_stats": np.array(pstats, dtype=float).reshape(-1, 4),
+            "fluid_history": np.array(fhist, dtype=float).reshape(-1, 3),
         }
         if frozen_field is not None:
             arrays["frozen_field"] = frozen_field
@@ -298,6 +300,8 @@ class Simulation:
             setattr(self.integrator.counters, k, v)
         snaps = [tuple(r) for r in a["snapshots"]]
         pstats = [tuple(r) for r in a["pair_stats"]]
+        # a checkpoint of an older dnsdem has no fluid history: it starts at the resume
+        fhist = [tuple(r) for r in a.get("fluid_history", np.zeros((0, 3)))]
         if "epsilon_at_start" in ck.attrs:
             start = (float(ck.attrs["epsilon_at_start"]), float(ck.attrs["gamma0"]))
         else:  # a checkpoint of an older dnsdem: ε of the field at the resume step
@@ -310,9 +314,16 @@ class Simulation:
             log_,
             snaps,
             pstats,
+            fhist,
             a.get("frozen_field"),
             start,
         )
+
+    @staticmethod
+    def _fluid_row(solver, t: float) -> tuple[float, float, float]:
+        # (t, ε = 2ν Σk²E, u′ = (2q/3)^{1/2}) of the solver's current field
+        q, _qf, ens = solver.energies
+        return (float(t), 2.0 * solver.config.nu * ens, math.sqrt(max(2.0 * q / 3.0, 0.0)))
 
     def _start_values(self, solver) -> tuple[float, float]:
         # ε = 2ν Σk²E of the field and Γ0 = (8πε/(15ν))^{1/2}(2r_p)³ (seed Sec. III.A)
@@ -344,7 +355,9 @@ class Simulation:
         two_way = sc.physics.coupling == "two-way" and not frozen
         resume = (self.out / CHECKPOINT).exists()
         if resume:
-            step, particles, pairs, log_, snaps, pstats, frozen_field, start = self._load(solver)
+            (step, particles, pairs, log_, snaps, pstats, fhist, frozen_field, start) = self._load(
+                solver
+            )
             log.info("resuming %s at t = %g", self.out, step * dt)
         else:
             step = 0
@@ -356,6 +369,7 @@ class Simulation:
             log_ = CollisionLog(particles.n, sc.numerics.stick_time)
             snaps, pstats = [], []
             self._snapshot(0.0, particles, pairs, snaps, pstats)
+            fhist = [self._fluid_row(solver, 0.0)]
         eps0, gamma0 = start
         end = (
             self.n_steps
@@ -393,6 +407,7 @@ class Simulation:
             step += 1
             if step % self.output_stride == 0 or step == self.n_steps:
                 largest = self._snapshot(step * dt, particles, pairs, snaps, pstats)
+                fhist.append(self._fluid_row(solver, step * dt))
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(
@@ -408,12 +423,14 @@ class Simulation:
                 )
             if time.perf_counter() - last_ck > sc.scene.checkpoint_seconds:
                 segment = self._count_wall(segment)
-                self._save(solver, step, particles, pairs, log_, snaps, pstats, frozen_field, start)
+                self._save(
+                    solver, step, particles, pairs, log_, snaps, pstats, fhist, frozen_field, start
+                )
                 last_ck = time.perf_counter()
         if bar is not None:
             bar.close()
         self._count_wall(segment)
-        self._save(solver, step, particles, pairs, log_, snaps, pstats, frozen_field, start)
+        self._save(solver, step, particles, pairs, log_, snaps, pstats, fhist, frozen_field, start)
         wall = time.perf_counter() - t_wall
         t_now = step * dt
         summary = log_.summary(
@@ -430,7 +447,7 @@ class Simulation:
         )
         if sc.physics.contact == "ghost":  # overlaps, not contacts: no sticking outcome
             summary["sticking_fraction"] = math.nan
-        self._write_tables(log_, snaps, pstats, t_now, gamma0, eps0, wall, summary)
+        self._write_tables(log_, snaps, pstats, fhist, t_now, gamma0, eps0, wall, summary)
         return RunResult(self.out, t_now, step >= self.n_steps, wall, len(log_), largest, summary)
 
     def _bar(self, step: int):
@@ -463,8 +480,11 @@ class Simulation:
             pstats.append((t, st.radial_distribution, st.mean_radial_speed, st.n_pairs))
         return s.largest
 
-    def _write_tables(self, log_, snaps, pstats, t_now, gamma0, eps0, wall, summary) -> None:
+    def _write_tables(self, log_, snaps, pstats, fhist, t_now, gamma0, eps0, wall, summary) -> None:
         out = self.out
+        fh = pd.DataFrame(fhist, columns=["time", "epsilon", "u_rms"])
+        fh["epsilon_over_start"] = fh["epsilon"] / eps0
+        fh.to_parquet(out / "fluid_history.parquet", index=False)
         n = self.scene.scene.n_particles
         log_.table(t_now).to_parquet(out / "collisions.parquet", index=False)
         sn = pd.DataFrame(snaps, columns=["time", "size", "gyration_radius"])

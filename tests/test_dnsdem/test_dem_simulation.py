@@ -81,6 +81,11 @@ def test_two_way_run_outputs_and_bit_identical_resume(tmp_path, cache):
     dist = pd.read_parquet(tmp_path / "a" / "size_distribution.parquet")
     for _, g in dist.groupby("time"):
         assert abs(g["P"].sum() - 1.0) < 1e-12
+    # the fluid at every output time (t = 0, 0.1, 0.2), ε against ε(0) of the metadata's Γ0
+    fh = pd.read_parquet(tmp_path / "a" / "fluid_history.parquet")
+    np.testing.assert_allclose(fh["time"], [0.0, 0.1, 0.2], atol=1e-12)
+    assert fh["epsilon_over_start"].iloc[0] == 1.0 and np.all(fh["epsilon"] > 0)
+    assert np.all(fh["u_rms"] > 0) and fh["epsilon"].nunique() == 3  # the field evolved
     meta = json.loads((tmp_path / "a" / "metadata.json").read_text())
     assert meta["scene"]["scene"]["name"] == "tiny" and meta["gamma0"] > 0
     with pytest.raises(ValueError, match="different scene"):
