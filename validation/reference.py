@@ -162,6 +162,12 @@ class ReferenceRun:
         p = self.path / "pair_statistics.parquet"
         return pd.read_parquet(p) if p.exists() else None
 
+    def fluid_history(self) -> pd.DataFrame | None:
+        """ε [L0²/T0³], u′ [U0] and ε/ε(0) of the fluid at the output times [T0] (None for runs
+        made before dnsdem recorded them)."""
+        p = self.path / "fluid_history.parquet"
+        return pd.read_parquet(p) if p.exists() else None
+
     # -- derived -----------------------------------------------------------------------------
     def distribution_matrix(self, n_sizes: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(times [T0], n(A)/n0 as (nt, N)) for sizes 1..N (default: the largest seen)."""

@@ -48,6 +48,10 @@ def run(settings: Settings = Settings()) -> CaseResult:
         breakage = model_breakage(r)
         win = t >= T_TRANSIENT
         row = {"run": r.label, "theta": theta, "tau_end": float(tau[-1])}
+        fh = r.fluid_history()  # the turbulence the particles saw, where the run recorded it
+        row["epsilon_end_over_start"] = (
+            float(fh["epsilon_over_start"].iloc[-1]) if fh is not None and len(fh) else np.nan
+        )
         for label, clock in (("own", None), ("dns", tau)):
             p = predict(
                 smolagg_scene(r), theta, t, kernel=kernel, breakage=breakage, clock_T0=clock
