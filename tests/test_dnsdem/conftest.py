@@ -1,4 +1,7 @@
-"""Shared fixtures of the dnsdem tests (small grids, FFTW wisdom in a temporary folder)."""
+"""Shared fixtures of the dnsdem tests (small grids, FFTW wisdom in a temporary folder, a
+smooth frozen flow)."""
+
+import math
 
 import numpy as np
 import pytest
@@ -31,3 +34,19 @@ def random_uh16(plan16, grid16):
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+def _smooth_flow(n: int) -> np.ndarray:
+    # a smooth periodic (6, n, n, n) field of velocity and vorticity on (2π)³
+    g = np.arange(n) * 2 * math.pi / n
+    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
+    field = np.zeros((6, n, n, n))
+    for c in range(6):
+        field[c] = 0.3 * np.sin((c + 1) * X + Y) * np.cos(Z - c)
+    return field
+
+
+@pytest.fixture
+def smooth_flow():
+    """The function n → a smooth (6, n, n, n) velocity and vorticity field on (2π)³."""
+    return _smooth_flow

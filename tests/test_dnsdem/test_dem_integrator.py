@@ -263,18 +263,19 @@ def _reference_free_flights(integ, p, field, force_avg):
             commit_flight(q, buf, x, v, w, integ.box)
 
 
+def _dilute_in_smooth_flow(rng, smooth_flow):
+    # 40 particles far apart (no pair in the neighbour list) with random velocities
+    x = S.random_positions(40, RP, 2 * math.pi, seed=8, gap=0.3)
+    return smooth_flow(8), x, rng.normal(0.0, 0.3, (40, 3))
+
+
 @pytest.mark.parametrize("every", [1, 5, 20])
-def test_particles_without_neighbours_take_the_fluid_step_at_once_bit_identically(rng, every):
+def test_particles_without_neighbours_take_the_fluid_step_at_once_bit_identically(
+    rng, every, smooth_flow
+):
     # dilute particles (no pair in the neighbour list) in a smooth frozen flow: the compiled
     # kernel runs each one's n_p steps back to back; the step-by-step loop must agree exactly
-    n = 8
-    g = np.arange(n) * 2 * math.pi / n
-    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
-    field = np.zeros((6, n, n, n))
-    for c in range(6):
-        field[c] = 0.3 * np.sin((c + 1) * X + Y) * np.cos(Z - c)
-    x = S.random_positions(40, RP, 2 * math.pi, seed=8, gap=0.3)
-    v = rng.normal(0.0, 0.3, (40, 3))
+    field, x, v = _dilute_in_smooth_flow(rng, smooth_flow)
     integ = I.DEMIntegrator(_model(), FluidForceModel(), interpolate_every=every)
     p = S.ParticleState(x.copy(), v.copy(), np.zeros((40, 3)))
     ref = p.copy()
@@ -330,17 +331,10 @@ def test_exact_isolated_flight_is_the_linear_drag_solution(rng):
 
 @pytest.mark.numba
 @pytest.mark.parametrize("every", [1, 20])
-def test_exact_isolated_flight_follows_the_substeps_in_a_sheared_flow(rng, every):
+def test_exact_isolated_flight_follows_the_substeps_in_a_sheared_flow(rng, every, smooth_flow):
     # a smooth frozen flow with vorticity and lift: one exact step against n_p = 20 particle
     # steps; their difference is far below the distance travelled
-    n = 8
-    g = np.arange(n) * 2 * math.pi / n
-    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
-    field = np.zeros((6, n, n, n))
-    for c in range(6):
-        field[c] = 0.3 * np.sin((c + 1) * X + Y) * np.cos(Z - c)
-    x = S.random_positions(40, RP, 2 * math.pi, seed=8, gap=0.3)
-    v = rng.normal(0.0, 0.3, (40, 3))
+    field, x, v = _dilute_in_smooth_flow(rng, smooth_flow)
     out = {}
     for mode in ("substeps", "exact"):
         integ = I.DEMIntegrator(

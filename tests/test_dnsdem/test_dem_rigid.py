@@ -316,13 +316,8 @@ def test_agglomerate_reaching_half_the_box_stops_the_run():
 
 
 @pytest.mark.numba
-def test_rigid_result_does_not_depend_on_the_thread_count(rng):
-    n = 16
-    g = np.arange(n) * 2 * math.pi / n
-    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
-    field = np.zeros((6, n, n, n))
-    for c in range(6):
-        field[c] = 0.3 * np.sin((c + 1) * X + Y) * np.cos(Z - c)
+def test_rigid_result_does_not_depend_on_the_thread_count(rng, smooth_flow):
+    field = smooth_flow(16)
     box = 0.6
     # 400 bonded doublets (bodies in parallel chunks) and 400 free particles, colliding
     c = S.random_positions(800, 2 * RP, box, seed=3)

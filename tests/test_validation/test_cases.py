@@ -273,17 +273,19 @@ def test_tracer_limit_measures_the_saffman_turner_ratio_and_fails_on_inertial_gh
     assert all(r.motion == "inertial" for r in paper_runs())
 
 
-def test_seed_spread_is_zero_for_copies_and_fails_for_different_scenes():
+def as_seed(run, seed, like=None):
+    """``run`` (or its scene copied from ``like``) labelled as particle seed ``seed``."""
     import dataclasses
 
+    scene = json.loads(json.dumps((like or run).scene))
+    scene["scene"]["seed"] = seed
+    return dataclasses.replace(run, scene=scene)
+
+
+def test_seed_spread_is_zero_for_copies_and_fails_for_different_scenes():
     from validation.cases.seed_spread import MIN_SEEDS, Settings, assess, ensembles
 
     runs = {r.adhesion: r for r in paper_runs(contacts=("jkr",))}
-
-    def as_seed(run, seed, like=None):
-        scene = json.loads(json.dumps((like or run).scene))
-        scene["scene"]["seed"] = seed
-        return dataclasses.replace(run, scene=scene)
 
     copies = [as_seed(runs[13.0], s) for s in range(1, MIN_SEEDS + 1)]
     assert list(ensembles(copies)) == [(runs[13.0].stokes, 13.0, "jkr")]
@@ -297,16 +299,9 @@ def test_seed_spread_is_zero_for_copies_and_fails_for_different_scenes():
 
 
 def test_reference_spread_is_the_ensembles_relative_spread():
-    import dataclasses
-
     from validation.ensemble import reference_spread, seed_table
 
     runs = {r.adhesion: r for r in paper_runs(contacts=("jkr",))}
-
-    def as_seed(run, seed, like=None):
-        scene = json.loads(json.dumps((like or run).scene))
-        scene["scene"]["seed"] = seed
-        return dataclasses.replace(run, scene=scene)
 
     assert reference_spread([runs[13.0]]) == {}  # one seed: no ensemble
     copies = [as_seed(runs[13.0], s) for s in (1, 2, 3)]
