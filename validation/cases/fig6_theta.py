@@ -113,11 +113,21 @@ def run(settings: Settings = Settings()) -> CaseResult:
             )
         )
     fig, axes = new_figure(ncols=2, width=4.6)
-    for st, sub in frame.groupby("St_k"):
-        axes[0].semilogx(sub["Ad"], sub["theta_eq16"], "o", label=f"St_k = {st:g}, Eq. 16")
-        axes[0].semilogx(sub["Ad"], sub["dem_sticking"], "x", label=f"St_k = {st:g}, per collision")
-        axes[1].loglog(sub["Ad_n"], sub["theta_eq16"], "o", label=f"St_k = {st:g}, Eq. 16")
-        axes[1].loglog(sub["Ad_n"], sub["dem_sticking"], "x", label=f"St_k = {st:g}, per collision")
+    # one colour per St_k; the marker says which Θ: Eq. 16 with the paper's kernel (the paper's
+    # method), Eq. 16 with the calibrated kernel on the DNS-DEM's clock, per collision
+    markers = (
+        ("theta_eq16", "o", "Eq. 16, paper kernel"),
+        ("theta_eq16_calibrated_dns_clock", "s", "Eq. 16, calibrated kernel, DNS clock"),
+        ("dem_sticking", "x", "per collision"),
+    )
+    for k, (st, sub) in enumerate(frame.groupby("St_k")):
+        for col, mk, _what in markers:
+            style = {"color": f"C{k}", "mfc": "none" if mk == "s" else None}
+            axes[0].semilogx(sub["Ad"], sub[col], mk, **style)
+            axes[1].loglog(sub["Ad_n"], sub[col], mk, **style)
+        axes[0].plot([], [], "-", color=f"C{k}", label=f"St_k = {st:g}")
+    for _col, mk, what in markers:
+        axes[0].plot([], [], mk, color="0.3", mfc="none" if mk == "s" else None, label=what)
     x = np.logspace(0, np.log10(30), 20)
     axes[1].loglog(x, PAPER_SLOPE * x, "k-", label="Θ = 0.017 Ad_n")
     for ax in axes:
@@ -125,6 +135,6 @@ def run(settings: Settings = Settings()) -> CaseResult:
         ax.set_ylabel("Θ")
         ax.legend(fontsize=7)
     axes[0].set_xlabel("Ad")
-    axes[1].set_xlabel("Ad_n")
+    axes[1].set_xlabel("Ad_n (measured ⟨v_cn⟩)")
     text += markdown_table(frame)
     return CaseResult("fig6_theta", TITLE, checks, {"fig6": frame}, {"theta": fig}, text)
