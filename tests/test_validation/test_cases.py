@@ -357,3 +357,21 @@ def test_ablation_measures_changes_in_seed_sigmas_and_sees_a_different_scene():
     row = ablation.compare(strong, base_row, base.wall_time, noise, fast=True)
     assert abs(row["kappa_m0_t20_sigmas"]) > 3
     assert all(not r.ablation for r in paper_runs())
+
+
+def test_fluid_history_is_read_where_a_run_recorded_it(tmp_path):
+    import shutil
+
+    import pandas as pd
+
+    from validation.reference import DATA_DIR
+
+    name = "dem_paper128_St5.8_Ad64"
+    assert load_run(name).fluid_history() is None  # made before dnsdem recorded it
+    shutil.copytree(DATA_DIR / name, tmp_path / name)
+    table = pd.DataFrame(
+        {"time": [0.0, 1.0], "epsilon": [0.0105, 0.0099], "u_rms": [0.28, 0.27]}
+    ).assign(epsilon_over_start=lambda f: f["epsilon"] / 0.0105)
+    table.to_parquet(tmp_path / name / "fluid_history.parquet", index=False)
+    got = load_run(name, tmp_path).fluid_history()
+    pd.testing.assert_frame_equal(got, table)
