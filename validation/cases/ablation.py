@@ -37,7 +37,7 @@ QUANTITIES = {
     "sticking": "sticking fraction",
     "theta_eq16": "Θ of Eq. (16)",
 }
-SHORTCUTS = ("full_stiffness", "interpolate_every_step", "hit_and_stick")
+SHORTCUTS = ("full_stiffness", "interpolate_every_step", "exact_flight", "hit_and_stick")
 
 
 @dataclass(frozen=True)
