@@ -40,6 +40,13 @@ QUANTITIES = {
 SHORTCUTS = ("full_stiffness", "interpolate_every_step", "exact_flight", "hit_and_stick")
 
 
+def _verdict(kind: str, sigmas: float, settings) -> str:
+    within = sigmas <= settings.sigmas
+    if kind == "shortcut":
+        return "the shortcut is justified" if within else "the shortcut changes the result"
+    return "the scene could do without the term" if within else "the scene needs the term"
+
+
 @dataclass(frozen=True)
 class Settings:
     sigmas: float = 3.0
@@ -111,12 +118,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
                     settings.sigmas,
                     kind="at-most",
                     required=False,
-                    note=f"change {row[f'{q}_change']:+.1%}; "
-                    + (
-                        "the shortcut is justified"
-                        if kind == "shortcut"
-                        else "the scene could do without the term"
-                    ),
+                    note=f"change {row[f'{q}_change']:+.1%}; " + _verdict(kind, abs(z), settings),
                 )
             )
     done = set(frame["switch"]) if rows else set()
