@@ -137,15 +137,21 @@ def collision_velocity_factor(runs: list[ReferenceRun]) -> float:
     return float(w @ ratio / w.sum())
 
 
+def _impact_speeds(runs: list[ReferenceRun]) -> np.ndarray:
+    # the positive v_cn [U0] of the runs' collisions at t >= T_TRANSIENT (a creeping touch at
+    # v_cn <= 0 has no place in a law on (0, inf))
+    from validation.metrics import T_TRANSIENT
+
+    v = np.concatenate([r.primary_collisions(T_TRANSIENT)["v_cn"].to_numpy() for r in runs])
+    return v[v > 0.0]
+
+
 def impact_gamma_shape(runs: list[ReferenceRun]) -> float:
     """Maximum-likelihood shape k of a gamma law (location 0) for the normal impact speeds
     v_cn of the runs' collisions between agglomerates at t ≥ T_TRANSIENT [-]."""
     from scipy import stats
 
-    from validation.metrics import T_TRANSIENT
-
-    v = np.concatenate([r.primary_collisions(T_TRANSIENT)["v_cn"].to_numpy() for r in runs])
-    v = v[v > 0.0]
+    v = _impact_speeds(runs)
     shape, _, _ = stats.gamma.fit(v / v.mean(), floc=0.0)
     return float(shape)
 
@@ -155,10 +161,7 @@ def impact_gengamma_shapes(runs: list[ReferenceRun]) -> tuple[float, float]:
     impact speeds as :func:`impact_gamma_shape` [-]."""
     from scipy import stats
 
-    from validation.metrics import T_TRANSIENT
-
-    v = np.concatenate([r.primary_collisions(T_TRANSIENT)["v_cn"].to_numpy() for r in runs])
-    v = v[v > 0.0]
+    v = _impact_speeds(runs)
     a, c, _, _ = stats.gengamma.fit(v / v.mean(), floc=0.0)
     return float(a), float(c)
 
