@@ -116,10 +116,16 @@ ABLATIONS: dict[str, tuple[str, dict[str, dict[str, Any]]]] = {
     "no_lubrication": ("physics off: no lubrication force", {"physics": {"lubrication": False}}),
 }
 ABLATION_TAG = "_ablation_"
+#: Shortcuts checked on more scenes than the ablation base: switch → the (St_k, Ad) of the
+#: further bases (the weak and the strong adhesion of Fig. 5a), so that a default flips only
+#: once the shortcut holds at weak, intermediate and strong adhesion.
+SHORTCUT_CHECKS: dict[str, tuple[tuple[float, float], ...]] = {
+    "exact_flight": ((5.8, 1.3), (5.8, 64.0)),
+}
 
 
-def _ablation(variant: str) -> ReferenceScene:
-    st, ad = ABLATION_BASE
+def _ablation(variant: str, base_scene: tuple[float, float] = ABLATION_BASE) -> ReferenceScene:
+    st, ad = base_scene
     purpose, extra = ABLATIONS[variant]
     base = _adhesive(st, ad, "")
     over = {k: dict(v) for k, v in base.overrides.items()}
@@ -139,6 +145,7 @@ def _build() -> dict[str, ReferenceScene]:
     scenes += [_adhesive(5.8, 13, "seed ensemble", scene={"seed": s}) for s in (2, 3)]
     scenes.append(_rigid(5.8, 64))
     scenes += [_ablation(v) for v in ABLATIONS]
+    scenes += [_ablation(v, b) for v, bases in SHORTCUT_CHECKS.items() for b in bases]
     return {s.name: s for s in scenes}
 
 

@@ -337,6 +337,49 @@ def test_ablation_scenes_change_one_switch_each():
         assert changed and changed <= wanted, (switch, changed)
 
 
+def test_shortcut_checks_on_further_bases_change_only_the_switch():
+    import dataclasses
+
+    from validation.matrix import ABLATIONS, SCENES, SHORTCUT_CHECKS
+
+    for switch, bases in SHORTCUT_CHECKS.items():
+        for st, ad in bases:
+            base = dataclasses.asdict(SCENES[f"paper128_St{st:g}_Ad{ad:g}"].config())
+            cfg = dataclasses.asdict(
+                SCENES[f"paper128_St{st:g}_Ad{ad:g}_ablation_{switch}"].config()
+            )
+            changed = {
+                (sec, key, v)
+                for sec, values in cfg.items()
+                if isinstance(values, dict)
+                for key, v in values.items()
+                if v != base[sec][key] and key != "name"
+            }
+            wanted = {
+                (s, k, v) for s, values in ABLATIONS[switch][1].items() for k, v in values.items()
+            }
+            assert changed == wanted, (switch, ad, changed)
+
+
+def test_ablation_sigma_on_another_base_is_the_relative_spread():
+    import pandas as pd
+
+    from validation.cases import ablation
+
+    noise = pd.Series({q: 0.1 for q in ablation.QUANTITIES})
+    ensemble_row = pd.Series({q: 2.0 for q in ablation.QUANTITIES})
+    base_row = pd.Series({q: 0.5 for q in ablation.QUANTITIES})
+    sigma = ablation._scaled_noise(noise, ensemble_row, base_row)
+    assert sigma.to_numpy() == pytest.approx(0.025)  # 5 % of the other base's value
+    assert (
+        ablation._label({"switch": "exact_flight", "adhesion": 64.0}) == "exact flight at Ad = 64"
+    )
+    assert ablation._label({"switch": "exact_flight", "adhesion": 13.0}) == "exact flight"
+    assert ablation._refresh_name("exact_flight", (5.8, 1.3)) == (
+        "paper128_St5.8_Ad1.3_ablation_exact_flight"
+    )
+
+
 def test_ablation_measures_changes_in_seed_sigmas_and_sees_a_different_scene():
     import dataclasses
 

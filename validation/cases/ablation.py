@@ -12,6 +12,12 @@ quantity (case ``seed_spread``), and the wall time against the base run's.
 
 A numerical shortcut is justified when it changes nothing beyond 3σ; a physics term whose
 removal changes nothing beyond 3σ is one that this scene need not compute.
+
+Some shortcuts are checked on further bases as well (``validation.matrix.SHORTCUT_CHECKS``:
+the exact flight at Ad = 1.3 and 64, weak and strong adhesion). Only the Ad = 13 scene has a
+seed ensemble, so there σ is its relative spread times the base run's value: the κ's of a
+weakly adhesive run rest on fewer merges, so this σ is, if anything, too small there, and the
+check stricter than at Ad = 13.
 """
 
 from __future__ import annotations
@@ -24,10 +30,13 @@ import pandas as pd
 
 from validation.case import CaseResult, Check, markdown_table, new_figure
 from validation.ensemble import ensembles, seed_table, spread
-from validation.matrix import ABLATION_BASE, ABLATIONS
+from validation.matrix import ABLATION_BASE, ABLATION_TAG, ABLATIONS, SHORTCUT_CHECKS
 from validation.reference import ReferenceRun, paper_runs
 
-TITLE = "Ablation at St_k = 5.8, Ad = 13: each shortcut and physics term against the seed spread"
+TITLE = (
+    "Ablation at St_k = 5.8, Ad = 13 (and the exact flight at Ad = 1.3, 64): each shortcut and "
+    "physics term against the seed spread"
+)
 #: The compared quantities: column of :func:`seed_table` → label.
 QUANTITIES = {
     "gamma_over_gamma0": "Γ/Γ0",
@@ -59,14 +68,7 @@ def _base_and_noise(fast: bool) -> tuple[ReferenceRun | None, pd.Series]:
     group = ensembles().get(key, [])
     base = next((r for r in group if r.seed == 1), None)
     if base is None:
-        base = next(
-            (
-                r
-                for r in paper_runs(contacts=("jkr",))
-                if (r.stokes, r.adhesion) == tuple(ABLATION_BASE)
-            ),
-            None,
-        )
+        base = _base_run(ABLATION_BASE)
     if len(group) >= 2:
         s = spread(seed_table(group, fast=fast)).set_index("quantity")["std"]
     else:
@@ -74,12 +76,45 @@ def _base_and_noise(fast: bool) -> tuple[ReferenceRun | None, pd.Series]:
     return base, s
 
 
+def _base_run(base_scene: tuple[float, float]) -> ReferenceRun | None:
+    """The committed JKR run (seed 1, no ablation) at (St_k, Ad), or None."""
+    return next(
+        (r for r in paper_runs(contacts=("jkr",)) if (r.stokes, r.adhesion) == tuple(base_scene)),
+        None,
+    )
+
+
+def _scaled_noise(noise: pd.Series, ensemble_row: pd.Series, base_row: pd.Series) -> pd.Series:
+    """σ for another base: the ensemble's relative spread times the base run's values."""
+    return pd.Series(
+        {
+            q: float(noise.get(q, math.nan)) / float(ensemble_row[q]) * float(base_row[q])
+            if float(ensemble_row[q])
+            else math.nan
+            for q in QUANTITIES
+        }
+    )
+
+
+def _label(row: dict) -> str:
+    """The switch, with the base's Ad where it is not the ablation base."""
+    name = row["switch"].replace("_", " ")
+    if row["adhesion"] != ABLATION_BASE[1]:
+        name += f" at Ad = {row['adhesion']:g}"
+    return name
+
+
+def _refresh_name(switch: str, base_scene: tuple[float, float]) -> str:
+    st, ad = base_scene
+    return f"paper128_St{st:g}_Ad{ad:g}{ABLATION_TAG}{switch}"
+
+
 def compare(
     run: ReferenceRun, base_row: pd.Series, base_wall: float, noise: pd.Series, fast: bool
 ) -> dict:
     """One ablation run against the base: values, differences and their size in σ."""
     row_v = seed_table([run], fast=fast).iloc[0]
-    out = {"switch": run.ablation, "run": run.name}
+    out = {"switch": run.ablation, "adhesion": run.adhesion, "run": run.name}
     for q in QUANTITIES:
         v, b, s = float(row_v[q]), float(base_row[q]), float(noise.get(q, math.nan))
         out[q] = v
@@ -93,17 +128,24 @@ def compare(
 def run(settings: Settings = Settings()) -> CaseResult:
     base, noise = _base_and_noise(settings.fast)
     variants = {
-        r.ablation: r for r in paper_runs(contacts=("jkr", "hit-and-stick"), ablations=True)
+        (r.ablation, (r.stokes, r.adhesion)): r
+        for r in paper_runs(contacts=("jkr", "hit-and-stick"), ablations=True)
     }
+    wanted = [(switch, ABLATION_BASE) for switch in ABLATIONS]
+    wanted += [(switch, b) for switch, bases in SHORTCUT_CHECKS.items() for b in bases]
     checks: list[Check] = []
     rows: list[dict] = []
     if base is not None:
-        base_row = seed_table([base], fast=settings.fast).iloc[0]
-        for switch in ABLATIONS:
-            r = variants.get(switch)
-            if r is None:
+        ensemble_row = seed_table([base], fast=settings.fast).iloc[0]
+        for switch, base_scene in wanted:
+            r = variants.get((switch, tuple(base_scene)))
+            this_base = base if tuple(base_scene) == tuple(ABLATION_BASE) else None
+            this_base = this_base or _base_run(base_scene)
+            if r is None or this_base is None:
                 continue
-            rows.append(compare(r, base_row, base.wall_time, noise, settings.fast))
+            base_row = seed_table([this_base], fast=settings.fast).iloc[0]
+            sigma = noise if this_base is base else _scaled_noise(noise, ensemble_row, base_row)
+            rows.append(compare(r, base_row, this_base.wall_time, sigma, settings.fast))
     frame = pd.DataFrame(rows)
     for row in rows:
         kind = "shortcut" if row["switch"] in SHORTCUTS else "physics term"
@@ -111,7 +153,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
             z = row[f"{q}_sigmas"]
             checks.append(
                 Check(
-                    f"{QUANTITIES[q]} with {row['switch'].replace('_', ' ')} within "
+                    f"{QUANTITIES[q]} with {_label(row)} within "
                     f"{settings.sigmas:g}σ of the base run ({kind})",
                     abs(z),
                     0.0,
@@ -121,18 +163,21 @@ def run(settings: Settings = Settings()) -> CaseResult:
                     note=f"change {row[f'{q}_change']:+.1%}; " + _verdict(kind, abs(z), settings),
                 )
             )
-    done = set(frame["switch"]) if rows else set()
-    for switch in ABLATIONS:
-        if switch not in done:
+    done = {(r["switch"], r["adhesion"]) for r in rows}
+    for switch, base_scene in wanted:
+        if (switch, base_scene[1]) not in done:
+            label = switch.replace("_", " ")
+            if tuple(base_scene) != tuple(ABLATION_BASE):
+                label += f" at Ad = {base_scene[1]:g}"
             checks.append(
                 Check(
-                    f"ablation run committed: {switch.replace('_', ' ')}",
+                    f"ablation run committed: {label}",
                     0.0,
                     1.0,
                     0.0,
                     kind="absolute",
                     required=False,
-                    note=f"python -m validation refresh paper128_St5.8_Ad13_ablation_{switch}",
+                    note=f"python -m validation refresh {_refresh_name(switch, base_scene)}",
                 )
             )
     checks.append(
@@ -153,7 +198,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
         for k, q in enumerate(qs):
             ax.bar(x + k * width, [r[f"{q}_sigmas"] for r in rows], width, label=QUANTITIES[q])
         ax.axhspan(-settings.sigmas, settings.sigmas, color="0.9", zorder=0)
-        ax.set_xticks(x + 0.4 - width / 2, [r["switch"].replace("_", "\n") for r in rows])
+        ax.set_xticks(x + 0.4 - width / 2, [_label(r).replace(" ", "\n") for r in rows])
         ax.set_ylabel("change against the base run [seed σ]")
         ax.legend(fontsize=6)
     else:
