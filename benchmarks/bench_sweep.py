@@ -3,7 +3,12 @@ on a local Dask cluster of 1 and 2 worker processes, against the full design cal
 the same run, the cost of one Dask task, and the throughput a cluster would give from the
 measured per-point cost.
 
-Run alone with ``.venv/bin/python -m benchmarks.run bench_sweep`` (about 1 minute). The
+Last, the engineer's uncertainty analysis end to end: ``smolagg sweep
+examples/sweep_engineer.toml`` (896 design calls of a Saltelli sample of five inputs, Sobol
+indices, plots and summary) on a local cluster of 2 workers, from a fresh process to the
+written report, against its goal of one minute.
+
+Run alone with ``.venv/bin/python -m benchmarks.run bench_sweep`` (about 2 minutes). The
 serial paths are timed in alternating rounds, and the 1- and 2-worker rates in alternating
 rounds on one warmed cluster, so that a change of the machine's load between them shows as
 noise, not as a ratio. The cluster rows are steady-state rates: workers are started and warmed
@@ -15,8 +20,12 @@ from __future__ import annotations
 import logging
 import math
 import os
+import subprocess
+import sys
+import tempfile
 import time
 import warnings
+from pathlib import Path
 
 from smolagg.design import design_call
 from smolagg.sweep.engine import MIN_TASK_SECONDS, choose_batch_size
@@ -32,6 +41,9 @@ ROUNDS = 3
 N_NOOP = 400
 #: The goal: this many points in ``GOAL_SECONDS`` on two cores.
 GOAL_POINTS, GOAL_SECONDS = 10_000, 60.0
+#: The engineer's sweep file and its goal [s] for the whole analysis on two cores.
+ENGINEER_SWEEP = Path(__file__).resolve().parents[1] / "examples" / "sweep_engineer.toml"
+ENGINEER_GOAL_SECONDS = 60.0
 
 
 def paper_spec(n: int, solver_error: bool) -> SweepSpec:
@@ -156,6 +168,21 @@ def cluster_rates(spec: SweepSpec, design, batch: int) -> dict[str, float]:
     return {**rates, **cpu_costs, "overhead": overhead, "startup": startup}
 
 
+def engineer_sweep_seconds(workers: int = 2) -> tuple[float, int]:
+    """Wall time [s] of the engineer's whole sweep and report, as a user runs it (a fresh
+    ``smolagg sweep`` process on a new local cluster), and its number of points."""
+    spec = SweepSpec.from_toml(ENGINEER_SWEEP)
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-m", "smolagg", "sweep", str(ENGINEER_SWEEP), "--out", tmp]
+        cmd += ["--workers", str(workers), "--no-progress"]
+        start = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        wall = time.perf_counter() - start
+        if not (Path(tmp) / "summary.md").exists():
+            raise RuntimeError("the engineer sweep wrote no summary.md")
+    return wall, spec.n_points
+
+
 def main() -> None:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
     print(
@@ -222,6 +249,12 @@ def main() -> None:
         rate = cores * min(1.0, eff) / per_point
         rate = min(rate, batch / max(overhead, 1e-4))
         print(f"  {cores:5d} | {rate:9.0f} | {1e4 / rate:9.1f} s | {1e6 / rate / 60:8.1f} min")
+    wall, points = engineer_sweep_seconds()
+    print(
+        f"The engineer's Sobol analysis (examples/sweep_engineer.toml, {points} design calls, "
+        f"indices, plots, summary) on 2 local workers, end to end: {wall:.0f} s "
+        f"(goal <= {ENGINEER_GOAL_SECONDS:.0f} s)"
+    )
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ __all__ = [
     "coagulation_jacobian",
     "drop_rhs",
     "drop_rhs_given_loss",
+    "fixed_pivot_rhs",
     "flux_past_end",
     "lower_solve_block",
     "near_pair_births",
@@ -165,6 +166,32 @@ def lower_solve_block(
 #: dsymv (upper triangle, SIMD: 0.18 ms at N = 1000 against 0.4 ms for the scalar loop) and
 #: the rest from :func:`drop_rhs_given_loss`.
 BLAS_FROM: int = 256
+
+
+@numba.jit(**_JIT)
+def fixed_pivot_rhs(
+    weight: np.ndarray,
+    target: np.ndarray,
+    pair_j: np.ndarray,
+    pair_k: np.ndarray,
+    kernel: np.ndarray,
+    pivots: np.ndarray,
+    u: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """The fixed-pivot sectional Eq. (11): out[i] = Σ_e∈i w_e u[j_e] u[k_e] − u_i (K u)_i for
+    the M cells and out[M] = −Σ_i x_i out[i], the primaries' flux past the grid. The pair
+    table (w_e, target cell, j_e, k_e) is the scheme's
+    (:class:`smolagg.pbe.sections.FixedPivotSystem`, whose numpy ``gain`` is the reference)."""
+    m = u.shape[0]
+    for i in range(m):
+        out[i] = -u[i] * _dot(kernel[i], u, m)
+    for e in range(weight.shape[0]):
+        out[target[e]] += weight[e] * u[pair_j[e]] * u[pair_k[e]]
+    flux = 0.0
+    for i in range(m):
+        flux -= pivots[i] * out[i]
+    out[m] = flux
 
 
 @numba.jit(**_JIT)

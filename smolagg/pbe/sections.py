@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from smolagg.pbe import numba_kernels as kern
 from smolagg.pbe.grids import cell_edges, check_edges, check_grid
 from smolagg.pbe.system import ScaledSystem
 
@@ -139,10 +140,23 @@ class FixedPivotSystem(SectionalSystem):
         w = self._w * u[self._pair_j] * u[self._pair_k]
         return np.bincount(self._tgt, weights=w, minlength=self.size_count)
 
-    def rhs(self, y: np.ndarray, out: np.ndarray) -> None:
-        """dy/ds into ``out``."""
+    def rhs_reference(self, y: np.ndarray, out: np.ndarray) -> None:
+        """dy/ds into ``out`` with numpy (the reference of :meth:`rhs`)."""
         u = y[: self.size_count]
         self._finish(self.gain(u), u, out)
+
+    def rhs(self, y: np.ndarray, out: np.ndarray) -> None:
+        """dy/ds into ``out`` (one compiled loop: the solver calls it thousands of times)."""
+        kern.fixed_pivot_rhs(
+            self._w,
+            self._tgt,
+            self._pair_j,
+            self._pair_k,
+            self.scaled_kernel,
+            self.pivots,
+            np.ascontiguousarray(y[: self.size_count]),
+            out,
+        )
 
     def jacobian(self, y: np.ndarray, out: np.ndarray) -> None:
         """Analytic dense Jacobian into ``out`` ((M + 1) × (M + 1))."""

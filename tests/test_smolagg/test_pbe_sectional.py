@@ -139,3 +139,24 @@ def test_bad_input_is_named() -> None:
         solve_sectional(constant, [1.0, 2.0], [0.0], n0=1.0)
     with pytest.raises(ValueError, match="ratio"):
         hybrid_grid(100.0, ratio=0.9)
+
+
+@pytest.mark.numba
+def test_fixed_pivot_compiled_rhs_equals_its_numpy_reference() -> None:
+    from smolagg.pbe.sections import FixedPivotSystem
+
+    rng = np.random.default_rng(7)
+    x = hybrid_grid(1e4, 2**0.5, 8)
+    m = x.size
+    a = rng.uniform(0.5, 2.0, (m, m))
+    start = np.zeros(m)
+    start[0] = 1.0
+    system = FixedPivotSystem(a + a.T, x, start)
+    for _ in range(3):
+        y = np.r_[rng.uniform(0.0, 1.0, m) * np.exp(-x / 50.0), 0.3]
+        fast, slow = np.empty(m + 1), np.empty(m + 1)
+        system.rhs(y, fast)
+        system.rhs_reference(y, slow)
+        np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=1e-14 * np.abs(slow).max())
+        # mass: what the cells lose, the flux past the grid gains
+        assert x @ fast[:m] + fast[m] == pytest.approx(0.0, abs=1e-12 * np.abs(slow).max() * x[-1])

@@ -268,6 +268,33 @@ def test_example_sweep_files_parse():
     scene = DesignInputs.from_toml(examples / "engineer_scene.toml")
     assert engineer.base.scene == scene.scene and engineer.base.t_end == scene.t_end == 10.0
     assert engineer.design_base().snapshot_times == (1.0, 3.0, 10.0)
+    assert (engineer.base.rtol, engineer.base.atol, engineer.base.solver) == (
+        1e-6,
+        1e-10,
+        "sectional",
+    )
+
+
+def test_engineer_sweep_tolerance_keeps_the_outputs():
+    """The engineer sweep's looser tolerance and direct sectional solve (its comments):
+    outputs within 1e-4 of the design call's defaults (rtol 1e-8, solver "auto"), solver
+    errors below 1e-4."""
+    import dataclasses
+    from pathlib import Path
+
+    from smolagg.sweep.evaluate import evaluate_batch
+
+    spec = SweepSpec.from_toml(Path(__file__).resolve().parents[2] / "examples/sweep_engineer.toml")
+    design = spec.design_matrix().iloc[[0, 3]]
+    names, outputs = spec.names, spec.outputs
+    ids, values = design["point_id"].to_numpy(), design[names].to_numpy()
+    loose = evaluate_batch(spec.design_base(), outputs, names, ids, values)
+    tight_base = dataclasses.replace(spec.design_base(), rtol=1e-8, atol=1e-12, solver="auto")
+    tight = evaluate_batch(tight_base, outputs, names, ids, values)
+    assert set(loose["status"]) == {"ok"}
+    a, b = loose[list(outputs.columns)].to_numpy(), tight[list(outputs.columns)].to_numpy()
+    np.testing.assert_allclose(a, b, rtol=1e-4)
+    assert loose["solver_error"].max() < 1e-4
 
 
 def test_batch_size_rule():
