@@ -57,8 +57,8 @@ def sobol_indices(
     """Sobol indices of each output for each parameter of a Saltelli sweep.
 
     Returns a tidy DataFrame: output, parameter, S1, S1_conf, ST, ST_conf (half-widths of the
-    ``confidence`` bootstrap intervals). Needs every point of the sweep; an output with a
-    failed point or no variance gives NaN indices.
+    ``confidence`` bootstrap intervals) and note (why an output has NaN indices: a failed or
+    undefined point, or no variance; "" otherwise). Needs every point of the sweep.
     """
     if spec.method != "saltelli":
         raise ValueError("Sobol indices need a sweep with sample.method = 'saltelli'")
@@ -80,7 +80,20 @@ def sobol_indices(
         for col in columns
     ]
     out = pd.concat(frames, ignore_index=True)
-    return out[["output", "parameter", "S1", "S1_conf", "ST", "ST_conf"]]
+    return out[["output", "parameter", "S1", "S1_conf", "ST", "ST_conf", "note"]]
+
+
+def unusable_reason(y: np.ndarray) -> str:
+    """Why Sobol indices of outputs ``y`` cannot be estimated ("" when they can): an output
+    not defined at some points (e.g. κ once a scene has gelled) or constant over the sample
+    (no variance to apportion)."""
+    y = np.asarray(y, dtype=float)
+    bad = int(np.count_nonzero(~np.isfinite(y)))
+    if bad:
+        return f"not defined at {bad} of {y.size} points"
+    if not np.ptp(y) > 1e-14 * max(1.0, float(np.max(np.abs(y)))):
+        return "constant over the sample"
+    return ""
 
 
 def saltelli_indices(
@@ -92,8 +105,8 @@ def saltelli_indices(
     seed: int = 0,
 ) -> pd.DataFrame:
     """S1, S1_conf, ST, ST_conf per parameter from outputs ``y`` on Saltelli's sample
-    (ordered as :func:`smolagg.sweep.spec.saltelli_unit_sample`); NaN when ``y`` has a
-    non-finite value or no variance."""
+    (ordered as :func:`smolagg.sweep.spec.saltelli_unit_sample`); NaN, with the reason in
+    ``note`` (:func:`unusable_reason`), when ``y`` has a non-finite value or no variance."""
     from SALib.analyze import sobol
 
     d = len(names)
@@ -101,8 +114,8 @@ def saltelli_indices(
     if y.size % (d + 2):
         raise ValueError(f"Saltelli's sample has n (d + 2) points; got {y.size} for d = {d}")
     keys = ("S1", "S1_conf", "ST", "ST_conf")
-    usable = np.all(np.isfinite(y)) and np.ptp(y) > 1e-14 * max(1.0, np.max(np.abs(y)))
-    if usable:
+    note = unusable_reason(y)
+    if not note:
         problem = {"num_vars": d, "names": list(names), "bounds": [[0.0, 1.0]] * d}
         si = sobol.analyze(
             problem,
@@ -116,4 +129,4 @@ def saltelli_indices(
         values = {k: np.asarray(si[k], dtype=float) for k in keys}
     else:
         values = {k: np.full(d, np.nan) for k in keys}
-    return pd.DataFrame({"parameter": list(names), **values})
+    return pd.DataFrame({"parameter": list(names), **values, "note": note})

@@ -49,6 +49,7 @@ def result_outputs(result: DesignPoint, outputs: OutputSpec) -> dict[str, float]
         "mean_normal_velocity": result.mean_normal_velocity,
         "stokes": scene.stokes,
         "adhesion": scene.adhesion,
+        "loss_time": result.pbe.loss_time,
     }
     for q in outputs.quantities:
         if q in SCALAR_QUANTITIES:

@@ -82,6 +82,10 @@ def plot_sensitivity(sobol: pd.DataFrame, path: Path) -> Path:
     for ax, name in zip(axes, outputs, strict=False):
         s = sobol[sobol["output"] == name]
         y = np.arange(len(s))
+        note = str(s["note"].iloc[0]) if "note" in s else ""
+        if note:
+            ax.text(0.5, 0.5, f"no indices:\n{note}", ha="center", va="center",
+                    transform=ax.transAxes, fontsize=8, color="0.3")  # fmt: skip
         ax.barh(y - 0.2, s["S1"], 0.4, xerr=s["S1_conf"], label="first order S_i", color="C0")
         ax.barh(y + 0.2, s["ST"], 0.4, xerr=s["ST_conf"], label="total S_Ti", color="C3")
         ax.set_yticks(y, [p.split(".", 1)[-1] for p in s["parameter"]], fontsize=8)
@@ -157,6 +161,10 @@ def summary_markdown(
             "|---|" + "---|" * len(spec.names),
         ]
         for name, s in sobol.groupby("output", sort=False):
+            note = str(s["note"].iloc[0]) if "note" in s else ""
+            if note:
+                lines.append(f"| `{name}` | no indices: {note} |" + " |" * (len(spec.names) - 1))
+                continue
             cells = [
                 f"{r.S1:.2f} ± {r.S1_conf:.2f} / {r.ST:.2f} ± {r.ST_conf:.2f}"
                 for r in s.itertuples()

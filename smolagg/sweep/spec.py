@@ -59,8 +59,17 @@ TIME_QUANTITIES = (
     "mass_defect",
     "truncation_loss",
 )
-#: Outputs that do not depend on time: Θ, Ad_n, ⟨v_cn⟩ [m/s], St_k, Ad.
-SCALAR_QUANTITIES = ("theta", "adhesion_normal", "mean_normal_velocity", "stokes", "adhesion")
+#: Outputs that do not depend on time: Θ, Ad_n, ⟨v_cn⟩ [m/s], St_k, Ad, and the time [s] at
+#: which the primaries lost past the largest resolved size pass 1 % (NaN if not before t_end;
+#: on the size range grown to 10⁶ primaries, the time a gelling scene gels).
+SCALAR_QUANTITIES = (
+    "theta",
+    "adhesion_normal",
+    "mean_normal_velocity",
+    "stokes",
+    "adhesion",
+    "loss_time",
+)
 #: Largest number of design points a sweep file may ask for.
 MAX_POINTS = 10**7
 #: Version of the rows' layout, part of the fingerprint: a dataset written with other

@@ -201,7 +201,13 @@ def test_sobol_indices_of_an_additive_model():
     assert si["S1"].to_numpy() == pytest.approx(exact, abs=0.02)
     assert si["ST"].to_numpy() == pytest.approx(exact, abs=0.02)
     const = saltelli_indices(np.ones(6 * 8), ["a", "b", "c", "d"])
-    assert const["S1"].isna().all()
+    assert const["S1"].isna().all() and set(const["note"]) == {"constant over the sample"}
+    assert set(si["note"]) == {""}
+    gelled = u @ c
+    gelled[[3, 17]] = np.nan  # e.g. κ once a scene has gelled
+    undefined = saltelli_indices(gelled, ["a", "b", "c", "d"])
+    assert undefined["ST"].isna().all()
+    assert set(undefined["note"]) == {f"not defined at 2 of {gelled.size} points"}
 
 
 @pytest.mark.parametrize(
@@ -267,7 +273,7 @@ def test_example_sweep_files_parse():
     # the engineer's sweep varies the engineer's own scene file
     scene = DesignInputs.from_toml(examples / "engineer_scene.toml")
     assert engineer.base.scene == scene.scene and engineer.base.t_end == scene.t_end == 10.0
-    assert engineer.design_base().snapshot_times == (1.0, 3.0, 10.0)
+    assert engineer.design_base().snapshot_times == (0.1, 1.0, 10.0)
     assert (engineer.base.rtol, engineer.base.atol, engineer.base.solver) == (
         1e-6,
         1e-10,
@@ -295,6 +301,8 @@ def test_engineer_sweep_tolerance_keeps_the_outputs():
     a, b = loose[list(outputs.columns)].to_numpy(), tight[list(outputs.columns)].to_numpy()
     np.testing.assert_allclose(a, b, rtol=1e-4)
     assert loose["solver_error"].max() < 1e-4
+    # every point gels well before t_end = 10 s: the loss passes 1 % within the first second
+    assert ((loose["loss_time"] > 0.0) & (loose["loss_time"] < 1.0)).all()
 
 
 def test_batch_size_rule():
