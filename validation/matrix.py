@@ -11,7 +11,8 @@ The tracer scene moves 80 000 ghosts of the paper's radius with the fluid (St_k 
 to t = 10: their Γ/Γ0 is the Saffman–Turner limit 1; twice the paper's particle count
 quadruples the collisions (~360 per unit time), for a 2 % counting error over t = 2–10.
 The ablation scenes (``…_ablation_<switch>``) each change one switch of St_k = 5.8, Ad = 13
-(:data:`ABLATIONS`); the validation compares them with that base run only (case ``ablation``).
+(:data:`ABLATIONS`); the validation compares each with its base run only (case ``ablation``).
+The exact flight is checked at Ad = 1.3 and 64 as well (:data:`SHORTCUT_CHECKS`).
 """
 
 from __future__ import annotations
