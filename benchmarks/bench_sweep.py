@@ -168,19 +168,25 @@ def cluster_rates(spec: SweepSpec, design, batch: int) -> dict[str, float]:
     return {**rates, **cpu_costs, "overhead": overhead, "startup": startup}
 
 
-def engineer_sweep_seconds(workers: int = 2) -> tuple[float, int]:
+def engineer_sweep_seconds(workers: int = 2) -> tuple[float, float, int]:
     """Wall time [s] of the engineer's whole sweep and report, as a user runs it (a fresh
-    ``smolagg sweep`` process on a new local cluster), and its number of points."""
+    ``smolagg sweep`` process on a new local cluster), the CPU time [s] it and its worker
+    processes used, and its number of points."""
+    import resource
+
     spec = SweepSpec.from_toml(ENGINEER_SWEEP)
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, "-m", "smolagg", "sweep", str(ENGINEER_SWEEP), "--out", tmp]
         cmd += ["--workers", str(workers), "--no-progress"]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
         subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
         wall = time.perf_counter() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
         if not (Path(tmp) / "summary.md").exists():
             raise RuntimeError("the engineer sweep wrote no summary.md")
-    return wall, spec.n_points
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu, spec.n_points
 
 
 def main() -> None:
@@ -249,11 +255,12 @@ def main() -> None:
         rate = cores * min(1.0, eff) / per_point
         rate = min(rate, batch / max(overhead, 1e-4))
         print(f"  {cores:5d} | {rate:9.0f} | {1e4 / rate:9.1f} s | {1e6 / rate / 60:8.1f} min")
-    wall, points = engineer_sweep_seconds()
+    wall, cpu, points = engineer_sweep_seconds()
     print(
         f"The engineer's Sobol analysis (examples/sweep_engineer.toml, {points} design calls, "
         f"indices, plots, summary) on 2 local workers, end to end: {wall:.0f} s "
-        f"(goal <= {ENGINEER_GOAL_SECONDS:.0f} s)"
+        f"(goal <= {ENGINEER_GOAL_SECONDS:.0f} s); {cpu:.0f} s of CPU in its processes, i.e. "
+        f">= {cpu / 2:.0f} s on two free cores (on a loaded machine the wall time is longer)"
     )
 
 
