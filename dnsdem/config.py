@@ -237,8 +237,10 @@ class NumericsSection:
     min_contact_steps (stop if t_c/dt_C is lower); stick_time [T0] of the collision log;
     interpolate_every: particle steps between interpolations of u, ω (1 = every step);
     isolated_flight: how a particle with no neighbour in reach crosses the fluid step —
-    ``"substeps"`` (default: the n_p particle steps of everyone else) or ``"exact"`` (one step,
-    exact for linear drag under the step's frozen fluid velocity: docs/dem-models.md)."""
+    ``"exact"`` (default: one step, exact for linear drag under the step's frozen fluid
+    velocity, docs/dem-models.md; checked against the other at Ad = 1.3, 13 and 64 within the
+    seed spread, docs/validation.md) or ``"substeps"`` (the n_p particle steps of everyone
+    else, as the committed reference matrix ran)."""
 
     dt_fluid: float = 0.005
     dt_particle: float = 2.5e-4
@@ -249,7 +251,7 @@ class NumericsSection:
     min_contact_steps: float = 20.0
     stick_time: float = 0.01
     interpolate_every: int = 1
-    isolated_flight: str = "substeps"
+    isolated_flight: str = "exact"
 
     def __post_init__(self) -> None:
         _integer("interpolate_every", self.interpolate_every, 1)

@@ -24,6 +24,8 @@ from dnsdem.config import SceneConfig, preset
 
 REDUCED_STIFFNESS = {"stiffness_scale": 1.0 / 32.0}
 REDUCED_DT = {"dt_collision": 6.25e-5}
+#: How the matrix's isolated particles cross a fluid step (``[numerics] isolated_flight``).
+MATRIX_FLIGHT = "substeps"
 
 
 @dataclass(frozen=True)
@@ -39,7 +41,11 @@ class ReferenceScene:
         sections: dict[str, dict[str, Any]] = {k: dict(v) for k, v in self.overrides.items()}
         sections.setdefault("scene", {})["name"] = self.name
         sections.setdefault("fluid", {})["threads"] = threads
-        sections.setdefault("numerics", {}).setdefault("interpolate_every", 20)
+        numerics = sections.setdefault("numerics", {})
+        numerics.setdefault("interpolate_every", 20)
+        # the stepper the committed matrix ran with: one stepper for all reference data (the
+        # exact flight, dnsdem's default, is an ablation here)
+        numerics.setdefault("isolated_flight", MATRIX_FLIGHT)
         return preset(self.preset, **sections)
 
     @property

@@ -17,6 +17,7 @@ def test_defaults_are_the_paper_scene():
     assert (s.material.friction, s.material.rolling_angle) == (0.3, 0.01)
     assert (s.numerics.dt_fluid, s.numerics.dt_particle, s.numerics.dt_collision) == (
         0.005, 2.5e-4, 6.25e-6)  # fmt: skip
+    assert s.numerics.isolated_flight == "exact"  # checked against the substeps at Ad 1.3–64
 
 
 def test_toml_round_trip_and_unknown_keys(tmp_path):

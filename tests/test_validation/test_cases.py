@@ -337,6 +337,21 @@ def test_ablation_scenes_change_one_switch_each():
         assert changed and changed <= wanted, (switch, changed)
 
 
+def test_the_matrix_keeps_one_stepper_and_every_committed_run_records_its_own():
+    import tomllib
+
+    from validation.matrix import MATRIX_FLIGHT, SCENES
+    from validation.reference import DATA_DIR
+
+    for name, scene in SCENES.items():
+        flight = scene.config().numerics.isolated_flight
+        assert flight == ("exact" if name.endswith("_exact_flight") else MATRIX_FLIGHT), name
+    for path in sorted(DATA_DIR.glob("dem_*/scene.toml")):
+        with open(path, "rb") as fh:
+            numerics = tomllib.load(fh)["numerics"]
+        assert numerics["isolated_flight"] in ("substeps", "exact"), path
+
+
 def test_shortcut_checks_on_further_bases_change_only_the_switch():
     import dataclasses
 
