@@ -59,6 +59,7 @@ from dnsdem.dem.contact import (
 from dnsdem.dem.events import EVENT_BROKEN, EVENT_FORMED, EVENT_NONE
 from dnsdem.dem.state import H_MECHANICS, H_S_HAT, H_T_START, H_THETA_T, H_VCN, H_XI_R, H_XI_S
 from smolagg import jkr
+from smolagg._jit import JIT
 
 __all__ = [
     "contact_state",
@@ -74,9 +75,9 @@ __all__ = [
 ]
 
 # The JKR laws, compiled from smolagg (not rewritten).
-_jkr_sqrt_a_hat = numba.njit(jkr.contact_radius_ratio_sqrt_warm, cache=True)
-_jkr_force = numba.njit(jkr.normal_elastic_force, cache=True)
-_jkr_damping = numba.njit(jkr.normal_damping_coefficient, cache=True)
+_jkr_sqrt_a_hat = numba.njit(jkr.contact_radius_ratio_sqrt_warm, **JIT)
+_jkr_force = numba.njit(jkr.normal_elastic_force, **JIT)
+_jkr_damping = numba.njit(jkr.normal_damping_coefficient, **JIT)
 #: s = â^{1/2} at first touch, the warm start of a new contact.
 S_TOUCH = math.sqrt(jkr.A_HAT_TOUCH)
 

@@ -23,6 +23,7 @@ import numba
 import numpy as np
 
 from smolagg._checks import choice, in_closed_interval, positive
+from smolagg._jit import JIT
 
 __all__ = [
     "FluidForceModel",
@@ -179,7 +180,7 @@ class FluidForceModel:
         return p
 
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def _fluid_forces(p, saffman, magnus, v, w, uo, force, torque):  # pragma: no cover - compiled
     for q in range(v.shape[0]):
         particle_fluid_force(p, saffman, magnus, v, w, uo, q, force, torque)

@@ -60,7 +60,7 @@ from dnsdem.dem.particle_step import (
     step_setup,
 )
 from dnsdem.dem.state import H_EVENT
-from smolagg._jit import cache_key
+from smolagg._jit import JIT, cache_key
 
 __all__ = [
     "B_EXTENT",
@@ -424,7 +424,7 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool):
     """
     key = cache_key()
 
-    @numba.njit(nogil=True, fastmath=False, cache=True, parallel=True)
+    @numba.njit(parallel=True, **JIT)
     def kernel(  # pragma: no cover - compiled
         state, fluid, pairs, model, steps, next_id, ev, force_avg, counters, n_threads
     ):

@@ -57,7 +57,7 @@ from dnsdem.dem.particle_step import (
 )
 from dnsdem.dem.state import H_EVENT, H_VCN
 from smolagg import jkr
-from smolagg._jit import cache_key
+from smolagg._jit import JIT, cache_key
 
 __all__ = ["PARALLEL_PAIRS", "make_soft_step_kernel"]
 
@@ -65,7 +65,7 @@ __all__ = ["PARALLEL_PAIRS", "make_soft_step_kernel"]
 #: the pair list are summed apart (module docstring).
 PARALLEL_PAIRS = 1024
 
-_hertz_time = numba.njit(jkr.hertz_contact_time, cache=True)
+_hertz_time = numba.njit(jkr.hertz_contact_time, **JIT)
 
 
 @numba.extending.register_jitable
@@ -304,7 +304,7 @@ def make_soft_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, m
     ghost = kind == KIND_GHOST
     key = cache_key()
 
-    @numba.njit(nogil=True, fastmath=False, cache=True, parallel=True)
+    @numba.njit(parallel=True, **JIT)
     def kernel(  # pragma: no cover - compiled
         state, fluid, pairs, model, steps, next_id, ev, force_avg, counters, n_threads
     ):

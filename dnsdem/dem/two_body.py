@@ -20,7 +20,7 @@ from dnsdem.dem.contact_laws import pair_interaction
 from dnsdem.dem.events import EVENT_BROKEN, EVENT_FORMED
 from dnsdem.dem.state import H_VCN, HIST_SIZE
 from smolagg._checks import positive
-from smolagg._jit import cache_key
+from smolagg._jit import JIT, cache_key
 
 __all__ = ["TwoBodyResult", "simulate_pair"]
 
@@ -30,7 +30,7 @@ def _two_body_kernel():
     # compiled on first use; the cache key ties the cached code to the inlined pair law
     key = cache_key()
 
-    @numba.njit(cache=True)
+    @numba.njit(**JIT)
     def kernel(kind, lub, p, x, v, w, mass, inertia, dt, n_steps, stop_after_break):
         if key < 0:  # never: ties the cached kernel to the package sources
             return 0, 0, math.nan, math.nan, math.nan, 0, np.int8(0)

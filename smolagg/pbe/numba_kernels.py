@@ -12,6 +12,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from smolagg._jit import JIT
+
 __all__ = [
     "BLAS_FROM",
     "breakage_apply",
@@ -31,10 +33,8 @@ __all__ = [
     "three_moment_share",
 ]
 
-_JIT = {"nopython": True, "cache": True, "fastmath": False}
 
-
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def coagulation_gain(kernel: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
     """out[a] = ½ Σ_{i+j=a-1} K[i, j] u[i] u[j] (sizes i+1 + j+1 = a+1), for a = 0..N-1.
 
@@ -51,7 +51,7 @@ def coagulation_gain(kernel: np.ndarray, u: np.ndarray, out: np.ndarray) -> None
             out[i + j + 1] += kernel[i, j] * ui * u[j]
 
 
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def coagulation_gain_tangent(
     kernel: np.ndarray, u: np.ndarray, v: np.ndarray, out: np.ndarray
 ) -> None:
@@ -69,7 +69,7 @@ def coagulation_gain_tangent(
             out[i + j + 1] += kernel[i, j] * (ui * v[j] + vi * u[j])
 
 
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def coagulation_jacobian(
     kernel: np.ndarray, u: np.ndarray, loss: np.ndarray, out: np.ndarray
 ) -> None:
@@ -87,7 +87,7 @@ def coagulation_jacobian(
         out[a, a] -= loss[a]
 
 
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def _dot(row: np.ndarray, x: np.ndarray, stop: int) -> float:
     """Σ_{k<stop} row[k] x[k] with four partial sums (instruction-level parallelism without
     fastmath; a fixed, deterministic summation order)."""
@@ -108,7 +108,7 @@ def _dot(row: np.ndarray, x: np.ndarray, stop: int) -> float:
     return (s0 + s1) + (s2 + s3)
 
 
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def drop_rhs(kernel: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
     """Eq. (11) with the ``drop`` truncation: out[:N] = gain − u (K u) and
     out[N] = Σ_A A (u_A (K u)_A − gain_A), the primaries' flux past N; the loss rates K u by
@@ -120,7 +120,7 @@ def drop_rhs(kernel: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
     drop_rhs_given_loss(kernel, y, loss, out)
 
 
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def lower_solve_block(
     lo: int,
     hi: int,
@@ -168,7 +168,7 @@ def lower_solve_block(
 BLAS_FROM: int = 256
 
 
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def fixed_pivot_rhs(
     weight: np.ndarray,
     target: np.ndarray,
@@ -194,7 +194,7 @@ def fixed_pivot_rhs(
     out[m] = flux
 
 
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def drop_rhs_given_loss(
     kernel: np.ndarray, y: np.ndarray, loss: np.ndarray, out: np.ndarray
 ) -> None:
@@ -219,7 +219,7 @@ def drop_rhs_given_loss(
 # --- the cell-average sectional scheme (smolagg.pbe.sectional) ------------------------------
 
 
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def near_pair_births(
     u: np.ndarray,
     cell: np.ndarray,
@@ -238,7 +238,7 @@ def near_pair_births(
             out[q, c] += rates[q, p] * prod
 
 
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def prefix_factor_sums(
     w: np.ndarray, lam: np.ndarray, phi: np.ndarray, last: np.ndarray, out: np.ndarray
 ) -> None:
@@ -259,7 +259,7 @@ def prefix_factor_sums(
         out[kk] = acc
 
 
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def cell_average_share(b: np.ndarray, v: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
     """out[:M] += the births (number b, primaries v per cell) shared between each cell's
     pivot x_c and its neighbour on the side of the average v/b so that number and mass are
@@ -283,7 +283,7 @@ def cell_average_share(b: np.ndarray, v: np.ndarray, x: np.ndarray, out: np.ndar
             out[c] += vc / x[c]
 
 
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def three_moment_share(
     moments: np.ndarray,
     turnover: np.ndarray,
@@ -327,7 +327,7 @@ def three_moment_share(
 
 
 # --- the low-rank FFT form (smolagg.pbe.lowrank) -----------------------------------------------
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def spectra_product_sum(coef: np.ndarray, a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """out[k] = Σ_r coef[r] a[r, k] b[r, k] for spectra a, b (R, M) (complex)."""
     rank, m = a.shape
@@ -338,7 +338,7 @@ def spectra_product_sum(coef: np.ndarray, a: np.ndarray, b: np.ndarray, out: np.
         out[k] = acc
 
 
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def shifted_gain_minus_loss(
     conv: np.ndarray,
     scale: float,
@@ -359,7 +359,7 @@ def shifted_gain_minus_loss(
         out[k] = gain - u[k] * loss
 
 
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def flux_past_end(lam: np.ndarray, w: np.ndarray, v: np.ndarray) -> float:
     """Σ_r λ_r Σ_i i w_r(i) Σ_{j > N−i} v_r(j) (sizes i, j = 1..N) by one running suffix sum
     per row, without temporaries."""
@@ -376,7 +376,7 @@ def flux_past_end(lam: np.ndarray, w: np.ndarray, v: np.ndarray) -> float:
 
 
 # --- breakage of agglomerates (smolagg.pbe.breakage) -------------------------------------------
-@numba.jit(**_JIT)
+@numba.njit(**JIT)
 def breakage_apply(
     collision: np.ndarray,
     bond_rate: float,
