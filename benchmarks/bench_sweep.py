@@ -3,12 +3,15 @@ on a local Dask cluster of 1 and 2 worker processes, against the full design cal
 the same run, the cost of one Dask task, and the throughput a cluster would give from the
 measured per-point cost.
 
+Then the goal itself, end to end: ``smolagg sweep`` of 10⁴ points of that scene on a local
+cluster of 2 workers, from a fresh process to the written parquet dataset and summary.
+
 Last, the engineer's uncertainty analysis end to end: ``smolagg sweep
 examples/sweep_engineer.toml`` (896 design calls of a Saltelli sample of five inputs, Sobol
 indices, plots and summary) on a local cluster of 2 workers, from a fresh process to the
 written report, against its goal of one minute.
 
-Run alone with ``.venv/bin/python -m benchmarks.run bench_sweep`` (about 2 minutes). The
+Run alone with ``.venv/bin/python -m benchmarks.run bench_sweep`` (about 3 minutes). The
 serial paths are timed in alternating rounds, and the 1- and 2-worker rates in alternating
 rounds on one warmed cluster, so that a change of the machine's load between them shows as
 noise, not as a ratio. The cluster rows are steady-state rates: workers are started and warmed
@@ -33,8 +36,11 @@ from smolagg.sweep.evaluate import _collected_logs, evaluate_batch, result_outpu
 from smolagg.sweep.parameters import apply_parameters
 from smolagg.sweep.spec import SweepSpec
 
-#: Points of the benchmark sweep (a Sobol sample of γ and n0 around the paper scene).
+#: Points of the serial timings (a Sobol sample of γ and n0 around the paper scene).
 N_POINTS = 128
+#: Points of the 1- and 2-worker timings: enough tasks per worker that the tail of a round
+#: (the last task on one worker while the other idles) does not set the efficiency.
+N_CLUSTER_POINTS = 1024
 #: Alternating rounds of each timing.
 ROUNDS = 3
 #: Trivial tasks timed for the per-task overhead.
@@ -168,24 +174,57 @@ def cluster_rates(spec: SweepSpec, design, batch: int) -> dict[str, float]:
     return {**rates, **cpu_costs, "overhead": overhead, "startup": startup}
 
 
+def _cli_sweep_seconds(sweep_file: Path, out: Path, workers: int) -> tuple[float, float]:
+    """Wall and CPU time [s] (the process and its workers) of one ``smolagg sweep`` call."""
+    import resource
+
+    cmd = [sys.executable, "-m", "smolagg", "sweep", str(sweep_file), "--out", str(out)]
+    cmd += ["--workers", str(workers), "--no-progress"]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if not (out / "summary.md").exists():
+        raise RuntimeError(f"the sweep {sweep_file.name} wrote no summary.md")
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def goal_sweep_seconds(workers: int = 2) -> tuple[float, float]:
+    """Wall and CPU time [s] of ``smolagg sweep`` over ``GOAL_POINTS`` points of the paper
+    scene (the benchmark's γ, n0 sample) on a new local cluster, as a user runs it."""
+    with tempfile.TemporaryDirectory() as tmp:
+        sweep_file = Path(tmp) / "goal.toml"
+        sweep_file.write_text(
+            f"""[base]
+preset = "paper"
+St_k = 5.8
+Ad = 64.0
+[base.run]
+sizes = 50
+[sample]
+method = "sobol"
+n = {GOAL_POINTS}
+seed = 0
+[parameters]
+"particles.surface_energy" = {{ distribution = "loguniform", range = [1.0e-4, 0.1] }}
+"scene.number_density" = {{ distribution = "loguniform", range = [8.0e10, 3.2e11] }}
+[outputs]
+quantities = ["kappa", "fraction_in_agglomerates", "mean_size", "theta"]
+times = [1.0e-3, 2.0e-3]
+solver_error = false
+"""
+        )
+        return _cli_sweep_seconds(sweep_file, Path(tmp) / "out", workers)
+
+
 def engineer_sweep_seconds(workers: int = 2) -> tuple[float, float, int]:
     """Wall time [s] of the engineer's whole sweep and report, as a user runs it (a fresh
     ``smolagg sweep`` process on a new local cluster), the CPU time [s] it and its worker
     processes used, and its number of points."""
-    import resource
-
     spec = SweepSpec.from_toml(ENGINEER_SWEEP)
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "smolagg", "sweep", str(ENGINEER_SWEEP), "--out", tmp]
-        cmd += ["--workers", str(workers), "--no-progress"]
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        start = time.perf_counter()
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-        wall = time.perf_counter() - start
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        if not (Path(tmp) / "summary.md").exists():
-            raise RuntimeError("the engineer sweep wrote no summary.md")
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        wall, cpu = _cli_sweep_seconds(ENGINEER_SWEEP, Path(tmp), workers)
     return wall, cpu, spec.n_points
 
 
@@ -212,16 +251,16 @@ def main() -> None:
     print("  (solver error: one extra solve at 10x tighter tolerance)")
     rate0 = 1.0 / costs["lean (sweep) path"][0]
     cost = 1.0 / rate0
-    spec = specs["lean (sweep) path"]
+    spec = paper_spec(N_CLUSTER_POINTS, False)
     design = spec.design_matrix()
-    batch = choose_batch_size(cost, N_POINTS, 2)
+    batch = choose_batch_size(cost, N_CLUSTER_POINTS, 2)
     r = cluster_rates(spec, design, batch)
     for workers, key in ((1, "one"), (2, "two")):
         print(
             f"  Dask, {workers} local worker{'s' if workers > 1 else ' '}      : "
             f"{r[key]:7.1f} design calls/s   ratio to serial {r[key] / rate0:4.2f}   "
-            f"({batch} points per task; {r['cpu_' + key] * 1e3:.1f} ms CPU per point in the "
-            "workers)"
+            f"({N_CLUSTER_POINTS} points, {batch} per task; {r['cpu_' + key] * 1e3:.1f} ms CPU "
+            "per point in the workers)"
         )
     print(f"  (cluster of 2 worker processes started and warmed in {r['startup']:.1f} s)")
     eff = r["two"] / (2 * r["one"])
@@ -234,8 +273,8 @@ def main() -> None:
         f"{r['cpu_two'] / r['cpu_one']:.2f} (1.00: Dask adds no work per point)"
     )
     print(
-        f"  {GOAL_POINTS} points on the 2 workers: {GOAL_POINTS / r['two']:.0f} s as measured "
-        f"(goal <= {GOAL_SECONDS:.0f} s); "
+        f"  {GOAL_POINTS} points on the 2 workers at the steady rate: "
+        f"{GOAL_POINTS / r['two']:.0f} s; "
         f"{GOAL_POINTS * cost / 2 / min(eff, 1.0):.0f} s from the serial cost and the "
         "measured efficiency"
     )
@@ -255,6 +294,12 @@ def main() -> None:
         rate = cores * min(1.0, eff) / per_point
         rate = min(rate, batch / max(overhead, 1e-4))
         print(f"  {cores:5d} | {rate:9.0f} | {1e4 / rate:9.1f} s | {1e6 / rate / 60:8.1f} min")
+    wall, cpu = goal_sweep_seconds()
+    print(
+        f"smolagg sweep of {GOAL_POINTS} points of the paper scene on 2 local workers, end to "
+        f"end (cluster start, parquet dataset, quantiles, summary): {wall:.0f} s "
+        f"(goal <= {GOAL_SECONDS:.0f} s); {cpu:.0f} s of CPU in its processes"
+    )
     wall, cpu, points = engineer_sweep_seconds()
     print(
         f"The engineer's Sobol analysis (examples/sweep_engineer.toml, {points} design calls, "
