@@ -13,10 +13,15 @@ call and every call's start, commit and threads (``calls.jsonl`` in the work fol
 time (of a resumed run: summed over its calls), the thread count and the date. By default the
 scenes run one after another in this process; with ``--workers N`` (a local Dask cluster of N
 single-threaded worker processes) or ``--scheduler ADDRESS`` (an existing ``dask.distributed``
-cluster) each scene is one task, so each worker runs one scene at a time. The workers write
-into the same work and data folders, so on a remote cluster these must be on a file system the
-workers share. A failed scene is reported and the others go on (a rerun resumes it from its
-checkpoint). Bad input: one line, exit code 2.
+cluster) each scene is one task, so each worker runs one scene at a time. Scenes that share a
+stationary fluid field (the same grid, time step and spin-up steps: the whole 128³ matrix) would
+each spin it up at once; so each field that is not cached yet is spun up first, by one task,
+and the scenes that need it wait for it (a 128³ spin-up costs ~20 min of a core, once instead
+of once per scene started together). The workers write into the same work, data and spin-up
+cache folders (``$DNSDEM_CACHE``), so on a remote cluster these must be on a file system the
+workers share.
+A failed scene is reported and the others go on (a rerun resumes it from its checkpoint).
+Bad input: one line, exit code 2.
 """
 
 from __future__ import annotations
@@ -173,6 +178,38 @@ def run_scene(
     return import_run(scene, out, data_dir, record, toml)
 
 
+def missing_spinups(scenes: list[ReferenceScene], threads: int = 1) -> dict[str, Path]:
+    """For each scene that will spin up its fluid (``compute_spinup``) and finds no cached
+    field, the cache file it will need: scene name → path (scenes of one field share a path)."""
+    from dnsdem.dem.simulation import spinup_of
+    from dnsdem.spinup import cache_path
+
+    need = {}
+    for s in scenes:
+        cfg = s.config(threads)
+        if cfg.fluid.compute_spinup:
+            path = cache_path(*spinup_of(cfg))
+            if not path.exists():
+                need[s.name] = path
+    return need
+
+
+def spin_up(scene: ReferenceScene, threads: int) -> str:
+    """Spin up (or resume) and cache the stationary field of ``scene``; its path."""
+    from dnsdem.dem.simulation import spinup_of
+    from dnsdem.spinup import stationary_field
+
+    config, settings = spinup_of(scene.config(threads))
+    field = stationary_field(config, settings, compute=True, threads=threads, progress=False)
+    return str(field.path)
+
+
+def _run_after(_spun_up: str | None, *args) -> Path:
+    """run_scene, as a task that Dask starts once its spin-up task (the unused first
+    argument) has finished."""
+    return run_scene(*args)
+
+
 def run_scenes(
     scenes: list[ReferenceScene],
     work: Path,
@@ -198,10 +235,23 @@ def run_scenes(
 
     from smolagg.cluster import dask_client
 
+    need = missing_spinups(scenes, threads)
     with dask_client(workers or None, scheduler) as client:
+        spun_up = {}  # cache path → the one task that spins that field up
+        for s in scenes:
+            if s.name in need and need[s.name] not in spun_up:
+                key = f"dnsdem-spinup-{need[s.name].stem}"
+                spun_up[need[s.name]] = client.submit(spin_up, s, threads, key=key)
         futures = {
             client.submit(
-                run_scene, s, work, data_dir, threads, False, key=f"dnsdem-refresh-{s.name}"
+                _run_after,
+                spun_up.get(need.get(s.name)),
+                s,
+                work,
+                data_dir,
+                threads,
+                False,
+                key=f"dnsdem-refresh-{s.name}",
             ): s.name
             for s in scenes
         }

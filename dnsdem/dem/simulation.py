@@ -67,7 +67,7 @@ from dnsdem.dem.tracers import TracerIntegrator
 from dnsdem.interpolation import interpolate, spread
 from dnsdem.io import check_folder, checkpoint_bytes
 
-__all__ = ["RunResult", "Simulation", "build_models"]
+__all__ = ["RunResult", "Simulation", "build_models", "spinup_of"]
 
 log = logging.getLogger(__name__)
 
@@ -108,6 +108,18 @@ def build_models(scene: SceneConfig) -> tuple[ContactModel, FluidForceModel]:
 #: Scene settings that change how a run is executed, not what it computes: a run may resume
 #: with other values (another thread count on a busier machine, another checkpoint interval).
 EXECUTION_SETTINGS = (("fluid", "threads"), ("scene", "checkpoint_seconds"))
+
+
+def spinup_of(scene: SceneConfig):
+    """The fluid case and spin-up step counts of a scene's stationary field, as
+    (:class:`~dnsdem.navier_stokes.FluidConfig`, :class:`~dnsdem.spinup.SpinupSettings`):
+    scenes that give equal pairs share one cached field (``dnsdem.spinup.cache_path``)."""
+    from dnsdem.navier_stokes import FluidConfig
+    from dnsdem.spinup import SpinupSettings
+
+    fl = scene.fluid
+    settings = SpinupSettings(steps=fl.spinup_steps, average_steps=fl.average_steps)
+    return FluidConfig(N=fl.N, dt=scene.numerics.dt_fluid), settings
 
 
 def _physics_of(scene: dict) -> dict:
@@ -160,9 +172,6 @@ class Simulation:
         cache_dir: str | os.PathLike | None = None,
         progress: bool = True,
     ) -> None:
-        from dnsdem.navier_stokes import FluidConfig
-        from dnsdem.spinup import SpinupSettings
-
         self.scene = scene
         self.out = Path(output_dir)
         fl = scene.fluid
@@ -188,10 +197,7 @@ class Simulation:
             )
         else:
             self.integrator = self._dem_integrator(scene)
-        self.fluid_config = FluidConfig(N=scene.fluid.N, dt=num.dt_fluid)
-        self.spinup_settings = SpinupSettings(
-            steps=scene.fluid.spinup_steps, average_steps=scene.fluid.average_steps
-        )
+        self.fluid_config, self.spinup_settings = spinup_of(scene)
         self.n_steps = scene.n_fluid_steps
         self.output_stride = max(1, round(scene.scene.output_every / num.dt_fluid))
 

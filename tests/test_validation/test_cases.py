@@ -244,6 +244,29 @@ def test_wall_time_of_a_resumed_run_sums_its_calls(tmp_path):
     assert rec["wall_time_s"] == 900.0 and "not in this figure" in rec["wall_time_note"]
 
 
+def test_scenes_of_one_fluid_field_need_one_spinup(tmp_path, monkeypatch):
+    from dnsdem.dem.simulation import spinup_of
+    from dnsdem.spinup import cache_path
+    from validation.matrix import SCENES
+    from validation.refresh import missing_spinups
+
+    monkeypatch.setenv("DNSDEM_CACHE", str(tmp_path))
+    names = ["paper128_St5.8_Ad13", "paper128_St12_Ad64", "paper128_St5.8_ghost"]
+    need = missing_spinups([SCENES[n] for n in names])
+    assert sorted(need) == sorted(names) and len(set(need.values())) == 1
+    path = next(iter(need.values()))
+    assert path == cache_path(*spinup_of(SCENES[names[0]].config())) and path.parent == tmp_path
+    # another spin-up length is another field; a cached field or compute_spinup = false: none
+    other = SCENES[names[0]].__class__(
+        "x", "paper-St5.8-Ad13", {"fluid": {"spinup_steps": 4000}}, "test"
+    )
+    assert len(set(missing_spinups([SCENES[names[0]], other]).values())) == 2
+    off = other.__class__("y", "paper-St5.8-Ad13", {"fluid": {"compute_spinup": False}}, "test")
+    assert missing_spinups([off]) == {}
+    path.write_bytes(b"")
+    assert missing_spinups([SCENES[n] for n in names]) == {}
+
+
 def test_rigid_comparison_is_zero_for_a_run_against_itself_and_fails_across_adhesion():
     from validation.cases.rigid_vs_jkr import Settings, compare
 

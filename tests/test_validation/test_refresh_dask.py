@@ -1,8 +1,9 @@
 """``python -m validation refresh`` on the real Dask engine, localhost only: two tiny DNS-DEM
 scenes as tasks on a local cluster of two worker processes give the tables of the serial run
-byte for byte, and a scene whose dnsdem run fails is reported while the other is committed.
+byte for byte, two scenes of one fluid field on a fresh spin-up cache share one spin-up task,
+and a scene whose dnsdem run fails is reported while the other is committed.
 
-Marked ``slow`` (a cluster of two processes and three dnsdem runs: 1–3 min on 2 cores); run
+Marked ``slow`` (a cluster of two processes and four dnsdem runs: 1–3 min on 2 cores); run
 with ``pytest -m slow tests/test_validation/test_refresh_dask.py``.
 """
 
@@ -11,7 +12,7 @@ from __future__ import annotations
 import pytest
 
 from validation.matrix import ReferenceScene
-from validation.refresh import run_scenes
+from validation.refresh import CALLS_LOG, missing_spinups, run_scenes
 
 TINY = {
     "scene": {"n_particles": 200, "t_end": 0.03, "output_every": 0.01},
@@ -34,10 +35,21 @@ def test_scenes_as_dask_tasks_match_the_serial_run_and_a_failure_is_reported(tmp
     bad = _scene("uncached", fluid={"spinup_steps": 11, "compute_spinup": False})
     serial = dict(run_scenes([good], tmp_path / "w1", tmp_path / "d1", progress=False))
     assert serial["tiny"].name == "dem_tiny"
-    out = dict(run_scenes([good, bad], tmp_path / "w2", tmp_path / "d2", workers=2))
+    # a fresh cache: the cluster's workers spin the field up once (its own task), then run both
+    monkeypatch.setenv("DNSDEM_CACHE", str(tmp_path / "cache2"))
+    twin = _scene("tiny_twin")
+    need = missing_spinups([good, twin, bad])
+    assert sorted(need) == ["tiny", "tiny_twin"] and len(set(need.values())) == 1
+    out = dict(run_scenes([good, twin, bad], tmp_path / "w2", tmp_path / "d2", workers=2))
     assert isinstance(out["uncached"], RuntimeError) and "dnsdem exited" in str(out["uncached"])
     assert out["tiny"] == (tmp_path / "d2" / "dem_tiny").resolve()
+    assert [p.name for p in (tmp_path / "cache2").glob("spinup-*.h5")] == [need["tiny"].name]
+    # the field was written before either scene started (its calls log is written at the start)
+    spun = need["tiny"].stat().st_mtime_ns
+    for name in ("tiny", "tiny_twin"):
+        assert spun <= (tmp_path / "w2" / name / CALLS_LOG).stat().st_mtime_ns, name
     for table in ("collisions.parquet", "kernel.parquet", "size_distribution.parquet"):
         a = (serial["tiny"] / table).read_bytes()
         assert a == (out["tiny"] / table).read_bytes(), table
+        assert a == (out["tiny_twin"] / table).read_bytes(), table
     assert (out["tiny"] / "run.json").exists() and not (tmp_path / "d2" / "dem_uncached").exists()
