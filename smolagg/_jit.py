@@ -16,11 +16,15 @@ recompiled after an edit of any module they inline.)
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
+import threading
+import time
+from collections.abc import Iterator
 from pathlib import Path
 
-from numba.core import caching
+from numba.core import caching, event
 
 #: Compile options of every cached kernel (``numba.njit(**JIT)``; add ``parallel=True`` where used).
 JIT: dict[str, bool] = {"cache": True, "nogil": True, "fastmath": False}
@@ -69,3 +73,35 @@ def install() -> None:
     classes = caching.CacheImpl._locator_classes
     if PackageSourceLocator not in classes:
         classes.insert(0, PackageSourceLocator)
+
+
+class _CompileClock(event.Listener):
+    """Wall time spent in numba's outermost compilations (nested ones are inside them)."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self._depth = 0
+        self._start = 0.0
+        self._lock = threading.Lock()
+
+    def on_start(self, ev) -> None:
+        with self._lock:
+            if self._depth == 0:
+                self._start = time.perf_counter()
+            self._depth += 1
+
+    def on_end(self, ev) -> None:
+        with self._lock:
+            self._depth -= 1
+            if self._depth == 0:
+                self.seconds += time.perf_counter() - self._start
+
+
+@contextlib.contextmanager
+def compile_clock() -> Iterator[_CompileClock]:
+    """Time the numba compilations inside the block: ``clock.seconds`` [s] is the wall time
+    spent compiling kernels not yet in memory or in the on-disk cache (a first call after an
+    install or an edit); loading a cached kernel is not a compilation and counts zero."""
+    clock = _CompileClock()
+    with event.install_listener("numba:compile", clock):
+        yield clock

@@ -59,6 +59,7 @@ from smolagg._checks import (
     non_negative,
     positive,
 )
+from smolagg._jit import compile_clock
 from smolagg.distribution import kappa_from_number
 from smolagg.kernels import ZWWKernel, ZWWOptions
 from smolagg.params import Fluid, Particles, Scene, Turbulence, from_mapping, plausibility
@@ -597,6 +598,9 @@ class DesignPoint:
         when Θ was given)
     pbe : the :class:`DesignSolution` used
     run_time : wall time of the whole call [s]
+    compile_time : the part of ``run_time`` spent compiling numba kernels [s]: non-zero only
+        on a first call after an install or an edit of the package (kernels are cached on
+        disk and in memory after it)
     warnings : solver messages and sense checks of the inputs
     caveats : what the headline must say about the answer (gelation, accuracy)
     solver_notes : what the call decided about the solver (growing the size range)
@@ -617,6 +621,7 @@ class DesignPoint:
     mean_normal_velocity: float | None
     pbe: DesignSolution
     run_time: float
+    compile_time: float = 0.0
     warnings: tuple[str, ...] = ()
     caveats: tuple[str, ...] = ()
     solver_notes: tuple[str, ...] = ()
@@ -624,6 +629,12 @@ class DesignPoint:
     breakage_efficiency: float = 0.0
     columns: dict[str, Any] = field(default_factory=dict, repr=False)
     kappa_fits: Any = field(default=None, repr=False)
+
+    def _compile_note(self) -> str:
+        # a first call compiles the kernels: say so beside its run time (≥ 0.05 s)
+        if self.compile_time < 0.05:
+            return ""
+        return f" ({self.compile_time:.1f} s of it compiling kernels on first use)"
 
 
 @dataclass(frozen=True)
@@ -660,7 +671,8 @@ class DesignResult(DesignPoint):
             f"Theta = {self.theta:.3g} ({self.regime}); at t = {format_time(last.t_s)}: "
             f"{kappa_text}, {100 * last.fraction_in_agglomerates:.1f} % of "
             f"primaries in agglomerates, Gamma/Gamma0 = {last.gamma_over_gamma0:.3g}; "
-            f"solver {self.pbe.solver}, run time {self.run_time:.2f} s, {err_text}, mass "
+            f"solver {self.pbe.solver}, run time {self.run_time:.2f} s{self._compile_note()}, "
+            f"{err_text}, mass "
             f"defect {np.nanmax(np.abs(self.pbe.mass_defect)):.1e}"
         )
         if self.model_error is not None:
@@ -797,10 +809,11 @@ def design_point(inputs: DesignInputs | None = None, *, progress: bool = False) 
     are returned, not issued. ``progress`` shows the stages as a tqdm bar."""
     inputs = _checked(inputs)
     bar = _progress(progress, 6)
-    point = _design_point(inputs, bar)
+    with compile_clock() as clock:
+        point = _design_point(inputs, bar)
     bar.update(1)
     bar.close()
-    return point
+    return dataclasses.replace(point, compile_time=clock.seconds)
 
 
 def _checked(inputs: DesignInputs | None) -> DesignInputs:
@@ -959,7 +972,8 @@ def design_call(inputs: DesignInputs | None = None, *, progress: bool = False) -
     start = time.perf_counter()
     inputs = _checked(inputs)
     bar = _progress(progress, 6)
-    point = _design_point(inputs, bar)
+    with compile_clock() as clock:
+        point = _design_point(inputs, bar)
     inputs, sol, n0 = point.inputs, point.pbe, point.inputs.scene.number_density
     cols, kappa = point.columns, point.kappa_fits.kappa
     ts = pd.DataFrame(cols)
@@ -989,6 +1003,7 @@ def design_call(inputs: DesignInputs | None = None, *, progress: bool = False) -
     bar.close()
     numbers = {f.name: getattr(point, f.name) for f in dataclasses.fields(point)}
     numbers["run_time"] = time.perf_counter() - start
+    numbers["compile_time"] = clock.seconds
     result = DesignResult(**numbers, timeseries=ts, distributions=dist)
     for c in point.caveats:
         if c.startswith(("gelation", "truncation")):
@@ -1534,7 +1549,8 @@ def summary_markdown(result: DesignResult, paths: dict[str, Path] | None = None)
         f"Solver {pbe.solver}, integrator `{pbe.method}` (rtol {pbe.rtol:g}, atol "
         f"{pbe.atol:g}), sizes up to {pbe.largest_size:.3g}, truncation `{pbe.truncation}`: "
         f"{_steps(pbe.nsteps)}, {pbe.nfev} RHS and {pbe.njev} Jacobian evaluations, "
-        f"integrator wall time {pbe.wall_time:.3g} s; whole call {result.run_time:.3g} s.",
+        f"integrator wall time {pbe.wall_time:.3g} s; whole call {result.run_time:.3g} s"
+        f"{result._compile_note()}.",
         f"Error estimate: {pbe.error_estimate:.2e} ({pbe.error_method}); "
         f"max |mass defect| {np.nanmax(np.abs(pbe.mass_defect)):.1e}; final truncation loss "
         f"{pbe.truncation_loss[-1]:.2e} of the primaries (tolerance {inp.loss_tolerance:g}).",
