@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -621,6 +622,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         warnings.simplefilter("always")
         try:
             code = COMMANDS[args.command](args)
+        except BrokenPipeError:  # `smolagg … | head`: the reader has gone, say nothing more
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 1
         except (ValueError, OSError, KeyError) as exc:
             sys.stderr.write(f"{name}: error: {_first_line(exc)}\n")
             return 2

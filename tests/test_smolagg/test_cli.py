@@ -35,6 +35,18 @@ def test_sticking_prints_theta_and_regime(capsys):
     assert "extrapolated" in capsys.readouterr().out
 
 
+def test_a_closed_pipe_ends_the_command_quietly(monkeypatch, capsys):
+    # `smolagg sticking … | head -0`: the reader has gone before the first line
+    import os
+
+    r, w = os.pipe()
+    os.close(r)
+    with os.fdopen(w, "w", buffering=1) as closed:
+        monkeypatch.setattr("sys.stdout", closed)
+        assert main(["sticking", "--Ad-n", "12"]) == 1
+    assert capsys.readouterr().err == ""
+
+
 def test_table_command(tmp_path, capsys):
     out = tmp_path / "k.npz"
     assert (
