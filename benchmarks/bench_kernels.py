@@ -1,4 +1,4 @@
-"""Kernel matrix and lookup-table throughput (issue: foundation §4, §6)."""
+"""Kernel matrix and lookup-table throughput (`docs/kernels.md`)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Smoluchowski solvers: error against run time (issue 3, §8).
+"""Smoluchowski solvers: error against run time (`docs/pbe.md`).
 
 Tables printed, all measured in this run:
 
@@ -17,9 +17,10 @@ Tables printed, all measured in this run:
    measured plans from the wisdom cache (:mod:`smolagg.fftplan`), the time per transform of
    both, and the one-off cost of measuring when the cache is cold.
 
-Goals (issue 3): ≥ 10× over bdf-fd at N = 500; paper scene < 5 ms; stiff N = 1000 < 1 s;
-N = 2²⁰ < 174 s. Set ``OPENBLAS_NUM_THREADS=1`` for the timings (oversubscription on a shared
-2-core machine slows LAPACK calls by up to 10×); ``SMOLAGG_BENCH_QUICK=1`` skips N = 2²⁰.
+Goals (`docs/benchmarks.md`): ≥ 10× over bdf-fd at N = 500; paper scene < 5 ms; stiff
+N = 1000 < 1 s; N = 2²⁰ < 174 s. Set ``OPENBLAS_NUM_THREADS=1`` for the timings
+(oversubscription on a shared 2-core machine slows LAPACK calls by up to 10×);
+``SMOLAGG_BENCH_QUICK=1`` skips N = 2²⁰.
 """
 
 from __future__ import annotations
