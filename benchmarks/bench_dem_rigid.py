@@ -4,7 +4,9 @@ The same bonded configuration for both kinds (paper scene, 128³ field, 40 000 p
 r_p = 0.01): 2 000 doublets at the JKR equilibrium distance (as ``bench_dem._contacts`` builds
 them) and 36 000 free particles (early stage), and 20 000 doublets (every particle bonded).
 JKR integrates each doublet with dt_C sub-steps through the roll-back path; hit-and-stick
-moves it as one rigid body at dt_p. The baseline is the same 40 000 particles all free.
+moves it as one rigid body at dt_p; "stick, stepwise" moves the free bodies (no unbonded pair
+in reach) with everyone else, step by step, instead of one body after the other over the whole
+fluid step (the default, bit-identical). The baseline is the same 40 000 particles all free.
 Timed fluid steps (dt_F = 20 dt_p) after a warm-up step that compiles the kernel and forms
 the bonds (best of three); kernel wall time only (no neighbour list); u, ω interpolated every
 dt_p (the paper) or once per dt_F.
@@ -20,6 +22,7 @@ import numpy as np
 from dnsdem.config import preset
 from dnsdem.dem import state as S
 from dnsdem.dem.integrator import DEMIntegrator
+from dnsdem.dem.rigid import make_rigid_step_kernel
 from dnsdem.dem.simulation import build_models
 from smolagg import jkr
 
@@ -46,8 +49,13 @@ def _configuration(radius: float, d_eq: float, n_pairs: int, n_free: int) -> S.P
     return S.ParticleState(x, v, np.zeros_like(x))
 
 
-def _step_cost(contact, fluid, field, p: S.ParticleState, interpolate_every: int, repeat: int = 3):
+def _step_cost(
+    contact, fluid, field, p: S.ParticleState, interpolate_every: int, repeat: int = 3,
+    stepwise: bool = False,
+):  # fmt: skip
     integ = DEMIntegrator(contact, fluid, box=BOX, interpolate_every=interpolate_every)
+    if stepwise:
+        integ._kernel = make_rigid_step_kernel(True, fluid.saffman, fluid.magnus, False)
     p = p.copy()
     pairs = integ.pairs(p)
     integ.fluid_step(p, pairs, field, 0.0)  # compiles, forms the bonds
@@ -75,7 +83,8 @@ def main() -> None:
     n_total = 40_000
     print(f"Fluid step cost [s], {n_total} particles at 128^3 (best of 3 steps)")
     print(f"  {'configuration':34s} {'interp.':>7s} {'all free':>9s} {'jkr':>9s} {'stick':>9s}"
-          f"  {'jkr/stick':>9s} {'stick/free':>10s}")  # fmt: skip
+          f" {'stepwise':>9s}  {'jkr/stick':>9s} {'stepwise/stick':>14s}"
+          f" {'stick/free':>10s}")  # fmt: skip
     free = _configuration(r, d_eq, 0, n_total)
     for n_pairs in (2000, 20_000):
         bonded = _configuration(r, d_eq, n_pairs, n_total - 2 * n_pairs)
@@ -84,11 +93,15 @@ def main() -> None:
             t_free, _ = _step_cost(stick, fluid, field, free, every)
             t_jkr, b_jkr = _step_cost(jkr_model, fluid, field, bonded, every)
             t_stick, b_stick = _step_cost(stick, fluid, field, bonded, every)
-            if b_jkr != n_pairs or b_stick != n_pairs:
-                raise RuntimeError(f"bonds: jkr {b_jkr}, stick {b_stick}, expected {n_pairs}")
+            t_step, b_step = _step_cost(stick, fluid, field, bonded, every, stepwise=True)
+            if not b_jkr == b_stick == b_step == n_pairs:
+                raise RuntimeError(
+                    f"bonds: jkr {b_jkr}, stick {b_stick}, stepwise {b_step}, expected {n_pairs}"
+                )
             print(
                 f"  {label:34s} {'dt_p' if every == 1 else 'dt_F':>7s} {t_free:9.3f} "
-                f"{t_jkr:9.3f} {t_stick:9.3f}  {t_jkr / t_stick:9.2f} {t_stick / t_free:10.2f}"
+                f"{t_jkr:9.3f} {t_stick:9.3f} {t_step:9.3f}  {t_jkr / t_stick:9.2f} "
+                f"{t_step / t_stick:14.2f} {t_stick / t_free:10.2f}"
             )
 
 

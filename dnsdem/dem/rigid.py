@@ -405,12 +405,119 @@ def _move_to_touching(ra, rb, nxt, buf, xt, vt, dx, dy, dz, dist, dt_p):
         xt[q, 2] += fb * sz
 
 
+#: An unbonded pair inside one body whose centres are farther apart than 2r_p (1 + this) at
+#: the start of a fluid step cannot come to touch within it: rigid motion keeps the distance to
+#: round-off (module docstring), so the pair does not stop its body from being free.
+FREE_MARGIN = 1e-9
+
+
+@numba.extending.register_jitable
+def free_bodies(pi, pj, contact, x, root, nxt, size, box, dist, fluid_rest, rest):
+    """The free bodies of a fluid step: agglomerates none of whose members has an unbonded
+    listed pair that could touch within the step (the neighbour list holds every pair that can
+    meet; an unbonded pair inside one body farther apart than 2r_p (1 + ``FREE_MARGIN``) keeps
+    its distance). Nothing can bond to them before the next neighbour list, so each can take
+    all its particle steps back to back (:func:`free_body_steps`).
+
+    Parameters: the pair list (``pi``, ``pj``, ``contact``), positions x [L0] at the step start,
+    the member lists (:func:`bodies_from_bonds`), box [L0], dist = 2r_p [L0], and ``fluid_rest``,
+    ``rest`` (the particles with listed pairs, as from
+    :func:`dnsdem.dem.particle_step.isolated_flights`).
+
+    Returns (``fluid`` tuple whose order entry holds the free bodies' members, body after body,
+    each in ascending index order; the start of each body in it, (n_free + 1,); ``fluid_rest``
+    and ``rest`` without those members).
+    """
+    n = x.shape[0]
+    blocked = np.zeros(n, np.bool_)
+    reach = dist * dist * (1.0 + FREE_MARGIN) ** 2
+    for k in range(pi.shape[0]):
+        if contact[k] != 0:
+            continue
+        i = pi[k]
+        j = pj[k]
+        if root[i] == root[j]:
+            dx = minimum_image(x[j, 0] - x[i, 0], box)
+            dy = minimum_image(x[j, 1] - x[i, 1], box)
+            dz = minimum_image(x[j, 2] - x[i, 2], box)
+            if dx * dx + dy * dy + dz * dz > reach:
+                continue
+        blocked[root[i]] = True
+        blocked[root[j]] = True
+    n_bodies = 0
+    n_members = 0
+    for q in range(n):
+        if root[q] == q and size[q] > 1 and not blocked[q]:
+            n_bodies += 1
+            n_members += size[q]
+    members = np.empty(n_members, np.int64)
+    start = np.empty(n_bodies + 1, np.int64)
+    e = 0
+    b = 0
+    for q in range(n):
+        if root[q] == q and size[q] > 1 and not blocked[q]:
+            start[b] = e
+            e = _gather(q, nxt, members, e)
+            b += 1
+    start[n_bodies] = e
+    is_free = np.zeros(n, np.bool_)
+    for a in range(n_members):
+        is_free[members[a]] = True
+    field, h, kcode, ksup, order, every, flight = fluid_rest
+    return (
+        (field, h, kcode, ksup, members, every, flight),
+        start,
+        (field, h, kcode, ksup, order[~is_free[order]], every, flight),
+        rest[~is_free[rest]],
+    )
+
+
+@numba.extending.register_jitable
+def free_body_steps(
+    b0, b1, start, fluid_free, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box, dt_p,
+    n_p, inv_m, inv_i, force_avg, mass, inertia, rel,
+):  # fmt: skip
+    """All n_p particle steps of the free bodies b0 … b1 − 1 of :func:`free_bodies`, one body
+    after the other: per step the step opening of its members, :func:`body_moments`,
+    :func:`body_step` and the commit, the arithmetic of the step-by-step loop in the same order
+    (so the result is bit for bit that of the loop) on data that stays in cache. Returns
+    ``ERR_EXTENT`` if a body's extent reaches half the box, else ``ERR_OK``."""
+    order = fluid_free[4]
+    every = fluid_free[5]
+    ff, fm, xt, vt, wt = buf[1], buf[2], buf[3], buf[4], buf[5]
+    row = np.empty(N_BODY)
+    half = 0.5 * box
+    for bb in range(b0, b1):
+        lo = start[bb]
+        hi = start[bb + 1]
+        idx = order[lo:hi]
+        for s in range(n_p):
+            step_opening(
+                lo, hi, fluid_free, fluid_on, saffman, magnus, taylor,
+                fluid_on and s % every == 0, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i,
+                force_avg,
+            )  # fmt: skip
+            body_moments(idx, x, v, w, mass, inertia, box, rel, row)
+            if row[B_EXTENT] < half:
+                body_step(idx, ff, fm, mass, inertia, dt_p, rel, row, xt, vt, wt)
+            elif math.isfinite(row[B_EXTENT]):
+                return ERR_EXTENT
+            for a in range(lo, hi):
+                commit_flight(order[a], buf, x, v, w, box)
+    return ERR_OK
+
+
 @functools.cache
-def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool):
+def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool, free_at_once: bool = True):
     """Compile the fluid-step kernel of the ``"hit-and-stick"`` kind (rigid agglomerates).
 
     Same arguments and results as :func:`dnsdem.dem.integrator.make_fluid_step_kernel`
-    (``n_sub``, ``flag_gap`` and ``min_steps`` are unused). Per particle step: the step opening
+    (``n_sub``, ``flag_gap`` and ``min_steps`` are unused). With ``free_at_once`` (the default)
+    the free bodies of :func:`free_bodies` first take the whole fluid step, one body after the
+    other (:func:`free_body_steps`, bodies in parallel chunks); the result is bit for bit that
+    of stepping them with everyone else (``free_at_once=False``), only faster, as their data
+    stay in cache. Then, for the other particles with listed pairs and bodies, per particle
+    step: the step opening
     of :mod:`dnsdem.dem.particle_step` (fluid force and free flight of every particle); a
     rigid-body step of every agglomerate (:func:`body_step`; bodies in parallel chunks, each
     summed over its members in ascending index order), overwriting its members' free flight;
@@ -460,9 +567,33 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool):
             pi, pj, fluid, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box, dt_p, n_p,
             inv_m, inv_i, force_avg, counters, n_threads,
         )  # fmt: skip
+        # --- free bodies: the whole fluid step, one body after the other ---------------------
+        done = np.zeros(n, np.bool_)
+        if free_at_once:
+            fluid_free, fstart, fluid_rest, rest = free_bodies(
+                pi, pj, contact, x, root, nxt, size, box, dist, fluid_rest, rest
+            )
+            nfb = fstart.shape[0] - 1
+            fch = max(1, min(n_threads, nfb // 64))
+            ferr = np.zeros(fch, np.int64)
+            for ch in numba.prange(fch):
+                ferr[ch] = free_body_steps(
+                    ch * nfb // fch, (ch + 1) * nfb // fch, fstart, fluid_free, fluid_on,
+                    saffman, magnus, taylor, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i,
+                    force_avg, mass, inertia, rel,
+                )  # fmt: skip
+            for ch in range(fch):
+                if ferr[ch] != ERR_OK:
+                    err = ferr[ch]
+            counters[0] += fstart[nfb] * n_p
+            counters[4] += nfb * n_p
+            for b in range(nfb):  # out of the step-by-step body search below
+                done[fluid_free[4][fstart[b]]] = True
         n_rest = rest.shape[0]
         rch = max(1, min(nchunk, n_rest // 512))
         for s in range(n_p):
+            if err != ERR_OK:
+                break
             t = t0 + s * dt_p
             # --- fluid forces; free flight of the particles with listed pairs ------------------
             fresh = fluid_on and s % fluid[5] == 0
@@ -476,7 +607,7 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool):
             nb = 0
             e = 0
             for q in range(n):
-                if root[q] == q and size[q] > 1:
+                if root[q] == q and size[q] > 1 and not done[q]:
                     bstart[nb] = e
                     e = _gather(q, nxt, members, e)
                     bcount[nb] = e - bstart[nb]

@@ -342,6 +342,51 @@ def test_rigid_result_does_not_depend_on_the_thread_count(rng, smooth_flow):
         assert np.array_equal(ea.normal_velocity, eb.normal_velocity)
 
 
+@pytest.mark.numba
+@pytest.mark.parametrize("interpolate_every", [1, 20])
+def test_free_bodies_at_once_are_bit_identical_to_stepping_them_with_everyone(
+    rng, smooth_flow, interpolate_every
+):
+    field = smooth_flow(16)
+    box = 0.6
+    # 200 doublets, an L-shaped triplet (its two ends are an unbonded pair 2√2 r_p apart,
+    # which must not keep it from being free) and 200 single particles, colliding
+    corner = np.array([[0.3, 0.3, 0.3], [0.3 + 2 * RP, 0.3, 0.3], [0.3, 0.3 + 2 * RP, 0.3]])
+    c = S.random_positions(480, 2 * RP, box, seed=5)
+    c = c[np.linalg.norm(S.minimum_image(c - corner[0], box), axis=1) > 0.1][:400]
+    u = rng.normal(size=(200, 3))
+    u *= RP / np.linalg.norm(u, axis=1)[:, None]
+    x = np.vstack([c[:200] - u, c[:200] + u, c[200:], corner]) % box
+    n = len(x)
+    v = rng.normal(0.0, 0.5, (n, 3))
+    v[-3:] = 0.02
+    fluid = FluidForceModel(saffman=False, magnus=False)
+    out = []
+    for at_once in (True, False):
+        integ = I.DEMIntegrator(MODEL, fluid, box=box, interpolate_every=interpolate_every)
+        integ._kernel = R.make_rigid_step_kernel(True, False, False, at_once)
+        p = S.ParticleState(x.copy(), v.copy(), np.zeros((n, 3)))
+        pairs = _bond_touching(integ, p, tol=1e-9)
+        assert pairs.contact.sum() == 202
+        if at_once:  # bodies with no unbonded pair at the start: free from the first step
+            free_pair = pairs.contact == 0
+            touched = np.zeros(n, bool)
+            touched[pairs.i[free_pair]] = touched[pairs.j[free_pair]] = True
+            lone = ~touched[:200] & ~touched[200:400]
+            ends = (pairs.i == n - 2) & (pairs.j == n - 1)
+            assert lone.sum() >= 20 and ends.sum() == 1 and pairs.contact[ends] == 0
+        pairs, events = _run(integ, p, 8, field, pairs=pairs)
+        out.append((p.position, p.velocity, p.angular_velocity, pairs.contact, events, integ))
+    assert sum(len(e) for e in out[0][4]) > 5 and out[0][3].sum() > 205
+    for a, b in zip(out[0][:4], out[1][:4], strict=True):
+        assert np.array_equal(a, b)
+    for ea, eb in zip(out[0][4], out[1][4], strict=True):
+        assert np.array_equal(ea.time, eb.time) and np.array_equal(ea.i, eb.i)
+        assert np.array_equal(ea.normal_velocity, eb.normal_velocity)
+    for name in ("particle_steps", "free_particle_steps", "agglomerate_steps"):
+        assert getattr(out[0][5].counters, name) == getattr(out[1][5].counters, name)
+
+
 def test_rigid_kernel_is_its_own_specialisation_and_lubrication_is_rejected():
     a = I.make_fluid_step_kernel(C.KIND_STICK, False, False, False, False)
     assert a is R.make_rigid_step_kernel(False, False, False)
