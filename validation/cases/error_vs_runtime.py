@@ -11,6 +11,7 @@ a band in the figure.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import pandas as pd
@@ -85,41 +86,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
             kind="at-most",
         )
     )
-    runs_in = list(dict.fromkeys(frame["run"]))
-    ncols = min(len(runs_in), 4)
-    nrows = -(-len(runs_in) // ncols)
-    fig, axes = new_figure(ncols=ncols, width=4.2, height=3.4, nrows=nrows)
-    for ax in axes[len(runs_in) :]:
-        ax.set_visible(False)
-    markers = {50: "o", 200: "s"}
-    for ax, name in zip(axes, runs_in, strict=False):
-        sub_run = frame[frame["run"] == name]
-        for k, ((kname, src), sub) in enumerate(
-            sub_run.groupby(["kernel", "theta_source"], sort=False)
-        ):
-            for n, s2 in sub.groupby("N"):
-                ax.loglog(
-                    s2["smolagg_s"],
-                    100 * s2["err_kappa_fit"],
-                    markers.get(n, "^"),
-                    color=COLORS(k % 20),
-                    label=f"{kname}, {src}" if n == min(sub["N"]) else None,
-                )
-        wall = float(sub_run["dnsdem_s"].iloc[0])
-        ax.axvline(wall, color="k", ls=":", lw=1.5, label="DNS-DEM wall time")
-        ax.axhline(10.0, color="0.6", lw=0.8, label="10 % goal")
-        if noise:
-            ax.axhspan(
-                1.0, 100 * noise["kappa_fit"], color="0.85", zorder=0, label="DNS-DEM seed spread"
-            )
-        ax.set_ylim(bottom=1.0)
-        ax.set_xlim(0.05, 3 * wall)
-        ax.set_title(f"{name} (DNS-DEM {wall / 60:.0f} min)", fontsize=9)
-        ax.set_xlabel("run time [s] (o: N = 50, □: N = 200)")
-        ax.set_ylabel("max κ error, 2 ≤ t ≤ 20 [%]")
-    # one legend for all panels: the configurations are the same in each
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncols=4, fontsize=7)
+    fig = error_runtime_figure(frame, noise)
     text = (
         f"Slowest smolagg prediction against the fastest DNS-DEM run: {speed:.3g}× faster.\n\n"
         + (
@@ -139,3 +106,56 @@ def run(settings: Settings = Settings()) -> CaseResult:
         {"error_vs_runtime": fig},
         text,
     )
+
+
+def _decade_below(value: float) -> float:
+    # the power of ten at or below a positive value
+    return 10.0 ** math.floor(math.log10(value))
+
+
+def error_runtime_figure(frame: pd.DataFrame, noise: dict):
+    """One log-log panel per run: smolagg's largest κ-fit error [%] against its run time [s],
+    per configuration (marker o: N = 50, □: N = 200), the DNS-DEM's wall time (dotted), the
+    10 % goal and the seed-spread band. The axes hold every point: the time axis starts at the
+    decade below the fastest prediction, the error axis at the decade below the smallest
+    error (errors under 0.01 % are drawn at 0.01 %)."""
+    runs_in = list(dict.fromkeys(frame["run"]))
+    ncols = min(len(runs_in), 4)
+    nrows = -(-len(runs_in) // ncols)
+    fig, axes = new_figure(ncols=ncols, width=4.2, height=3.4, nrows=nrows)
+    for ax in axes[len(runs_in) :]:
+        ax.set_visible(False)
+    markers = {50: "o", 200: "s"}
+    err = (100 * frame["err_kappa_fit"].abs()).clip(lower=0.01)
+    t_low = _decade_below(float(frame["smolagg_s"].min()))
+    e_low = min(1.0, _decade_below(float(err.min())))
+    for ax, name in zip(axes, runs_in, strict=False):
+        sub_run = frame[frame["run"] == name]
+        for k, ((kname, src), sub) in enumerate(
+            sub_run.groupby(["kernel", "theta_source"], sort=False)
+        ):
+            for n, s2 in sub.groupby("N"):
+                ax.loglog(
+                    s2["smolagg_s"],
+                    err[s2.index],
+                    markers.get(n, "^"),
+                    color=COLORS(k % 20),
+                    label=f"{kname}, {src}" if n == min(sub["N"]) else None,
+                )
+        wall = float(sub_run["dnsdem_s"].iloc[0])
+        ax.axvline(wall, color="k", ls=":", lw=1.5, label="DNS-DEM wall time")
+        ax.axhline(10.0, color="0.6", lw=0.8, label="10 % goal")
+        if noise:
+            ax.axhspan(
+                e_low, 100 * noise["kappa_fit"], color="0.85", zorder=0, label="DNS-DEM seed spread"
+            )
+        top = max(20.0, 2.0 * float(err[sub_run.index].max()))
+        ax.set_ylim(e_low, top)
+        ax.set_xlim(t_low, 3 * wall)
+        ax.set_title(f"{name} (DNS-DEM {wall / 60:.0f} min)", fontsize=9)
+        ax.set_xlabel("run time [s] (o: N = 50, □: N = 200)")
+        ax.set_ylabel("max κ error, 2 ≤ t ≤ 20 [%]")
+    # one legend for all panels: the configurations are the same in each
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=4, fontsize=7)
+    return fig
