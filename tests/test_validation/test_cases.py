@@ -458,27 +458,33 @@ def test_fluid_history_is_read_where_a_run_recorded_it(tmp_path):
     pd.testing.assert_frame_equal(got, table)
 
 
-def test_error_runtime_figure_holds_every_point():
-    import pandas as pd
-
-    from validation.cases.error_vs_runtime import error_runtime_figure
-
-    rows = [
-        {"run": run, "kernel": "calibrated", "theta_source": "eq16", "N": n,
-         "smolagg_s": s, "err_kappa_fit": e, "dnsdem_s": 3000.0}
-        for run, n, s, e in [
-            ("a", 50, 0.004, 0.002), ("a", 200, 0.03, 0.12), ("b", 50, 0.2, 5.3),
-            ("b", 200, 0.9, 0.0),
-        ]
-    ]  # fmt: skip
-    fig = error_runtime_figure(pd.DataFrame(rows), {"kappa_fit": 0.062})
+def _markers_inside_axes(fig):
+    # the number of marker points drawn, asserting that each lies inside its axes
     drawn = 0
     for ax in fig.axes:
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
         for line in ax.get_lines():
-            x, y = (np.asarray(a, float) for a in line.get_data())
-            if len(x) != 1 or line.get_linestyle() not in ("None", ""):
+            if line.get_linestyle() not in ("None", ""):
                 continue  # the reference lines
-            (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
-            assert x0 <= x[0] <= x1 and y0 <= y[0] <= y1, (x, y, ax.get_xlim(), ax.get_ylim())
-            drawn += 1
-    assert drawn == 4
+            for x, y in zip(*(np.asarray(a, float) for a in line.get_data()), strict=True):
+                assert x0 <= x <= x1 and y0 <= y <= y1, (x, y, ax.get_xlim(), ax.get_ylim())
+                drawn += 1
+    return drawn
+
+
+def test_error_runtime_figures_hold_every_point():
+    import pandas as pd
+
+    from validation.cases.error_vs_runtime import error_runtime_figure, summary_figure
+
+    rows = [
+        {"run": run, "kernel": kernel, "theta_source": src, "N": n,
+         "smolagg_s": s, "err_kappa_fit": e, "dnsdem_s": wall}
+        for run, wall in [("a", 3000.0), ("b", 7000.0)]
+        for kernel, src in [("calibrated", "headon-gamma+breakage"), ("a-priori", "eq21-apriori")]
+        for n, s, e in [(50, 0.004, 0.002), (200, 0.03, 0.12), (50, 0.2, 5.3), (200, 0.9, 0.0)]
+    ]  # fmt: skip
+    frame = pd.DataFrame(rows)
+    assert _markers_inside_axes(error_runtime_figure(frame, {"kappa_fit": 0.062})) == 16
+    # per run and model its N = 50 points, and the two DNS-DEM runs
+    assert _markers_inside_axes(summary_figure(frame, {"kappa_fit": 0.062})) == 8 + 2

@@ -23,6 +23,11 @@ from validation.predict import KERNELS, prediction_errors
 from validation.reference import paper_runs
 
 TITLE = "Error against run time: smolagg configurations against the DNS-DEM runs"
+#: The two models of the summary figure: (kernel, Θ source, label, marker).
+SUMMARY_MODELS = (
+    ("calibrated", "headon-gamma+breakage", "smolagg, default model", "o"),
+    ("a-priori", "eq21-apriori", "smolagg, the paper's model", "^"),
+)
 COLORS = colormaps["tab20"]
 
 
@@ -87,6 +92,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
         )
     )
     fig = error_runtime_figure(frame, noise)
+    summary = summary_figure(frame, noise)
     text = (
         f"Slowest smolagg prediction against the fastest DNS-DEM run: {speed:.3g}× faster.\n\n"
         + (
@@ -103,7 +109,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
         TITLE,
         checks,
         {"error_vs_runtime": frame},
-        {"error_vs_runtime": fig},
+        {"error_vs_runtime": fig, "summary": summary},
         text,
     )
 
@@ -158,4 +164,34 @@ def error_runtime_figure(frame: pd.DataFrame, noise: dict):
     # one legend for all panels: the configurations are the same in each
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=4, fontsize=7)
+    return fig
+
+
+def summary_figure(frame: pd.DataFrame, noise: dict, sizes: int = 50):
+    """One log-log plot of every run: the largest κ-fit error [%] of smolagg's default and
+    paper models (N = ``sizes``) at their run time [s], and each DNS-DEM run at its wall time
+    with its own error bar, the seed-to-seed spread of κ (drawn at 1 % without one). A grey
+    line joins each run's default prediction to its DNS-DEM run."""
+    fig, (ax,) = new_figure(ncols=1, width=7.0, height=4.6)
+    d = frame[frame["N"] == sizes]
+    err = (100 * d["err_kappa_fit"].abs()).clip(lower=0.01)
+    spread = 100 * noise["kappa_fit"] if noise else 1.0
+    walls = d.groupby("run", sort=False)["dnsdem_s"].first()
+    for k, (kname, src, label, marker) in enumerate(SUMMARY_MODELS):
+        sel = (d["kernel"] == kname) & (d["theta_source"] == src)
+        ax.loglog(d.loc[sel, "smolagg_s"], err[sel], marker, color=COLORS(2 * k), label=label)
+        if k == 0:
+            for row in d[sel].itertuples():
+                ax.plot([row.smolagg_s, row.dnsdem_s], [err[row.Index], spread], color="0.85",
+                        lw=0.6, zorder=0)  # fmt: skip
+    ax.loglog(walls.to_numpy(), [spread] * len(walls), "ks", label="DNS-DEM (its seed spread)")
+    ax.axhline(10.0, color="0.6", lw=0.8, ls="--", label="10 % goal")
+    ax.set_xlim(_decade_below(float(d["smolagg_s"].min())), 3 * float(walls.max()))
+    ax.set_ylim(min(1.0, _decade_below(float(err.min()))), 2 * max(float(err.max()), spread))
+    ax.set_xlabel("run time [s]")
+    ax.set_ylabel("max κ error, 2 ≤ t ≤ 20 [%]")
+    ax.set_title(
+        f"{len(walls)} reference runs at 128³: smolagg (N = {sizes}) against DNS-DEM", fontsize=9
+    )
+    ax.legend(fontsize=8, loc="upper center")
     return fig
