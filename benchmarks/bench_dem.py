@@ -4,8 +4,9 @@ Prints, in one run:
 
 * free flight: cost per particle per particle step (interpolation of u, ω with the Roma kernel
   from a 128³ field + fluid forces + update + the neighbour check), 40 000 particles, and the
-  isolated particles' back-to-back flights against stepping all particles together (1 thread),
-  and the one-step flight exact for linear drag (``isolated_flight = "exact"``) against the
+  isolated particles' back-to-back flights against stepping all particles together (1 thread;
+  in grid-cell order at every step, or in index order between interpolations as the kernels
+  do), and the one-step flight exact for linear drag (``isolated_flight = "exact"``) against the
   n_p particle steps, per particle-step equivalent, in the same run;
 * contacts: cost per contact per collision step (JKR with sliding, twisting, rolling and
   lubrication, plus the updates of the two particles), on 2 000 bonded doublets;
@@ -72,22 +73,27 @@ def _free_flight(contact, fluid, field, n, interpolate_every=1, isolated_flight=
 
 
 @numba.njit(cache=False)
-def _step_by_step_flights(fluid, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg):
+def _step_by_step_flights(
+    fluid, between, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg
+):  # fmt: skip
     # every particle advanced together, one particle step after the other (the loop that the
-    # kernel runs for particles with listed pairs), for the same work as isolated_flight
+    # kernel runs for particles with listed pairs), for the same work as isolated_flight;
+    # ``between``: the fluid tuple (visiting order) of the steps that interpolate nothing
     n = x.shape[0]
     taylor = fluid[5] > 1
     for s in range(n_p):
         fresh = s % fluid[5] == 0
-        step_opening(0, n, fluid, True, True, True, taylor, fresh, pf, x, v, w, buf, box, dt_p,
-                     n_p, inv_m, inv_i, force_avg)  # fmt: skip
+        step_opening(0, n, fluid if fresh else between, True, True, True, taylor, fresh, pf, x,
+                     v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg)  # fmt: skip
         for q in range(n):
             commit_flight(q, buf, x, v, w, box)
 
 
 def _flight_order_cost(contact, fluid, field, n, interpolate_every=20, repeat=3):
-    """(back-to-back, step-by-step) free-flight cost per particle step [s], one thread, the
-    same particles and field: the kernel's isolated path against the all-together loop."""
+    """(back-to-back, step-by-step in cell order, step-by-step in index order between the
+    interpolations) free-flight cost per particle step [s], one thread, the same particles and
+    field: the kernel's isolated path against the all-together loop, visiting the particles in
+    grid-cell order at every step or, as the kernels do, in index order in between."""
     integ = DEMIntegrator(contact, fluid, box=BOX, interpolate_every=interpolate_every, threads=1)
     x = S.random_positions(n, contact.radius, BOX, seed=5, gap=0.05)
     code, sup = KERNELS[integ.kernel]
@@ -97,16 +103,19 @@ def _flight_order_cost(contact, fluid, field, n, interpolate_every=20, repeat=3)
         x, interpolate_every, contact.mass, contact.moment_of_inertia, 1
     )
     steps = integ.n_particle
-    best_ref = math.inf
-    for k in range(repeat + 1):
-        p = S.ParticleState(x.copy(), np.zeros((n, 3)), np.zeros((n, 3)))
-        t0 = time.perf_counter()
-        _step_by_step_flights(
-            fld, integ._pf, p.position, p.velocity, p.angular_velocity, buf, BOX,
-            integ.dt_particle, steps, inv_m, inv_i, np.zeros((n, 3)),
-        )  # fmt: skip
-        if k:  # the first call compiles
-            best_ref = min(best_ref, time.perf_counter() - t0)
+    stepwise = {}
+    for name, between in (("cell", fld), ("index", (*fld[:4], np.arange(n), *fld[5:]))):
+        best_ref = math.inf
+        for k in range(repeat + 1):
+            p = S.ParticleState(x.copy(), np.zeros((n, 3)), np.zeros((n, 3)))
+            t0 = time.perf_counter()
+            _step_by_step_flights(
+                fld, between, integ._pf, p.position, p.velocity, p.angular_velocity, buf, BOX,
+                integ.dt_particle, steps, inv_m, inv_i, np.zeros((n, 3)),
+            )  # fmt: skip
+            if k:  # the first call compiles
+                best_ref = min(best_ref, time.perf_counter() - t0)
+        stepwise[name] = best_ref
     p = S.ParticleState(x.copy(), np.zeros((n, 3)), np.zeros((n, 3)))
     pairs = integ.pairs(p)
     integ.fluid_step(p, pairs, field, 0.0)
@@ -115,7 +124,8 @@ def _flight_order_cost(contact, fluid, field, n, interpolate_every=20, repeat=3)
         k0 = integ.counters.wall_kernel
         integ.fluid_step(p, pairs, field, 0.005 * (k + 1))
         best = min(best, integ.counters.wall_kernel - k0)
-    return best / (n * steps), best_ref / (n * steps)
+    per = n * steps
+    return best / per, stepwise["cell"] / per, stepwise["index"] / per
 
 
 def bonded_doublets(contact, n_pairs: int) -> tuple[np.ndarray, np.ndarray]:
@@ -221,7 +231,7 @@ def main() -> None:
         contact, fluid, field, n, interpolate_every=20, isolated_flight="exact"
     )
     c_pair, n_bonds = _contacts(contact, fluid, field, 2000)
-    c_iso, c_stepwise = _flight_order_cost(contact, fluid, field, n)
+    c_iso, c_stepwise, c_indexed = _flight_order_cost(contact, fluid, field, n)
     dt_f, dt_p = 0.005, 2.5e-4
     t_end = 20.0
     n_f = t_end / dt_f
@@ -247,6 +257,11 @@ def main() -> None:
         f"  free flight back to back (1 thread)    : {c_iso * 1e9:8.1f} ns  against "
         f"{c_stepwise * 1e9:.1f} ns stepping all particles together (ratio "
         f"{c_stepwise / c_iso:.2f}x)"
+    )
+    print(
+        f"  ... together, index order between      : {c_indexed * 1e9:8.1f} ns  against "
+        f"{c_stepwise * 1e9:.1f} ns in cell order at every step (ratio "
+        f"{c_stepwise / c_indexed:.2f}x; the kernels' order)"
     )
     print(
         f"  contact / pair / collision step        : {c_pair * 1e9:8.1f} ns  "

@@ -55,6 +55,7 @@ from dnsdem.dem.neighbors import minimum_image
 from dnsdem.dem.particle_step import (
     all_finite,
     commit_flight,
+    in_index_order,
     isolated_flights,
     step_opening,
     step_setup,
@@ -591,17 +592,18 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool, free_at_
                 done[fluid_free[4][fstart[b]]] = True
         n_rest = rest.shape[0]
         rch = max(1, min(nchunk, n_rest // 512))
+        fluid_seq = in_index_order(fluid_rest, rest)
         for s in range(n_p):
             if err != ERR_OK:
                 break
             t = t0 + s * dt_p
             # --- fluid forces; free flight of the particles with listed pairs ------------------
             fresh = fluid_on and s % fluid[5] == 0
+            fl = fluid_rest if fresh else fluid_seq
             for ch in numba.prange(rch):
                 step_opening(
-                    ch * n_rest // rch, (ch + 1) * n_rest // rch, fluid_rest, fluid_on, saffman,
-                    magnus, taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i,
-                    force_avg,
+                    ch * n_rest // rch, (ch + 1) * n_rest // rch, fl, fluid_on, saffman, magnus,
+                    taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg,
                 )  # fmt: skip
             # --- agglomerates move as rigid bodies (overwriting their members' free flight) ----
             nb = 0

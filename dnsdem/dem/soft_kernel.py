@@ -51,6 +51,7 @@ from dnsdem.dem.neighbors import minimum_image
 from dnsdem.dem.particle_step import (
     all_finite,
     commit_flight,
+    in_index_order,
     isolated_flights,
     step_opening,
     step_setup,
@@ -369,15 +370,16 @@ def make_soft_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, m
         )  # fmt: skip
         n_rest = rest.shape[0]
         rch = max(1, min(nchunk, n_rest // 512))
+        fluid_seq = in_index_order(fluid_rest, rest)
         for s in range(n_p):
             t = t0 + s * dt_p
             # --- free flight of the particles with listed pairs ---------------------------------
             fresh = fluid_on and s % interp_every == 0
+            fl = fluid_rest if fresh else fluid_seq
             for ch in numba.prange(rch):
                 step_opening(
-                    ch * n_rest // rch, (ch + 1) * n_rest // rch, fluid_rest, fluid_on, saffman,
-                    magnus, taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i,
-                    force_avg,
+                    ch * n_rest // rch, (ch + 1) * n_rest // rch, fl, fluid_on, saffman, magnus,
+                    taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg,
                 )  # fmt: skip
             flag[:] = False
             # --- who meets whom within the step -------------------------------------------------

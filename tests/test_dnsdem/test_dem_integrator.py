@@ -292,6 +292,35 @@ def test_particles_without_neighbours_take_the_fluid_step_at_once_bit_identicall
     assert c.isolated_particle_steps == c.particle_steps == c.free_particle_steps == 40 * 20
 
 
+@pytest.mark.parametrize("every", [5, 20])
+def test_listed_particles_between_interpolations_in_index_order_bit_identically(
+    rng, every, smooth_flow
+):
+    # 20 close pairs (gap 0.3 r_p, common velocity: listed, never flagged) and 10 lone
+    # particles: the kernel steps the listed ones together, visiting them in index order
+    # between interpolations; the plain loop in cell order must agree exactly
+    centres = S.random_positions(30, 2 * RP, 2 * math.pi, seed=9, gap=0.4)
+    u = rng.normal(size=(20, 3))
+    u *= 1.15 * RP / np.linalg.norm(u, axis=1)[:, None]
+    x = np.vstack([centres[:20] - u, centres[:20] + u, centres[20:]]) % (2 * math.pi)
+    v = np.tile(rng.normal(0.0, 0.3, (20, 3)), (2, 1))
+    v = np.vstack([v, rng.normal(0.0, 0.3, (10, 3))])
+    field = smooth_flow(8)
+    integ = I.DEMIntegrator(_model(), FluidForceModel(), interpolate_every=every)
+    p = S.ParticleState(x.copy(), v.copy(), np.zeros((50, 3)))
+    ref = p.copy()
+    fa, fa_ref = np.zeros((50, 3)), np.zeros((50, 3))
+    pairs = integ.pairs(p)
+    assert len(pairs.i) >= 20
+    integ.fluid_step(p, pairs, field, 0.0, fa)
+    _reference_free_flights(integ, ref, field, fa_ref)
+    for a, b in ((p.position, ref.position), (p.velocity, ref.velocity),
+                 (p.angular_velocity, ref.angular_velocity), (fa, fa_ref)):  # fmt: skip
+        assert np.array_equal(a, b)
+    c = integ.counters
+    assert c.collision_particle_substeps == 0 and c.isolated_particle_steps <= 10 * 20
+
+
 def _uniform_flow(n, u):
     field = np.zeros((6, n, n, n))
     for c in range(3):
