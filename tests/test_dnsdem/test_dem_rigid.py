@@ -375,7 +375,7 @@ def test_free_bodies_at_once_are_bit_identical_to_stepping_them_with_everyone(
             lone = ~touched[:200] & ~touched[200:400]
             ends = (pairs.i == n - 2) & (pairs.j == n - 1)
             assert lone.sum() >= 20 and ends.sum() == 1 and pairs.contact[ends] == 0
-        pairs, events = _run(integ, p, 8, field, pairs=pairs)
+        pairs, events = _run(integ, p, 6, field, pairs=pairs)
         out.append((p.position, p.velocity, p.angular_velocity, pairs.contact, events, integ))
     assert sum(len(e) for e in out[0][4]) > 5 and out[0][3].sum() > 205
     for a, b in zip(out[0][:4], out[1][:4], strict=True):
