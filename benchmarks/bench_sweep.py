@@ -139,7 +139,7 @@ def cluster_rates(spec: SweepSpec, design, batch: int) -> dict[str, float]:
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
-            dashboard_address=None,
+            dashboard_address=":0",  # a free port: 8787 may be taken by another cluster
             silence_logs=logging.CRITICAL,  # no heartbeat tracebacks at shutdown
         ) as cluster,
         Client(cluster) as client,

@@ -54,7 +54,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
                     threads_per_worker=1,
                     processes=True,
                     host="127.0.0.1",
-                    dashboard_address=None,
+                    dashboard_address=":0",  # a free port: 8787 may be taken by another cluster
                     silence_logs=logging.ERROR,
                 )
             )
