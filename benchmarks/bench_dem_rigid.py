@@ -6,7 +6,8 @@ them) and 36 000 free particles (early stage), and 20 000 doublets (every partic
 JKR integrates each doublet with dt_C sub-steps through the roll-back path; hit-and-stick
 moves it as one rigid body at dt_p; "stick, stepwise" moves the free bodies (no unbonded pair
 in reach) with everyone else, step by step, instead of one body after the other over the whole
-fluid step (the default, bit-identical). The baseline is the same 40 000 particles all free.
+fluid step (the default where u is interpolated every dt_p, bit-identical; with u once per
+dt_F both columns step everyone). The baseline is the same 40 000 particles all free.
 Timed fluid steps (dt_F = 20 dt_p) after a warm-up step that compiles the kernel and forms
 the bonds (best of three); kernel wall time only (no neighbour list); u, ω interpolated every
 dt_p (the paper) or once per dt_F.

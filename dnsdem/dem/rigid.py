@@ -514,12 +514,15 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool, free_at_
 
     Same arguments and results as :func:`dnsdem.dem.integrator.make_fluid_step_kernel`
     (``n_sub``, ``flag_gap`` and ``min_steps`` are unused). With ``free_at_once`` (the default)
-    the free bodies of :func:`free_bodies` first take the whole fluid step, one body after the
-    other (:func:`free_body_steps`, bodies in parallel chunks); the result is bit for bit that
-    of stepping them with everyone else (``free_at_once=False``), only faster, as their data
-    stay in cache. Then, for the other particles with listed pairs and bodies, per particle
-    step: the step opening
-    of :mod:`dnsdem.dem.particle_step` (fluid force and free flight of every particle); a
+    and u, ω interpolated at every particle step (``interp_every`` = 1), the free bodies of
+    :func:`free_bodies` first take the whole fluid step, one body after the other
+    (:func:`free_body_steps`, bodies in parallel chunks); the result is bit for bit that of
+    stepping them with everyone else (``free_at_once=False``). It pays there (×1.7 at one
+    thread, ×1.1 at two, 20 000 doublets, ``benchmarks/bench_dem_rigid.py``); with u
+    extrapolated between interpolations the step-by-step loop in index order is faster
+    (×0.72–0.86 for the pre-pass), so it steps everyone. Then, for the other particles with
+    listed pairs and bodies, per particle step: the step opening of
+    :mod:`dnsdem.dem.particle_step` (fluid force and free flight of every particle); a
     rigid-body step of every agglomerate (:func:`body_step`; bodies in parallel chunks, each
     summed over its members in ascending index order), overwriting its members' free flight;
     then the listed unbonded pairs whose spheres overlap (δ ≥ 0), in pair-list order, bond: a
@@ -570,7 +573,7 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool, free_at_
         )  # fmt: skip
         # --- free bodies: the whole fluid step, one body after the other ---------------------
         done = np.zeros(n, np.bool_)
-        if free_at_once:
+        if free_at_once and fluid[5] == 1:  # measured: slower where u is extrapolated
             fluid_free, fstart, fluid_rest, rest = free_bodies(
                 pi, pj, contact, x, root, nxt, size, box, dist, fluid_rest, rest
             )
