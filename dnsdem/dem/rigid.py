@@ -406,6 +406,22 @@ def _move_to_touching(ra, rb, nxt, buf, xt, vt, dx, dy, dz, dist, dt_p):
         xt[q, 2] += fb * sz
 
 
+@numba.extending.register_jitable
+def gather_bodies(root, size, nxt, skip, members, start):
+    """The members of every agglomerate (size > 1) whose root q has ``skip[q]`` false, body
+    after body (each in ascending index order), into ``members``; ``start[b]`` is where body b
+    begins and ``start[bodies]`` the end. Returns (bodies, members)."""
+    e = 0
+    b = 0
+    for q in range(root.shape[0]):
+        if root[q] == q and size[q] > 1 and not skip[q]:
+            start[b] = e
+            e = _gather(q, nxt, members, e)
+            b += 1
+    start[b] = e
+    return b, e
+
+
 #: An unbonded pair inside one body whose centres are farther apart than 2r_p (1 + this) at
 #: the start of a fluid step cannot come to touch within it: rigid motion keeps the distance to
 #: round-off (module docstring), so the pair does not stop its body from being free.
@@ -445,22 +461,11 @@ def free_bodies(pi, pj, contact, x, root, nxt, size, box, dist, fluid_rest, rest
                 continue
         blocked[root[i]] = True
         blocked[root[j]] = True
-    n_bodies = 0
-    n_members = 0
-    for q in range(n):
-        if root[q] == q and size[q] > 1 and not blocked[q]:
-            n_bodies += 1
-            n_members += size[q]
-    members = np.empty(n_members, np.int64)
-    start = np.empty(n_bodies + 1, np.int64)
-    e = 0
-    b = 0
-    for q in range(n):
-        if root[q] == q and size[q] > 1 and not blocked[q]:
-            start[b] = e
-            e = _gather(q, nxt, members, e)
-            b += 1
-    start[n_bodies] = e
+    all_members = np.empty(n, np.int64)
+    all_start = np.empty(n // 2 + 1, np.int64)
+    n_bodies, n_members = gather_bodies(root, size, nxt, blocked, all_members, all_start)
+    members = all_members[:n_members].copy()
+    start = all_start[: n_bodies + 1].copy()
     is_free = np.zeros(n, np.bool_)
     for a in range(n_members):
         is_free[members[a]] = True
@@ -556,7 +561,6 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool, free_at_
         bodies_from_bonds(pi, pj, contact, n, root, nxt, size)
         members = np.empty(n, np.int64)
         bstart = np.empty(n // 2 + 1, np.int64)
-        bcount = np.empty(n // 2 + 1, np.int64)
         bprop = np.empty((n // 2 + 1, N_BODY))
         bbad = np.zeros(n // 2 + 1, np.bool_)
         mbuf = np.empty(n, np.int64)
@@ -609,19 +613,11 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool, free_at_
                     taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg,
                 )  # fmt: skip
             # --- agglomerates move as rigid bodies (overwriting their members' free flight) ----
-            nb = 0
-            e = 0
-            for q in range(n):
-                if root[q] == q and size[q] > 1 and not done[q]:
-                    bstart[nb] = e
-                    e = _gather(q, nxt, members, e)
-                    bcount[nb] = e - bstart[nb]
-                    nb += 1
-            in_bodies = e
+            nb, in_bodies = gather_bodies(root, size, nxt, done, members, bstart)
             nbc = max(1, min(n_threads, nb // 64))
             for ch in numba.prange(nbc):
                 for bb in range(ch * nb // nbc, (ch + 1) * nb // nbc):
-                    idx = members[bstart[bb] : bstart[bb] + bcount[bb]]
+                    idx = members[bstart[bb] : bstart[bb + 1]]
                     row = bprop[bb]
                     body_moments(idx, x, v, w, mass, inertia, box, rel, row)
                     bbad[bb] = not (row[B_EXTENT] < half)

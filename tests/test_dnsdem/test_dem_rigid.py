@@ -315,6 +315,15 @@ def test_agglomerate_reaching_half_the_box_stops_the_run():
         _run(integ, p, 1, pairs=pairs)
 
 
+def _assert_same_runs(a, b):
+    # (x, v, w, contact, events per step) of two runs: equal bit for bit
+    for u, w in zip(a[:4], b[:4], strict=True):
+        assert np.array_equal(u, w)
+    for ea, eb in zip(a[4], b[4], strict=True):
+        assert np.array_equal(ea.time, eb.time) and np.array_equal(ea.i, eb.i)
+        assert np.array_equal(ea.normal_velocity, eb.normal_velocity)
+
+
 @pytest.mark.numba
 def test_rigid_result_does_not_depend_on_the_thread_count(rng, smooth_flow):
     field = smooth_flow(16)
@@ -335,11 +344,7 @@ def test_rigid_result_does_not_depend_on_the_thread_count(rng, smooth_flow):
         pairs, events = _run(integ, p, 5, field, pairs=pairs)
         out.append((p.position, p.velocity, p.angular_velocity, pairs.contact, events))
     assert sum(len(e) for e in out[0][4]) > 5 and out[0][3].sum() > 405
-    for a, b in zip(out[0][:4], out[1][:4], strict=True):
-        assert np.array_equal(a, b)
-    for ea, eb in zip(out[0][4], out[1][4], strict=True):
-        assert np.array_equal(ea.time, eb.time) and np.array_equal(ea.i, eb.i)
-        assert np.array_equal(ea.normal_velocity, eb.normal_velocity)
+    _assert_same_runs(out[0], out[1])
 
 
 @pytest.mark.numba
@@ -378,11 +383,7 @@ def test_free_bodies_at_once_are_bit_identical_to_stepping_them_with_everyone(
         pairs, events = _run(integ, p, 6, field, pairs=pairs)
         out.append((p.position, p.velocity, p.angular_velocity, pairs.contact, events, integ))
     assert sum(len(e) for e in out[0][4]) > 5 and out[0][3].sum() > 205
-    for a, b in zip(out[0][:4], out[1][:4], strict=True):
-        assert np.array_equal(a, b)
-    for ea, eb in zip(out[0][4], out[1][4], strict=True):
-        assert np.array_equal(ea.time, eb.time) and np.array_equal(ea.i, eb.i)
-        assert np.array_equal(ea.normal_velocity, eb.normal_velocity)
+    _assert_same_runs(out[0], out[1])
     for name in ("particle_steps", "free_particle_steps", "agglomerate_steps"):
         assert getattr(out[0][5].counters, name) == getattr(out[1][5].counters, name)
 
