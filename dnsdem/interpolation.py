@@ -263,31 +263,49 @@ def _interpolate(field, pos, h, code, support, out):  # pragma: no cover - compi
         _interpolate_one(field, pos, p, h, code, support, out, ix, iy, iz, wx, wy, wz)
 
 
-@numba.njit(**JIT)
-def _spread(forces, pos, order, h, code, support, out):  # pragma: no cover - compiled
-    nc = out.shape[0]
+@numba.njit(parallel=True, **JIT)
+def _spread(forces, pos, order, h, code, support, out, n_chunks):  # pragma: no cover - compiled
+    # The x-slabs of ``out`` are cut into ``n_chunks`` blocks, one thread each; a block takes
+    # every particle whose support reaches it, in ``order``, and adds only into its own slabs.
+    # So every node gets its sums in the same order for any n_chunks: the result is bit for
+    # bit that of one serial loop.
     n = out.shape[1]
     inv_h3 = 1.0 / (h * h * h)
-    ix = np.empty(4, np.int64)
-    iy = np.empty(4, np.int64)
-    iz = np.empty(4, np.int64)
-    wx = np.empty(4)
-    wy = np.empty(4)
-    wz = np.empty(4)
+    cell_x = np.empty(order.shape[0], np.int64)
     for k in range(order.shape[0]):
-        p = order[k]
-        _weights_1d(pos[p, 0], h, n, code, ix, wx)
-        _weights_1d(pos[p, 1], h, n, code, iy, wy)
-        _weights_1d(pos[p, 2], h, n, code, iz, wz)
-        # one component at a time: its support cells are close in memory (the components of
-        # a node are N³ apart); each node gets the same sums in the same order
-        for c in range(nc):
-            fc = forces[p, c]
+        cell_x[k] = int(math.floor(pos[order[k], 0] / h)) % n  # noqa: RUF046 (numba typing)
+    for ch in numba.prange(n_chunks):
+        s0 = ch * n // n_chunks
+        s1 = (ch + 1) * n // n_chunks
+        ix = np.empty(4, np.int64)
+        iy = np.empty(4, np.int64)
+        iz = np.empty(4, np.int64)
+        wx = np.empty(4)
+        wy = np.empty(4)
+        wz = np.empty(4)
+        for k in range(order.shape[0]):
+            # a particle in cell c touches the slabs c − 1 … c + 2 (both kernels)
+            if (cell_x[k] - s0 + 2) % n > s1 - s0 + 2:
+                continue
+            p = order[k]
+            _weights_1d(pos[p, 0], h, n, code, ix, wx)
+            _weights_1d(pos[p, 1], h, n, code, iy, wy)
+            _weights_1d(pos[p, 2], h, n, code, iz, wz)
+            f0, f1, f2 = forces[p, 0], forces[p, 1], forces[p, 2]
             for a in range(support):
+                i = ix[a]
+                if i < s0 or i >= s1:
+                    continue
                 for b in range(support):
                     wab = wx[a] * wy[b] * inv_h3
+                    j = iy[b]
+                    # the three components together: one pass over the support
                     for d in range(support):
-                        out[c, ix[a], iy[b], iz[d]] += (wab * wz[d]) * fc
+                        w = wab * wz[d]
+                        m = iz[d]
+                        out[0, i, j, m] += w * f0
+                        out[1, i, j, m] += w * f1
+                        out[2, i, j, m] += w * f2
 
 
 def _check(field_shape: tuple[int, ...], pos: np.ndarray, box: float, kernel: str):
@@ -350,18 +368,20 @@ def spread(
 
     Parameters
     ----------
-    forces : (n, ncomp) per-particle vectors [force]
+    forces : (n, 3) per-particle vectors [force]
     positions : (n, 3) [length]; n_nodes : N, nodes per side
     box, kernel : as in :func:`interpolate`
-    out : optional (ncomp, N, N, N) float64 array that is **added to** (zeroed when omitted)
+    out : optional (3, N, N, N) float64 array that is **added to** (zeroed when omitted)
 
     Returns
     -------
-    (ncomp, N, N, N) force per unit volume [force/length³]; h³ Σ_i s(x_i) = Σ_n F_n.
+    (3, N, N, N) force per unit volume [force/length³]; h³ Σ_i s(x_i) = Σ_n F_n. The x-slabs
+    are shared out among the numba threads; the sums at each node run in the same order
+    whatever their number, so the result does not depend on it.
     """
     fr = np.ascontiguousarray(forces, dtype=np.float64)
-    if fr.ndim != 2:
-        raise ValueError(f"forces must have shape (n, ncomp), got {fr.shape}")
+    if fr.ndim != 2 or fr.shape[1] != 3:
+        raise ValueError(f"forces must have shape (n, 3), got {fr.shape}")
     shape = (fr.shape[1], int(n_nodes), int(n_nodes), int(n_nodes))
     code, support, h, p = _check(shape, positions, box, kernel)
     if fr.shape[0] != p.shape[0]:
@@ -370,7 +390,8 @@ def spread(
         out = np.zeros(shape)
     elif out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous:
         raise ValueError(f"out must be a C-contiguous float64 array of shape {shape}")
-    _spread(fr, p, cell_order(p, h, shape[1]), h, code, support, out)
+    n_chunks = max(1, min(numba.get_num_threads(), shape[1] // 8))
+    _spread(fr, p, cell_order(p, h, shape[1]), h, code, support, out, n_chunks)
     return out
 
 

@@ -115,3 +115,24 @@ def test_kernel_derivative_and_interpolant_gradient(kernel, rng):
         dp[a] = h
         fd = ip.interpolate(u, pos + dp, kernel=kernel) - ip.interpolate(u, pos - dp, kernel=kernel)
         assert np.max(np.abs(g[:, :, a] - fd / (2 * h))) < 1e-6
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_spread_gives_the_same_bits_for_any_number_of_slab_blocks(kernel, rng):
+    # the blocks of x-slabs are the threads' shares; each node's sum runs in cell order anyway
+    n = 16
+    h = BOX / n
+    pos = rng.uniform(-0.5, BOX + 0.5, (400, 3))
+    pos[:8, 0] = np.arange(8) * 2 * h  # on block edges and nodes
+    F = rng.standard_normal((400, 3))
+    code, support = ip.KERNELS[kernel]
+    order = ip.cell_order(pos, h, n)
+    one = np.zeros((3, n, n, n))
+    ip._spread(F, pos, order, h, code, support, one, 1)
+    assert np.max(np.abs(one - ip.spread_reference(F, pos, n, kernel=kernel))) < 1e-12
+    for blocks in (2, 3, 5, 16):
+        out = np.zeros((3, n, n, n))
+        ip._spread(F, pos, order, h, code, support, out, blocks)
+        assert np.array_equal(out, one), blocks
+    with pytest.raises(ValueError, match=r"forces must have shape \(n, 3\)"):
+        ip.spread(F[:, :2], pos, n)
