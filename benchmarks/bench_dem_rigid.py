@@ -7,7 +7,9 @@ JKR integrates each doublet with dt_C sub-steps through the roll-back path; hit-
 moves it as one rigid body at dt_p; "stick, stepwise" moves the free bodies (no unbonded pair
 in reach) with everyone else, step by step, instead of one body after the other over the whole
 fluid step (the default where u is interpolated every dt_p, bit-identical; with u once per
-dt_F both columns step everyone). The baseline is the same 40 000 particles all free.
+dt_F both columns step everyone); "stick, exact" is ``isolated_flight = "exact"``: isolated
+particles and free bodies cross the fluid step in one step exact for linear drag, and the
+ratio "stick/exact" is what that saves. The baseline is the same 40 000 particles all free.
 Timed fluid steps (dt_F = 20 dt_p) after a warm-up step that compiles the kernel and forms
 the bonds (best of three); kernel wall time only (no neighbour list); u, ω interpolated every
 dt_p (the paper) or once per dt_F.
@@ -52,9 +54,11 @@ def _configuration(radius: float, d_eq: float, n_pairs: int, n_free: int) -> S.P
 
 def _step_cost(
     contact, fluid, field, p: S.ParticleState, interpolate_every: int, repeat: int = 3,
-    stepwise: bool = False,
+    stepwise: bool = False, flight: str = "substeps",
 ):  # fmt: skip
-    integ = DEMIntegrator(contact, fluid, box=BOX, interpolate_every=interpolate_every)
+    integ = DEMIntegrator(
+        contact, fluid, box=BOX, interpolate_every=interpolate_every, isolated_flight=flight
+    )
     if stepwise:
         integ._kernel = make_rigid_step_kernel(True, fluid.saffman, fluid.magnus, False)
     p = p.copy()
@@ -84,8 +88,8 @@ def main() -> None:
     n_total = 40_000
     print(f"Fluid step cost [s], {n_total} particles at 128^3 (best of 3 steps)")
     print(f"  {'configuration':34s} {'interp.':>7s} {'all free':>9s} {'jkr':>9s} {'stick':>9s}"
-          f" {'stepwise':>9s}  {'jkr/stick':>9s} {'stepwise/stick':>14s}"
-          f" {'stick/free':>10s}")  # fmt: skip
+          f" {'stepwise':>9s} {'exact':>9s}  {'jkr/stick':>9s} {'stepwise/stick':>14s}"
+          f" {'stick/free':>10s} {'stick/exact':>11s}")  # fmt: skip
     free = _configuration(r, d_eq, 0, n_total)
     for n_pairs in (2000, 20_000):
         bonded = _configuration(r, d_eq, n_pairs, n_total - 2 * n_pairs)
@@ -95,14 +99,17 @@ def main() -> None:
             t_jkr, b_jkr = _step_cost(jkr_model, fluid, field, bonded, every)
             t_stick, b_stick = _step_cost(stick, fluid, field, bonded, every)
             t_step, b_step = _step_cost(stick, fluid, field, bonded, every, stepwise=True)
-            if not b_jkr == b_stick == b_step == n_pairs:
+            t_exact, b_exact = _step_cost(stick, fluid, field, bonded, every, flight="exact")
+            if not b_jkr == b_stick == b_step == b_exact == n_pairs:
                 raise RuntimeError(
-                    f"bonds: jkr {b_jkr}, stick {b_stick}, stepwise {b_step}, expected {n_pairs}"
+                    f"bonds: jkr {b_jkr}, stick {b_stick}, stepwise {b_step}, exact {b_exact}, "
+                    f"expected {n_pairs}"
                 )
             print(
                 f"  {label:34s} {'dt_p' if every == 1 else 'dt_F':>7s} {t_free:9.3f} "
-                f"{t_jkr:9.3f} {t_stick:9.3f} {t_step:9.3f}  {t_jkr / t_stick:9.2f} "
-                f"{t_step / t_stick:14.2f} {t_stick / t_free:10.2f}"
+                f"{t_jkr:9.3f} {t_stick:9.3f} {t_step:9.3f} {t_exact:9.3f}  "
+                f"{t_jkr / t_stick:9.2f} {t_step / t_stick:14.2f} {t_stick / t_free:10.2f} "
+                f"{t_stick / t_exact:11.2f}"
             )
 
 

@@ -239,7 +239,8 @@ class NumericsSection:
     isolated_flight: how a particle with no neighbour in reach crosses the fluid step —
     ``"exact"`` (default: one step, exact for linear drag under the step's frozen fluid
     velocity, docs/dem-models.md; checked against the other at Ad = 1.3, 13 and 64 within the
-    seed spread, docs/validation.md) or ``"substeps"`` (the n_p particle steps of everyone
+    seed spread, docs/validation.md; with ``contact = "hit-and-stick"`` free rigid bodies
+    too) or ``"substeps"`` (the n_p particle steps of everyone
     else, as the committed reference matrix ran)."""
 
     dt_fluid: float = 0.005

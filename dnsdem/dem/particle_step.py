@@ -40,6 +40,7 @@ __all__ = [
     "in_index_order",
     "isolated_flight",
     "isolated_flights",
+    "linearised_fluid_force",
     "split_isolated",
     "step_opening",
     "step_setup",
@@ -266,6 +267,19 @@ def exact_flight(
         force_avg[q, c] += (v1 - v0) / (dt * inv_m)
         half = 0.5 * uo[q, 3 + c]
         w[q, c] = half + (w[q, c] - half) * er
+
+
+@numba.extending.register_jitable
+def linearised_fluid_force(q, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box):
+    """Particle q's fluid force at the start of a fluid step (u, ω interpolated into ``buf``)
+    split as in :func:`exact_flight`: the linear drag coefficient c = 3πμd_p f [M0/T0] at the
+    start's crowding factor into ``cdrag[q]`` and the rest, F − c(u − v) (lift), into ``ff[q]``
+    (both 0 without fluid). The torque is linear in Ω already (``fm[q]``)."""
+    uo, ff, _fm, _xt, _vt, _wt, cdrag, _g, _xr, _ur = buf
+    fcrowd = _fluid_force(q, fluid_on, saffman, magnus, taylor, True, pf, x, v, w, buf, box)
+    cdrag[q] = linear_drag_coefficient(pf, fcrowd) if fluid_on else 0.0
+    for c in range(3):
+        ff[q, c] -= cdrag[q] * (uo[q, c] - v[q, c])
 
 
 @numba.extending.register_jitable

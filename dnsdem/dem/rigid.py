@@ -26,6 +26,12 @@ common centre of mass stays put, then the members' momenta are projected onto on
 motion: V and L of the union (the identities above) are kept, Ω = I⁻¹L. Linear momentum and the
 angular momentum about the new centre of mass are therefore conserved to round-off.
 
+With ``isolated_flight = "exact"`` a free body (one that can meet nothing within the fluid
+step, :func:`free_bodies`) crosses the fluid step in one step instead
+(:func:`body_exact_flight`): with its geometry and the fluid frozen over the step, the drag on
+its members is linear in (V, Ω), and the 6×6 linear system is solved exactly
+(:func:`drag_propagators`).
+
 All laws are plain ``math`` code (``register_jitable``): the rigid fluid-step kernel of this
 module (:func:`make_rigid_step_kernel`) compiles them, the tests call them directly. The bodies
 are the connected components of the bonds (:mod:`dnsdem.dem.components`), rebuilt at every
@@ -51,16 +57,20 @@ from dnsdem.dem.events import (
     EVENT_FORMED,
     record_event,
 )
+from dnsdem.dem.fluid_forces import rotational_drag_coefficient
 from dnsdem.dem.neighbors import minimum_image
 from dnsdem.dem.particle_step import (
+    FLIGHT_EXACT,
     all_finite,
     commit_flight,
     in_index_order,
     isolated_flights,
+    linearised_fluid_force,
     step_opening,
     step_setup,
 )
 from dnsdem.dem.state import H_EVENT
+from dnsdem.interpolation import interpolate_chunk
 from smolagg._jit import JIT, cache_key
 
 __all__ = [
@@ -72,8 +82,11 @@ __all__ = [
     "B_X",
     "N_BODY",
     "bodies_from_bonds",
+    "body_exact_flight",
     "body_moments",
     "body_step",
+    "drag_propagators",
+    "free_body_exact_flights",
     "make_rigid_step_kernel",
     "merge_bodies",
     "rigid_velocities",
@@ -265,6 +278,229 @@ def body_step(idx, f, tau, mass, ip, dt, rel, b, x, v, w):
         x[q, 2] = b[B_X + 2] + rz
     _inertia(idx, rel, mass, ip, b)
     rigid_velocities(idx, rel, b, v, w)
+
+
+@numba.extending.register_jitable
+def _mul6(a, b, out):
+    # out = a b for 6×6 matrices (out distinct from a and b)
+    for i in range(6):
+        for j in range(6):
+            acc = 0.0
+            for k in range(6):
+                acc += a[i, k] * b[k, j]
+            out[i, j] = acc
+
+
+#: 6×6 work matrices of :func:`body_exact_flight` (three of them for :func:`drag_propagators`).
+N_WORK = 9
+
+
+@numba.extending.register_jitable
+def drag_propagators(k, dt, e, j1, j2, work):
+    """For dy/dt = −K y + b with a constant 6×6 K [1/T0]: e = exp(−K dt),
+    j1 = ∫₀^dt exp(−Kτ) dτ and j2 = ∫₀^dt (dt − τ) exp(−Kτ) dτ, so that
+    y(dt) = e y(0) + j1 b and ∫₀^dt y = j1 y(0) + j2 b. ``work``: (≥ 3, 6, 6) scratch.
+
+    Taylor series on dt/2^s with ‖K‖dt/2^s ≤ 1/2, then s doublings:
+    e(2h) = e(h)², j1(2h) = j1(h) + e(h) j1(h), j2(2h) = j2(h) + h j1(h) + e(h) j2(h)."""
+    norm = 0.0
+    for r in range(6):
+        row = 0.0
+        for c in range(6):
+            row += abs(k[r, c])
+        norm = max(norm, row * dt)
+    s = 0
+    while norm > 0.5 and s < 60:
+        norm *= 0.5
+        s += 1
+    h = dt / 2.0**s
+    a, p, t = work[0], work[1], work[2]
+    for r in range(6):
+        for c in range(6):
+            a[r, c] = -h * k[r, c]
+            p[r, c] = 1.0 if r == c else 0.0  # A^n/n!
+            e[r, c] = p[r, c]
+            j1[r, c] = p[r, c]
+            j2[r, c] = 0.5 * p[r, c]
+    for n_ in range(1, 40):
+        _mul6(p, a, t)
+        big = 0.0
+        f1 = 1.0 / (n_ + 1)
+        f2 = 1.0 / ((n_ + 1) * (n_ + 2))
+        for r in range(6):
+            for c in range(6):
+                pn = t[r, c] / n_
+                p[r, c] = pn
+                e[r, c] += pn
+                j1[r, c] += pn * f1
+                j2[r, c] += pn * f2
+                big = max(big, abs(pn))
+        if big < 1e-18:
+            break
+    for r in range(6):
+        for c in range(6):
+            j1[r, c] *= h
+            j2[r, c] *= h * h
+    for _ in range(s):
+        _mul6(e, j2, t)
+        for r in range(6):
+            for c in range(6):
+                j2[r, c] += h * j1[r, c] + t[r, c]
+        _mul6(e, j1, t)
+        for r in range(6):
+            for c in range(6):
+                j1[r, c] += t[r, c]
+        _mul6(e, e, t)
+        e[:, :] = t
+        h *= 2.0
+
+
+@numba.extending.register_jitable
+def _body_drag_load(idx, rel, c_lin, held, um, uo, c_rot, g):
+    # g = (Σ (c_q u_q + H_q), Σ r_q × (c_q u_q + H_q) + c_r Σ ω_q/2): the load of the linear
+    # body equations (body_exact_flight); u_q from um, ω_q from uo
+    for c in range(6):
+        g[c] = 0.0
+    for a in range(idx.shape[0]):
+        q = idx[a]
+        fx = c_lin[q] * um[q, 0] + held[q, 0]
+        fy = c_lin[q] * um[q, 1] + held[q, 1]
+        fz = c_lin[q] * um[q, 2] + held[q, 2]
+        rx, ry, rz = rel[q, 0], rel[q, 1], rel[q, 2]
+        g[0] += fx
+        g[1] += fy
+        g[2] += fz
+        g[3] += ry * fz - rz * fy + 0.5 * c_rot * uo[q, 3]
+        g[4] += rz * fx - rx * fz + 0.5 * c_rot * uo[q, 4]
+        g[5] += rx * fy - ry * fx + 0.5 * c_rot * uo[q, 5]
+
+
+@numba.extending.register_jitable
+def body_exact_flight(
+    idx, c_lin, held, uo, grad, taylor, c_rot, mass, ip, dt, rel, b, x, v, w, box, force_avg,
+    work, vec, um,
+):  # fmt: skip
+    """The rigid body ``b`` (from :func:`body_moments`, offsets in ``rel``) across a whole fluid
+    step dt [T0] in one step, exact for linear drag with its geometry frozen over the step.
+
+    Member q feels c_q(u_q − v_q) + H_q with v_q = V + Ω × r_q: the linear drag c_q = 3πμd_p f_q
+    [M0/T0] (seed Eq. 4a, start's crowding factor) and the rest H_q (lift, held at its start
+    value); and the torque c_r(ω_q/2 − Ω) (seed Eq. 4b, c_r = πμd_p³). Summed about X this is
+    the linear system 𝕄 dy/dt = g − R y for y = (V, Ω), 𝕄 = diag(M 1, I) and the symmetric
+    resistance
+
+        R = [[Σc_q 1, −P], [P, Σc_q(|r_q|²1 − r_q r_qᵀ) + A c_r 1]],   P = Σ c_q [r_q]×,
+
+    solved exactly with :func:`drag_propagators` of K = 𝕄⁻¹R (c_q, H_q in ``c_lin``, ``held``;
+    u_q, ω_q in ``uo``, ∇u_q in ``grad``). With ``taylor``, u_q is taken at the member's
+    midpoint, u_q + ∇u_q·Δx_q/2 (Δx_q its displacement under the start's u), as for a single
+    particle (:func:`dnsdem.dem.particle_step.exact_flight`). Then X moves by ∫V dt, the
+    members rotate by θ = ∫Ω dt (Rodrigues), and every member takes the rigid motion of V(dt),
+    Ω(dt). The members' mean fluid forces c_q(u_q − v̄_q) + H_q (v̄ from the step's mean V and
+    Ω) enter ``force_avg``; they sum to M ΔV/dt, the body's momentum change. A single sphere
+    gives the particle's exact flight. Scratch: ``work`` (``N_WORK``, 6, 6), ``vec`` (5, 6),
+    ``um`` (n, 3) (u at the members, by particle index).
+    """
+    e, j1, j2, r, k, inv_i = work[0], work[1], work[2], work[3], work[4], work[5]
+    y0, g, lo, y1, yi = vec[0], vec[1], vec[2], vec[3], vec[4]
+    ia = b[B_INERTIA : B_INERTIA + 6]
+    for c in range(3):
+        ox, oy, oz = solve_inertia(ia, 1.0 * (c == 0), 1.0 * (c == 1), 1.0 * (c == 2))
+        inv_i[0, c], inv_i[1, c], inv_i[2, c] = ox, oy, oz
+    r[:, :] = 0.0
+    na = idx.shape[0]
+    for a in range(na):
+        q = idx[a]
+        cq = c_lin[q]
+        rx, ry, rz = rel[q, 0], rel[q, 1], rel[q, 2]
+        r[0, 0] += cq
+        # P = Σ c [r]×, [r]× = [[0, −rz, ry], [rz, 0, −rx], [−ry, rx, 0]]
+        r[3, 1] -= cq * rz
+        r[3, 2] += cq * ry
+        r[4, 0] += cq * rz
+        r[4, 2] -= cq * rx
+        r[5, 0] -= cq * ry
+        r[5, 1] += cq * rx
+        rr = rx * rx + ry * ry + rz * rz
+        r[3, 3] += cq * (rr - rx * rx)
+        r[4, 4] += cq * (rr - ry * ry)
+        r[5, 5] += cq * (rr - rz * rz)
+        r[3, 4] -= cq * rx * ry
+        r[3, 5] -= cq * rx * rz
+        r[4, 5] -= cq * ry * rz
+    r[1, 1] = r[0, 0]
+    r[2, 2] = r[0, 0]
+    for c in range(3, 6):
+        r[c, c] += na * c_rot
+    r[4, 3] = r[3, 4]
+    r[5, 3] = r[3, 5]
+    r[5, 4] = r[4, 5]
+    for i3 in range(3):
+        for j3 in range(3):
+            r[i3, 3 + j3] = -r[3 + i3, j3]
+    inv_m = 1.0 / b[B_MASS]
+    for c in range(6):  # K = 𝕄⁻¹R
+        for i3 in range(3):
+            k[i3, c] = inv_m * r[i3, c]
+            k[3 + i3, c] = inv_i[i3, 0] * r[3, c] + inv_i[i3, 1] * r[4, c] + inv_i[i3, 2] * r[5, c]
+    drag_propagators(k, dt, e, j1, j2, work[6:9])
+    y0[0], y0[1], y0[2] = b[B_V], b[B_V + 1], b[B_V + 2]
+    y0[3], y0[4], y0[5] = solve_inertia(ia, b[B_L], b[B_L + 1], b[B_L + 2])
+    for a in range(na):  # u at the members: the start's, then (taylor) the midpoint's
+        for c in range(3):
+            um[idx[a], c] = uo[idx[a], c]
+    for passes in range(2 if taylor else 1):
+        _body_drag_load(idx, rel, c_lin, held, um, uo, c_rot, g)
+        for i3 in range(3):
+            lo[i3] = inv_m * g[i3]
+            lo[3 + i3] = inv_i[i3, 0] * g[3] + inv_i[i3, 1] * g[4] + inv_i[i3, 2] * g[5]
+        for i6 in range(6):
+            s1 = 0.0
+            si = 0.0
+            for j6 in range(6):
+                s1 += e[i6, j6] * y0[j6] + j1[i6, j6] * lo[j6]
+                si += j1[i6, j6] * y0[j6] + j2[i6, j6] * lo[j6]
+            y1[i6] = s1
+            yi[i6] = si
+        if passes == 0 and taylor:
+            for a in range(na):
+                q = idx[a]
+                rx, ry, rz = rel[q, 0], rel[q, 1], rel[q, 2]
+                hx = 0.5 * (yi[0] + (yi[4] * rz - yi[5] * ry))
+                hy = 0.5 * (yi[1] + (yi[5] * rx - yi[3] * rz))
+                hz = 0.5 * (yi[2] + (yi[3] * ry - yi[4] * rx))
+                for c in range(3):
+                    um[q, c] = (
+                        uo[q, c] + grad[q, 3 * c] * hx + grad[q, 3 * c + 1] * hy
+                        + grad[q, 3 * c + 2] * hz
+                    )  # fmt: skip
+    # mean member forces, from the step's mean V and Ω on the start's offsets
+    inv_dt = 1.0 / dt
+    mvx, mvy, mvz = yi[0] * inv_dt, yi[1] * inv_dt, yi[2] * inv_dt
+    mox, moy, moz = yi[3] * inv_dt, yi[4] * inv_dt, yi[5] * inv_dt
+    for a in range(na):
+        q = idx[a]
+        rx, ry, rz = rel[q, 0], rel[q, 1], rel[q, 2]
+        force_avg[q, 0] += c_lin[q] * (um[q, 0] - mvx - (moy * rz - moz * ry)) + held[q, 0]
+        force_avg[q, 1] += c_lin[q] * (um[q, 1] - mvy - (moz * rx - mox * rz)) + held[q, 1]
+        force_avg[q, 2] += c_lin[q] * (um[q, 2] - mvz - (mox * ry - moy * rx)) + held[q, 2]
+    for c in range(3):
+        b[B_X + c] += yi[c]
+        b[B_V + c] = y1[c]
+    for a in range(na):
+        q = idx[a]
+        rx, ry, rz = rotate(rel[q, 0], rel[q, 1], rel[q, 2], yi[3], yi[4], yi[5])
+        rel[q, 0], rel[q, 1], rel[q, 2] = rx, ry, rz
+        x[q, 0] = (b[B_X] + rx) % box
+        x[q, 1] = (b[B_X + 1] + ry) % box
+        x[q, 2] = (b[B_X + 2] + rz) % box
+        v[q, 0] = y1[0] + (y1[4] * rz - y1[5] * ry)
+        v[q, 1] = y1[1] + (y1[5] * rx - y1[3] * rz)
+        v[q, 2] = y1[2] + (y1[3] * ry - y1[4] * rx)
+        w[q, 0] = y1[3]
+        w[q, 1] = y1[4]
+        w[q, 2] = y1[5]
+    _inertia(idx, rel, mass, ip, b)
 
 
 @numba.extending.register_jitable
@@ -513,6 +749,41 @@ def free_body_steps(
     return ERR_OK
 
 
+@numba.extending.register_jitable
+def free_body_exact_flights(
+    b0, b1, start, fluid_free, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box, dt,
+    force_avg, mass, inertia, rel,
+):  # fmt: skip
+    """The free bodies b0 … b1 − 1 of :func:`free_bodies` across the fluid step dt [T0] in one
+    :func:`body_exact_flight` each (with ``isolated_flight = "exact"``): u, ω (and ∇u) are
+    interpolated at their members at the start and each member's force is split into linear
+    drag and lift (:func:`dnsdem.dem.particle_step.linearised_fluid_force`). Returns
+    ``ERR_EXTENT`` if a body's extent reaches half the box, else ``ERR_OK``."""
+    field, h, kcode, ksup, order, _every, _flight = fluid_free
+    uo, ff, _fm, _xt, _vt, _wt, cdrag, grad, _xr, _ur = buf
+    c_rot = rotational_drag_coefficient(pf) if fluid_on else 0.0
+    row = np.empty(N_BODY)
+    work = np.empty((N_WORK, 6, 6))
+    vec = np.empty((5, 6))
+    um = np.empty((x.shape[0], 3))
+    half = 0.5 * box
+    if fluid_on:
+        interpolate_chunk(field, x, order, start[b0], start[b1], h, kcode, ksup, uo, grad, taylor)
+    for a in range(start[b0], start[b1]):
+        linearised_fluid_force(order[a], fluid_on, saffman, magnus, taylor, pf, x, v, w, buf,
+                               box)  # fmt: skip
+    for bb in range(b0, b1):
+        idx = order[start[bb] : start[bb + 1]]
+        body_moments(idx, x, v, w, mass, inertia, box, rel, row)
+        if not (row[B_EXTENT] < half):
+            if math.isfinite(row[B_EXTENT]):
+                return ERR_EXTENT
+            continue
+        body_exact_flight(idx, cdrag, ff, uo, grad, taylor and fluid_on, c_rot, mass, inertia,
+                          dt, rel, row, x, v, w, box, force_avg, work, vec, um)  # fmt: skip
+    return ERR_OK
+
+
 @functools.cache
 def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool, free_at_once: bool = True):
     """Compile the fluid-step kernel of the ``"hit-and-stick"`` kind (rigid agglomerates).
@@ -525,7 +796,10 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool, free_at_
     stepping them with everyone else (``free_at_once=False``). It pays there (×1.7 at one
     thread, ×1.1 at two, 20 000 doublets, ``benchmarks/bench_dem_rigid.py``); with u
     extrapolated between interpolations the step-by-step loop in index order is faster
-    (×0.72–0.86 for the pre-pass), so it steps everyone. Then, for the other particles with
+    (×0.72–0.86 for the pre-pass), so it steps everyone. With the flight code
+    ``FLIGHT_EXACT`` (``isolated_flight = "exact"``) the free bodies instead take the fluid
+    step in one :func:`body_exact_flight` each (:func:`free_body_exact_flights`), at any
+    ``interp_every``. Then, for the other particles with
     listed pairs and bodies, per particle step: the step opening of
     :mod:`dnsdem.dem.particle_step` (fluid force and free flight of every particle); a
     rigid-body step of every agglomerate (:func:`body_step`; bodies in parallel chunks, each
@@ -577,7 +851,9 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool, free_at_
         )  # fmt: skip
         # --- free bodies: the whole fluid step, one body after the other ---------------------
         done = np.zeros(n, np.bool_)
-        if free_at_once and fluid[5] == 1:  # measured: slower where u is extrapolated
+        exact = fluid[6] == FLIGHT_EXACT
+        # stepwise, free bodies at once are measured slower where u is extrapolated
+        if free_at_once and (exact or fluid[5] == 1):
             fluid_free, fstart, fluid_rest, rest = free_bodies(
                 pi, pj, contact, x, root, nxt, size, box, dist, fluid_rest, rest
             )
@@ -585,11 +861,18 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool, free_at_
             fch = max(1, min(n_threads, nfb // 64))
             ferr = np.zeros(fch, np.int64)
             for ch in numba.prange(fch):
-                ferr[ch] = free_body_steps(
-                    ch * nfb // fch, (ch + 1) * nfb // fch, fstart, fluid_free, fluid_on,
-                    saffman, magnus, taylor, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i,
-                    force_avg, mass, inertia, rel,
-                )  # fmt: skip
+                if exact:
+                    ferr[ch] = free_body_exact_flights(
+                        ch * nfb // fch, (ch + 1) * nfb // fch, fstart, fluid_free, fluid_on,
+                        saffman, magnus, taylor, pf, x, v, w, buf, box, dt_p * n_p, force_avg,
+                        mass, inertia, rel,
+                    )  # fmt: skip
+                else:
+                    ferr[ch] = free_body_steps(
+                        ch * nfb // fch, (ch + 1) * nfb // fch, fstart, fluid_free, fluid_on,
+                        saffman, magnus, taylor, pf, x, v, w, buf, box, dt_p, n_p, inv_m,
+                        inv_i, force_avg, mass, inertia, rel,
+                    )  # fmt: skip
             for ch in range(fch):
                 if ferr[ch] != ERR_OK:
                     err = ferr[ch]

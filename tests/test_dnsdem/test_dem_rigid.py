@@ -399,3 +399,168 @@ def test_rigid_kernel_is_its_own_specialisation_and_lubrication_is_rejected():
         I.DEMIntegrator(lub, None)
     # no bond oscillation to resolve: any dt_C is accepted
     I.DEMIntegrator(MODEL, None, box=1.0, dt_collision=2.5e-4)
+
+
+# --- one exact step per fluid step for free bodies (isolated_flight = "exact") -------------
+_propagators = numba.njit(R.drag_propagators)
+_body_flight = numba.njit(R.body_exact_flight)
+
+
+def _scratch(n):
+    return np.empty((R.N_WORK, 6, 6)), np.empty((5, 6)), np.empty((n, 3))
+
+
+@pytest.mark.parametrize("scale", [1e-3, 0.3, 5.0, 300.0])
+def test_drag_propagators_match_the_augmented_matrix_exponential(rng, scale):
+    from scipy.linalg import expm
+
+    a = rng.normal(size=(6, 6))
+    k = a @ a.T * scale / 6 + 0.1 * scale * np.eye(6)
+    dt = 0.7
+    e, j1, j2 = (np.empty((6, 6)) for _ in range(3))
+    _propagators(k, dt, e, j1, j2, np.empty((3, 6, 6)))
+    # exp of [[−K, 1, 0], [0, 0, 1], [0, 0, 0]] dt holds e, j1 and j2 in its first block row
+    z = np.zeros((18, 18))
+    z[:6, :6] = -k
+    z[:6, 6:12] = np.eye(6)
+    z[6:12, 12:] = np.eye(6)
+    ref = expm(z * dt)[:6]
+    # each against its scale at K = 0: 1, dt and dt²/2
+    for got, want, unit in ((e, ref[:, :6], 1.0), (j1, ref[:, 6:12], dt), (j2, ref[:, 12:], dt**2)):
+        assert np.max(np.abs(got - want)) < 1e-13 * unit
+
+
+def _member_load(x_rel, y, c, held, u, omega, c_rot):
+    # plain numpy: total force and torque about X on the members for the body motion y = (V, Ω)
+    v = y[:3] + np.cross(y[3:], x_rel)
+    f = c[:, None] * (u - v) + held
+    t = np.cross(x_rel, f).sum(axis=0) + c_rot * (0.5 * omega - y[3:]).sum(axis=0)
+    return np.concatenate([f.sum(axis=0), t])
+
+
+def test_body_exact_flight_solves_the_frozen_body_equations_as_scipy_does(rng):
+    from scipy.linalg import expm
+    from scipy.spatial.transform import Rotation as Rot
+
+    # a bent triplet with different drags, lift and vorticity per member, no Taylor term
+    box = 1.0
+    x = 0.5 + 2 * RP * np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0.0]])
+    om0 = np.array([3.0, -2.0, 5.0])
+    v = np.array([0.1, -0.05, 0.02]) + np.cross(om0, x - x.mean(axis=0))
+    w = np.tile(om0, (3, 1))
+    idx = np.arange(3)
+    rel = np.zeros((3, 3))
+    b = np.empty(R.N_BODY)
+    _moments(idx, x, v, w, M, IP, box, rel, b)
+    c = np.array([1.0, 1.2, 0.9]) * 3 * math.pi * 1e-3 * 2 * RP
+    held = rng.normal(0.0, 1e-5, (3, 3))
+    uo = np.hstack([rng.normal(0.0, 0.3, (3, 3)), rng.normal(0.0, 4.0, (3, 3))])
+    c_rot = math.pi * 1e-3 * (2 * RP) ** 3
+    dt = 0.05
+    x1, v1, w1, fav = x.copy(), v.copy(), w.copy(), np.zeros((3, 3))
+    r0 = rel.copy()
+    _body_flight(idx, c, held, uo, np.zeros((1, 9)), False, c_rot, M, IP, dt, rel, b, x1, v1,
+                 w1, box, fav, *_scratch(3))  # fmt: skip
+    # reference: 𝕄 dy/dt = g − R y with R and g assembled from the member load itself
+    inertia = M * np.sum(np.sum(r0**2, axis=1)[:, None, None] * np.eye(3) -
+                         r0[:, :, None] * r0[:, None, :], axis=0) + 3 * IP * np.eye(3)  # fmt: skip
+    mass = np.zeros((6, 6))
+    mass[:3, :3] = 3 * M * np.eye(3)
+    mass[3:, 3:] = inertia
+    g = _member_load(r0, np.zeros(6), c, held, uo[:, :3], uo[:, 3:], c_rot)
+    res = np.column_stack(
+        [g - _member_load(r0, col, c, held, uo[:, :3], uo[:, 3:], c_rot) for col in np.eye(6)]
+    )
+    k = np.linalg.solve(mass, res)
+    z = np.zeros((14, 14))  # y, ∫y and the constant load in one linear system
+    z[:6, :6] = -k
+    z[:6, 12] = np.linalg.solve(mass, g)
+    z[6:12, :6] = np.eye(6)
+    y0 = np.concatenate([v.mean(axis=0), om0])
+    sol = expm(z * dt) @ np.concatenate([y0, np.zeros(6), [1.0, 0.0]])
+    y1, yi = sol[:6], sol[6:12]
+    assert np.max(np.abs(v1 - (y1[:3] + np.cross(y1[3:], rel)))) < 1e-12
+    assert np.max(np.abs(w1 - y1[3:])) < 1e-12 * np.linalg.norm(y1[3:])
+    assert np.max(np.abs(rel - Rot.from_rotvec(yi[3:]).apply(r0))) < 1e-15
+    assert np.max(np.abs(x1 - (x.mean(axis=0) + yi[:3] + rel))) < 1e-14
+    # the mean member forces are the body's momentum change
+    assert np.max(np.abs(fav.sum(axis=0) * dt - 3 * M * (y1[:3] - y0[:3]))) < 1e-12 * M
+    d0 = np.linalg.norm(r0[:, None] - r0[None], axis=2)
+    assert np.max(np.abs(np.linalg.norm(rel[:, None] - rel[None], axis=2) - d0)) < 1e-15
+
+
+@pytest.mark.numba
+def test_free_doublet_in_uniform_flow_takes_the_exact_relaxation_in_one_step():
+    fluid = FluidForceModel(volume_fraction=0.0, saffman=False, magnus=False)
+    box = 2 * math.pi
+    integ = I.DEMIntegrator(MODEL, fluid, box=box, isolated_flight="exact")
+    field = np.zeros((6, 8, 8, 8))
+    field[0] = 0.3
+    field[5] = 2.0  # uniform vorticity along z: the doublet spins up to ω/2
+    x = np.array([[1.0, 2.0, 3.0], [1.0 + 2 * RP * 0.6, 2.0 + 2 * RP * 0.8, 3.0]])
+    p = S.ParticleState.at_rest(x)
+    pairs = _bond_touching(integ, p)
+    steps = 40
+    _run(integ, p, steps, field, pairs=pairs)
+    tau = fluid.response_time(80.0)
+    t = steps * integ.dt_fluid
+    vc = p.velocity.mean(axis=0)
+    assert abs(vc[0] / (0.3 * (1 - math.exp(-t / tau))) - 1) < 1e-12
+    assert np.max(np.abs(vc[1:])) < 1e-15
+    # about z the doublet's rotational drag is 2c_r + c d²/2 (its members move with Ω × r)
+    c = 3 * math.pi * 1e-3 * 2 * RP
+    c_rot = math.pi * 1e-3 * (2 * RP) ** 3
+    i_z = 2 * IP + 2 * M * RP**2
+    rate = (2 * c_rot + 2 * c * RP**2) / i_z
+    want = c_rot * 2.0 / (2 * c_rot + 2 * c * RP**2) * (1 - math.exp(-rate * t))
+    assert abs(p.angular_velocity[0, 2] / want - 1) < 1e-9
+    assert abs(np.linalg.norm(p.position[1] - p.position[0]) - 2 * RP) < 1e-12
+    assert integ.counters.agglomerate_steps == steps * integ.n_particle
+
+
+@pytest.mark.numba
+def test_exact_body_flight_agrees_with_the_particle_steps_in_a_sheared_flow(smooth_flow):
+    # one free triplet, u extrapolated between interpolations: the exact step against 20 steps
+    field = smooth_flow(16)
+    fluid = FluidForceModel()
+    box = 2 * math.pi
+    x = np.array([1.0, 2.0, 3.0]) + 2 * RP * np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0.0]])
+    v0 = np.array([0.2, -0.1, 0.05])
+    out = []
+    for flight in ("exact", "substeps"):
+        integ = I.DEMIntegrator(MODEL, fluid, box=box, interpolate_every=20,
+                                isolated_flight=flight)  # fmt: skip
+        p = S.ParticleState(x.copy(), np.tile(v0, (3, 1)), np.zeros((3, 3)))
+        pairs = _bond_touching(integ, p)
+        _run(integ, p, 1, field, pairs=pairs)
+        out.append((p.position.copy(), p.velocity.copy(), p.angular_velocity.copy()))
+    (xe, ve, we), (xs, vs, ws) = out
+    travel = np.linalg.norm(xs - x, axis=1).max()
+    assert np.max(np.abs(xe - xs)) < 2e-3 * travel
+    assert np.max(np.abs(ve - vs)) < 0.05 * np.max(np.abs(vs - v0))
+    assert np.max(np.abs(we - ws)) < 0.05 * np.max(np.abs(ws))
+
+
+def test_body_exact_flight_of_one_sphere_is_the_particles_exact_flight(rng):
+    x = np.array([[0.3, 0.4, 0.5]])
+    v = rng.normal(0.0, 0.2, (1, 3))
+    w = rng.normal(0.0, 3.0, (1, 3))
+    uo = np.hstack([rng.normal(0.0, 0.3, (1, 3)), rng.normal(0.0, 4.0, (1, 3))])
+    c = np.array([3 * math.pi * 1e-3 * 2 * RP])
+    held = rng.normal(0.0, 1e-5, (1, 3))
+    c_rot = math.pi * 1e-3 * (2 * RP) ** 3
+    rel = np.zeros((1, 3))
+    b = np.empty(R.N_BODY)
+    _moments(np.arange(1), x, v, w, M, IP, 1.0, rel, b)
+    dt = 0.05
+    x1, v1, w1, fav = x.copy(), v.copy(), w.copy(), np.zeros((1, 3))
+    _body_flight(np.arange(1), c, held, uo, np.zeros((1, 9)), False, c_rot, M, IP, dt, rel, b,
+                 x1, v1, w1, 1.0, fav, *_scratch(1))  # fmt: skip
+    rate, rate_r = c[0] / M, c_rot / IP
+    term = uo[0, :3] + held[0] / c[0]
+    e = math.exp(-rate * dt)
+    assert np.max(np.abs(v1[0] - (term + (v[0] - term) * e))) < 1e-14
+    want_x = x[0] + term * dt + (v[0] - term) * (1 - e) / rate
+    assert np.max(np.abs(x1[0] - want_x)) < 1e-15
+    half = 0.5 * uo[0, 3:]
+    assert np.max(np.abs(w1[0] - (half + (w[0] - half) * math.exp(-rate_r * dt)))) < 1e-13
