@@ -115,6 +115,14 @@ ABLATIONS: dict[str, tuple[str, dict[str, dict[str, Any]]]] = {
         "shortcut on: rigid agglomerates, no contact mechanics",
         {"physics": {"contact": "hit-and-stick", "lubrication": False}},
     ),
+    "hit_and_stick_exact_flight": (
+        "shortcuts on: rigid agglomerates, and isolated particles and free bodies crossing a "
+        "fluid step in one step exact for linear drag",
+        {
+            "physics": {"contact": "hit-and-stick", "lubrication": False},
+            "numerics": {"isolated_flight": "exact"},
+        },
+    ),
     "one_way": (
         "physics off: no particle force on the fluid",
         {"physics": {"coupling": "one-way"}},

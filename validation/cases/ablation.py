@@ -46,7 +46,13 @@ QUANTITIES = {
     "sticking": "sticking fraction",
     "theta_eq16": "Θ of Eq. (16)",
 }
-SHORTCUTS = ("full_stiffness", "interpolate_every_step", "exact_flight", "hit_and_stick")
+SHORTCUTS = (
+    "full_stiffness",
+    "interpolate_every_step",
+    "exact_flight",
+    "hit_and_stick",
+    "hit_and_stick_exact_flight",
+)
 
 
 def _verdict(kind: str, sigmas: float, settings) -> str:
