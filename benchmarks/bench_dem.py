@@ -313,6 +313,13 @@ def main() -> None:
         f"  whole matrix: {m['total_min'].sum() / 60:.1f} h (goal 4 h; the fluid alone "
         f"{m['fluid_min'].sum() / 60:.1f} h at this machine's FFT floor)"
     )
+    # the floor of one scene: every fluid step's fluid, neighbour list and spreading, and
+    # every particle in one exact flight (its interpolation of u, ω, ∇u); no collisions at all
+    floor = n_f * (t_fluid + t_nb + t_sp + n * (dt_f / dt_p) * c_exact)
+    print(
+        f"  floor of one scene (no collision at all, every particle one exact step per fluid "
+        f"step): {floor / 60:.1f} min (goal of the Ad = 64 scene end to end: 10 min)"
+    )
     # the same with the isolated particles' exact one-step flight (free steps at its cost)
     me = matrix_projection(t_fluid + t_nb + t_sp, c_exact, c_pair)
     print(
