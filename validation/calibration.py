@@ -30,12 +30,14 @@ from validation.reference import ReferenceRun, code_commit, load_run, paper_runs
 
 def calibration_runs() -> dict[float, str]:
     """Per St_k (the paper's label): the run of the Γ(i, j) fit, the committed JKR run (first
-    seed) with the highest per-collision sticking fraction (1.00 at St_k = 5.8, Ad = 64; 0.96
-    at St_k = 12, Ad = 13), so that rebound re-collisions are rare."""
+    seed) with the highest per-collision sticking fraction, so that rebound re-collisions are
+    rare; of runs that tie (every collision sticks, e.g. St_k = 5.8 at Ad = 64, 128, 256) the
+    lowest Ad, the least restructured agglomerates."""
     best: dict[float, ReferenceRun] = {}
     for r in paper_runs(contacts=("jkr",)):
         old = best.get(r.stokes)
-        if old is None or r.summary["sticking_fraction"] > old.summary["sticking_fraction"]:
+        key = (r.summary["sticking_fraction"], -r.adhesion)
+        if old is None or key > (old.summary["sticking_fraction"], -old.adhesion):
             best[r.stokes] = r
     return {st: best[st].name for st in sorted(best)}
 

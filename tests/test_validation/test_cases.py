@@ -94,7 +94,8 @@ def test_shipped_calibration_refits_from_the_committed_data():
     cal = load_kernel_calibration()
     tab = cal.stokes_table
     runs = calibration_runs()
-    assert runs[5.8] == "dem_paper128_St5.8_Ad64" and runs[12.0] == "dem_paper128_St12_Ad13"
+    # the highest sticking fraction; of ties (all stick) the lowest Ad
+    assert runs[5.8] == "dem_paper128_St5.8_Ad64" and runs[12.0] == "dem_paper128_St12_Ad64"
     assert len(tab["stokes"]) == len(runs)
     for n, label in enumerate(sorted(runs)):
         c = calibrate_stokes(label)
