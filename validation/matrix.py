@@ -11,7 +11,8 @@ The tracer scene moves 80 000 ghosts of the paper's radius with the fluid (St_k 
 to t = 10: their Γ/Γ0 is the Saffman–Turner limit 1; twice the paper's particle count
 quadruples the collisions (~360 per unit time), for a 2 % counting error over t = 2–10.
 The ablation scenes (``…_ablation_<switch>``) each change one switch of St_k = 5.8, Ad = 13
-(:data:`ABLATIONS`); the validation compares each with its base run only (case ``ablation``).
+(:data:`ABLATIONS`); the validation compares each with its base run only (case ``ablation``),
+or with the ablation run whose shortcut it refines (:data:`ABLATION_REFERENCE`).
 The exact flight is checked at Ad = 1.3 and 64 as well (:data:`SHORTCUT_CHECKS`).
 """
 
@@ -131,6 +132,10 @@ ABLATIONS: dict[str, tuple[str, dict[str, dict[str, Any]]]] = {
     "no_lubrication": ("physics off: no lubrication force", {"physics": {"lubrication": False}}),
 }
 ABLATION_TAG = "_ablation_"
+#: Ablations measured against another ablation run of the same scene, the shortcut they refine,
+#: instead of the base run: rigid agglomerates with exact flights against rigid agglomerates
+#: stepped at dt_p (the rigid mode itself is measured against JKR by ``hit_and_stick``).
+ABLATION_REFERENCE: dict[str, str] = {"hit_and_stick_exact_flight": "hit_and_stick"}
 #: Shortcuts checked on more scenes than the ablation base: switch → the (St_k, Ad) of the
 #: further bases (the weak and the strong adhesion of Fig. 5a), so that a default flips only
 #: once the shortcut holds at weak, intermediate and strong adhesion.

@@ -414,6 +414,8 @@ def test_ablation_sigma_on_another_base_is_the_relative_spread():
         ablation._label({"switch": "exact_flight", "adhesion": 64.0}) == "exact flight at Ad = 64"
     )
     assert ablation._label({"switch": "exact_flight", "adhesion": 13.0}) == "exact flight"
+    assert ablation._against({"switch": "exact_flight"}) == "the base run"
+    assert ablation._against({"switch": "hit_and_stick_exact_flight"}) == "the hit and stick run"
     assert ablation._refresh_name("exact_flight", (5.8, 1.3)) == (
         "paper128_St5.8_Ad1.3_ablation_exact_flight"
     )

@@ -30,7 +30,13 @@ import pandas as pd
 
 from validation.case import CaseResult, Check, markdown_table, new_figure
 from validation.ensemble import ensembles, seed_table, spread
-from validation.matrix import ABLATION_BASE, ABLATION_TAG, ABLATIONS, SHORTCUT_CHECKS
+from validation.matrix import (
+    ABLATION_BASE,
+    ABLATION_REFERENCE,
+    ABLATION_TAG,
+    ABLATIONS,
+    SHORTCUT_CHECKS,
+)
 from validation.reference import ReferenceRun, paper_runs
 
 TITLE = (
@@ -110,6 +116,12 @@ def _label(row: dict) -> str:
     return name
 
 
+def _against(row: dict) -> str:
+    """What a row is measured against: the base run, or the run of the shortcut it refines."""
+    ref = ABLATION_REFERENCE.get(row["switch"])
+    return f"the {ref.replace('_', ' ')} run" if ref else "the base run"
+
+
 def _refresh_name(switch: str, base_scene: tuple[float, float]) -> str:
     st, ad = base_scene
     return f"paper128_St{st:g}_Ad{ad:g}{ABLATION_TAG}{switch}"
@@ -147,6 +159,8 @@ def run(settings: Settings = Settings()) -> CaseResult:
             r = variants.get((switch, tuple(base_scene)))
             this_base = base if tuple(base_scene) == tuple(ABLATION_BASE) else None
             this_base = this_base or _base_run(base_scene)
+            if switch in ABLATION_REFERENCE:
+                this_base = variants.get((ABLATION_REFERENCE[switch], tuple(base_scene)))
             if r is None or this_base is None:
                 continue
             base_row = seed_table([this_base], fast=settings.fast).iloc[0]
@@ -160,7 +174,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
             checks.append(
                 Check(
                     f"{QUANTITIES[q]} with {_label(row)} within "
-                    f"{settings.sigmas:g}σ of the base run ({kind})",
+                    f"{settings.sigmas:g}σ of {_against(row)} ({kind})",
                     abs(z),
                     0.0,
                     settings.sigmas,
