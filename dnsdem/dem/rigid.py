@@ -760,7 +760,7 @@ def free_body_exact_flights(
     drag and lift (:func:`dnsdem.dem.particle_step.linearised_fluid_force`). Returns
     ``ERR_EXTENT`` if a body's extent reaches half the box, else ``ERR_OK``."""
     field, h, kcode, ksup, order, _every, _flight = fluid_free
-    uo, ff, _fm, _xt, _vt, _wt, cdrag, grad, _xr, _ur = buf
+    uo, ff, _fm, xt, vt, wt, cdrag, grad, _xr, _ur = buf
     c_rot = rotational_drag_coefficient(pf) if fluid_on else 0.0
     row = np.empty(N_BODY)
     work = np.empty((N_WORK, 6, 6))
@@ -781,6 +781,13 @@ def free_body_exact_flights(
             continue
         body_exact_flight(idx, cdrag, ff, uo, grad, taylor and fluid_on, c_rot, mass, inertia,
                           dt, rel, row, x, v, w, box, force_avg, work, vec, um)  # fmt: skip
+        # the bond search of every particle step reads the trial state of every listed pair,
+        # the free bodies' unbonded pairs inside themselves too: it is their final state
+        for q in idx:
+            for c in range(3):
+                xt[q, c] = x[q, c]
+                vt[q, c] = v[q, c]
+                wt[q, c] = w[q, c]
     return ERR_OK
 
 

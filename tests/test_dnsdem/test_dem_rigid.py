@@ -564,3 +564,27 @@ def test_body_exact_flight_of_one_sphere_is_the_particles_exact_flight(rng):
     assert np.max(np.abs(x1[0] - want_x)) < 1e-15
     half = 0.5 * uo[0, 3:]
     assert np.max(np.abs(w1[0] - (half + (w[0] - half) * math.exp(-rate_r * dt)))) < 1e-13
+
+
+@pytest.mark.numba
+def test_free_bodies_in_one_exact_step_bond_nothing_inside_themselves(smooth_flow):
+    # an L-shaped triplet, free, beside a pair of approaching single particles: its two ends
+    # (2√2 r_p apart, unbonded) never touch, and only the singles' collision is an event
+    field = smooth_flow(16)
+    fluid = FluidForceModel(saffman=False, magnus=False)
+    box = 2 * math.pi
+    corner = np.array([[1.0, 1.0, 1.0], [1.0 + 2 * RP, 1.0, 1.0], [1.0, 1.0 + 2 * RP, 1.0]])
+    singles = np.array([[3.0, 3.0, 3.0], [3.0 + 2 * RP + 2e-3, 3.0, 3.0]])
+    x = np.vstack([corner, singles])
+    v = np.zeros((5, 3))
+    v[3, 0], v[4, 0] = 0.3, -0.3
+    integ = I.DEMIntegrator(MODEL, fluid, box=box, interpolate_every=20, isolated_flight="exact")
+    p = S.ParticleState(x, v, np.zeros((5, 3)))
+    pairs = _bond_touching(integ, p)
+    assert pairs.contact.sum() == 2
+    pairs, events = _run(integ, p, 4, field, pairs=pairs)
+    ends = (pairs.i == 1) & (pairs.j == 2)
+    assert ends.sum() == 1 and pairs.contact[ends].tolist() == [0]
+    formed = [(int(e.i[k]), int(e.j[k])) for e in events for k in range(len(e))]
+    assert formed == [(3, 4)]
+    assert integ.counters.agglomerate_steps > 0
