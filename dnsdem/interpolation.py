@@ -131,12 +131,7 @@ def interpolate_chunk(field, pos, order, start, stop, h, code, support, out, gra
     memory reads). The unit of work of the parallel loops: one call per thread's chunk."""
     nc = field.shape[0]
     n = field.shape[1]
-    ix = np.empty(4, np.int64)
-    iy = np.empty(4, np.int64)
-    iz = np.empty(4, np.int64)
-    wx = np.empty(4)
-    wy = np.empty(4)
-    wz = np.empty(4)
+    ix, iy, iz, wx, wy, wz = _stencil_scratch()
     dx = np.empty(4)
     dy = np.empty(4)
     dz = np.empty(4)
@@ -188,6 +183,19 @@ def interpolate_gradient(
 
 
 @numba.extending.register_jitable
+def _stencil_scratch():
+    # node indices and 1-D weights along x, y, z of one particle's stencil (≤ 4 nodes each)
+    return (
+        np.empty(4, np.int64),
+        np.empty(4, np.int64),
+        np.empty(4, np.int64),
+        np.empty(4),
+        np.empty(4),
+        np.empty(4),
+    )
+
+
+@numba.extending.register_jitable
 def _weights_1d(x: float, h: float, n: int, code: int, idx, w) -> None:
     # Node indices (wrapped) and 1-D weights along one axis for the coordinate x [length].
     s = x / h
@@ -227,12 +235,7 @@ def _interpolate_one(field, pos, p, h, code, support, out, ix, iy, iz, wx, wy, w
 def interpolate_serial(field, pos, h, code, support, out) -> None:
     """Serial interpolation loop for use inside other compiled kernels (arguments as the
     compiled core of :func:`interpolate`: kernel ``code`` and ``support`` from ``KERNELS``)."""
-    ix = np.empty(4, np.int64)
-    iy = np.empty(4, np.int64)
-    iz = np.empty(4, np.int64)
-    wx = np.empty(4)
-    wy = np.empty(4)
-    wz = np.empty(4)
+    ix, iy, iz, wx, wy, wz = _stencil_scratch()
     for p in range(pos.shape[0]):
         _interpolate_one(field, pos, p, h, code, support, out, ix, iy, iz, wx, wy, wz)
 
@@ -241,12 +244,7 @@ def interpolate_serial(field, pos, h, code, support, out) -> None:
 def interpolate_ordered(field, pos, order, h, code, support, out) -> None:
     """As :func:`interpolate_serial`, visiting the particles in ``order`` (e.g. sorted by grid
     cell, so that consecutive particles read nearby memory)."""
-    ix = np.empty(4, np.int64)
-    iy = np.empty(4, np.int64)
-    iz = np.empty(4, np.int64)
-    wx = np.empty(4)
-    wy = np.empty(4)
-    wz = np.empty(4)
+    ix, iy, iz, wx, wy, wz = _stencil_scratch()
     for k in range(order.shape[0]):
         _interpolate_one(field, pos, order[k], h, code, support, out, ix, iy, iz, wx, wy, wz)
 
@@ -254,12 +252,7 @@ def interpolate_ordered(field, pos, order, h, code, support, out) -> None:
 @numba.njit(parallel=True, **JIT)
 def _interpolate(field, pos, h, code, support, out):  # pragma: no cover - compiled
     for p in numba.prange(pos.shape[0]):
-        ix = np.empty(4, np.int64)
-        iy = np.empty(4, np.int64)
-        iz = np.empty(4, np.int64)
-        wx = np.empty(4)
-        wy = np.empty(4)
-        wz = np.empty(4)
+        ix, iy, iz, wx, wy, wz = _stencil_scratch()
         _interpolate_one(field, pos, p, h, code, support, out, ix, iy, iz, wx, wy, wz)
 
 
@@ -277,12 +270,7 @@ def _spread(forces, pos, order, h, code, support, out, n_chunks):  # pragma: no 
     for ch in numba.prange(n_chunks):
         s0 = ch * n // n_chunks
         s1 = (ch + 1) * n // n_chunks
-        ix = np.empty(4, np.int64)
-        iy = np.empty(4, np.int64)
-        iz = np.empty(4, np.int64)
-        wx = np.empty(4)
-        wy = np.empty(4)
-        wz = np.empty(4)
+        ix, iy, iz, wx, wy, wz = _stencil_scratch()
         for k in range(order.shape[0]):
             # a particle in cell c touches the slabs c − 1 … c + 2 (both kernels)
             if (cell_x[k] - s0 + 2) % n > s1 - s0 + 2:
