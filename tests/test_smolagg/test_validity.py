@@ -25,8 +25,11 @@ def test_paper_scene_is_inside_and_gets_the_nearest_runs_error():
         ]
         assert est.kappa_error == row["err_kappa_fit"] and run in est.basis
         assert est.describe().startswith("validated")
+    # saturated Ad_n are alike: the run of the nearest Ad among them
     strong = model_error(Scene.paper(St_k=5.8, Ad=256), T20, 3000.0, kernel="calibrated")
-    assert strong.inside and "Ad64" in strong.basis  # saturated: the Θ = 1 run
+    assert strong.inside and strong.basis.startswith("nearest run dem_paper128_St5.8_Ad256 ")
+    middle = model_error(Scene.paper(St_k=5.8, Ad=100), T20, 3000.0, kernel="calibrated")
+    assert middle.basis.startswith("nearest run dem_paper128_St5.8_Ad128 ")
 
 
 def test_outside_the_region_is_extrapolated_with_reasons():

@@ -94,8 +94,10 @@ def run(settings: Settings = Settings()) -> CaseResult:
                     )
                 if src not in ("eq21-apriori", "eq21-measured"):
                     continue
-                # a promise only at the hit-and-stick limit (Θ = 1 on the measured ⟨v_cn⟩)
-                required = kname == "calibrated" and src == "eq21-measured" and th >= 0.999
+                # a promise only at the hit-and-stick limit (Θ = 1 on the measured ⟨v_cn⟩), on
+                # κ from M0, whose seed spread is below 1 %; the Eq. (14) fit, whose own seed
+                # spread is ±6 %, is a goal there (docs/validation.md)
+                promise = kname == "calibrated" and src == "eq21-measured" and th >= 0.999
                 checks.append(
                     Check(
                         f"κ fit within 10 % for 2 ≤ t ≤ 20, Ad = {r.adhesion:g}, {kname} kernel, "
@@ -104,12 +106,25 @@ def run(settings: Settings = Settings()) -> CaseResult:
                         0.0,
                         settings.tolerance,
                         kind="at-most",
-                        required=required,
+                        required=False,
                         note="the paper's model (design call model = paper)"
                         if kname == "a-priori" and src == "eq21-apriori"
                         else "",
                     )
                 )
+                if promise:
+                    checks.append(
+                        Check(
+                            f"κ from M0 within 10 % for 2 ≤ t ≤ 20, Ad = {r.adhesion:g}, "
+                            f"{kname} kernel, Θ = 1 ({src})",
+                            row["max_err_kappa_m0"],
+                            0.0,
+                            settings.tolerance,
+                            kind="at-most",
+                            required=True,
+                            note="the calibrated kernel at the hit-and-stick limit",
+                        )
+                    )
         curves.append((r, d))
     frame = pd.DataFrame(rows)
     # the best a constant Θ can do, with the default kernel: the gap that the kernel leaves
