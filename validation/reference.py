@@ -109,11 +109,13 @@ class ReferenceRun:
     @property
     def wall_time(self) -> float:
         """Wall time of the run [s]: all its calls as ``run.json`` records them (a resumed run
-        ran in several), else the metadata's last call."""
+        ran in several), less the time its process was stopped (``paused_s``, e.g. SIGSTOP to
+        let other runs finish), else the metadata's last call."""
         rec = self.path / "run.json"
         if rec.exists():
             try:
-                return float(json.loads(rec.read_text(encoding="utf-8"))["wall_time_s"])
+                record = json.loads(rec.read_text(encoding="utf-8"))
+                return float(record["wall_time_s"]) - float(record.get("paused_s", 0.0))
             except (ValueError, KeyError, TypeError):
                 pass
         return float(self.metadata.get("wall_time_last_call", math.nan))

@@ -491,3 +491,16 @@ def test_error_runtime_figures_hold_every_point():
     assert _markers_inside_axes(error_runtime_figure(frame, {"kappa_fit": 0.062})) == 16
     # per run and model its N = 50 points, and the two DNS-DEM runs
     assert _markers_inside_axes(summary_figure(frame, {"kappa_fit": 0.062})) == 8 + 2
+
+
+def test_wall_time_of_a_run_leaves_out_the_time_its_process_was_stopped(tmp_path):
+    import json
+
+    from validation.reference import ReferenceRun
+
+    run = ReferenceRun("run", tmp_path, {}, {"wall_time_last_call": 100.0})
+    assert run.wall_time == 100.0
+    (tmp_path / "run.json").write_text(json.dumps({"wall_time_s": 6547.9}))
+    assert run.wall_time == 6547.9
+    (tmp_path / "run.json").write_text(json.dumps({"wall_time_s": 6547.9, "paused_s": 2684.0}))
+    assert run.wall_time == pytest.approx(3863.9)
