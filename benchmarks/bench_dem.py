@@ -180,26 +180,39 @@ WORK_OF_CLASS = {
 }
 
 
+#: Scenes at full stiffness where bonds last (Ad ≥ 13): the work of the λ = 1/32 run of the same
+#: Ad with its collision sub-steps multiplied by the ratio of the two dt_C (the bonds, which
+#: carry most pair sub-steps, last as long; each sub-step is ten times shorter).
+STIFF_CLASS = ("stiff", "reduced")
+
+
 def _scene_class(cfg) -> str:
     if cfg.physics.contact in ("ghost", "hit-and-stick"):
         return "ghost"  # no sub-steps: particle steps only
     if cfg.physics.stiffness_scale < 1.0:
         return "strong" if cfg.scene.Ad >= 64 else "reduced"
-    return "weak"
+    return "stiff" if cfg.scene.Ad >= 13 else "weak"
 
 
 def matrix_projection(t_fluid_step: float, c_free: float, c_pair: float) -> pd.DataFrame:
     """Projected wall time [min] of every reference scene: its fluid steps at ``t_fluid_step``
     [s] (fluid + neighbour list + spreading), and the free particle steps and collision pair
     sub-steps of the committed St_k = 5.8 run of its class (weak adhesion at full stiffness,
-    λ = 1/32 below and from Ad = 64, contact-free) at ``c_free`` and ``c_pair`` [s] each. The
-    Stokes number's effect on the collision rate is not modelled."""
+    λ = 1/32 below and from Ad = 64, contact-free; full stiffness from Ad = 13 as
+    :data:`STIFF_CLASS`) at ``c_free`` and ``c_pair`` [s] each. The Stokes number's effect on
+    the collision rate is not modelled."""
     from validation.matrix import SCENES
 
     work = {}
+    dt_c = {}
     for cls, folder in WORK_OF_CLASS.items():
-        c = json.loads((DATA / folder / "metadata.json").read_text())["counters"]
+        meta = json.loads((DATA / folder / "metadata.json").read_text())
+        c = meta["counters"]
         work[cls] = (float(c["free_particle_steps"]), float(c["collision_pair_substeps"]))
+        dt_c[cls] = float(meta["scene"]["numerics"]["dt_collision"])
+    free, pair = work[STIFF_CLASS[1]]
+    full_dt_c = dt_c["weak"]
+    work[STIFF_CLASS[0]] = (free, pair * dt_c[STIFF_CLASS[1]] / full_dt_c)
     rows = []
     for name, scene in SCENES.items():
         cfg = scene.config()
