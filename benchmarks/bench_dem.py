@@ -180,10 +180,10 @@ WORK_OF_CLASS = {
 }
 
 
-#: Scenes at full stiffness where bonds last (Ad ≥ 13): the work of the λ = 1/32 run of the same
-#: Ad with its collision sub-steps multiplied by the ratio of the two dt_C (the bonds, which
-#: carry most pair sub-steps, last as long; each sub-step is ten times shorter).
-STIFF_CLASS = ("stiff", "reduced")
+#: Class "stiff" (full stiffness where bonds last, Ad ≥ 13) takes the work of this class's run
+#: (λ = 1/32, same Ad) with its collision sub-steps times the ratio of the two dt_C: the bonds,
+#: which carry most pair sub-steps, last as long, and each sub-step is shorter.
+STIFF_BASE = "reduced"
 
 
 def _scene_class(cfg) -> str:
@@ -199,7 +199,7 @@ def matrix_projection(t_fluid_step: float, c_free: float, c_pair: float) -> pd.D
     [s] (fluid + neighbour list + spreading), and the free particle steps and collision pair
     sub-steps of the committed St_k = 5.8 run of its class (weak adhesion at full stiffness,
     λ = 1/32 below and from Ad = 64, contact-free; full stiffness from Ad = 13 as
-    :data:`STIFF_CLASS`) at ``c_free`` and ``c_pair`` [s] each. The Stokes number's effect on
+    :data:`STIFF_BASE`) at ``c_free`` and ``c_pair`` [s] each. The Stokes number's effect on
     the collision rate is not modelled."""
     from validation.matrix import SCENES
 
@@ -210,9 +210,8 @@ def matrix_projection(t_fluid_step: float, c_free: float, c_pair: float) -> pd.D
         c = meta["counters"]
         work[cls] = (float(c["free_particle_steps"]), float(c["collision_pair_substeps"]))
         dt_c[cls] = float(meta["scene"]["numerics"]["dt_collision"])
-    free, pair = work[STIFF_CLASS[1]]
-    full_dt_c = dt_c["weak"]
-    work[STIFF_CLASS[0]] = (free, pair * dt_c[STIFF_CLASS[1]] / full_dt_c)
+    free, pair = work[STIFF_BASE]
+    work["stiff"] = (free, pair * dt_c[STIFF_BASE] / dt_c["weak"])
     rows = []
     for name, scene in SCENES.items():
         cfg = scene.config()
