@@ -194,13 +194,17 @@ def _scene_class(cfg) -> str:
     return "stiff" if cfg.scene.Ad >= 13 else "weak"
 
 
-def matrix_projection(t_fluid_step: float, c_free: float, c_pair: float) -> pd.DataFrame:
+def matrix_projection(
+    t_fluid_step: float, c_free: float, c_pair: float, c_free_every_step: float | None = None
+) -> pd.DataFrame:
     """Projected wall time [min] of every reference scene: its fluid steps at ``t_fluid_step``
     [s] (fluid + neighbour list + spreading), and the free particle steps and collision pair
     sub-steps of the committed St_k = 5.8 run of its class (weak adhesion at full stiffness,
     λ = 1/32 below and from Ad = 64, contact-free; full stiffness from Ad = 13 as
-    :data:`STIFF_BASE`) at ``c_free`` and ``c_pair`` [s] each. The Stokes number's effect on
-    the collision rate is not modelled."""
+    :data:`STIFF_BASE`) at ``c_free`` and ``c_pair`` [s] each; the free steps of a scene that
+    interpolates u, ω and ∇u at every particle step (``interpolate_every = 1``) at
+    ``c_free_every_step`` where given. The Stokes number's effect on the collision rate is not
+    modelled."""
     from validation.matrix import SCENES
 
     work = {}
@@ -217,13 +221,16 @@ def matrix_projection(t_fluid_step: float, c_free: float, c_pair: float) -> pd.D
         cfg = scene.config()
         cls = _scene_class(cfg)
         free, pair = work[cls]
+        c_f = c_free
+        if c_free_every_step is not None and cfg.numerics.interpolate_every == 1:
+            c_f = c_free_every_step
         n_f = cfg.scene.t_end / cfg.numerics.dt_fluid
         rows.append(
             {
                 "scene": name,
                 "class": cls,
                 "fluid_min": n_f * t_fluid_step / 60.0,
-                "particles_min": (free * c_free + pair * c_pair) / 60.0,
+                "particles_min": (free * c_f + pair * c_pair) / 60.0,
             }
         )
     df = pd.DataFrame(rows)
@@ -308,7 +315,7 @@ def main() -> None:
         "      (the paper's dt_C resolves the λ = 1 material with 285); the cost per pair and "
         "step does not depend on λ"
     )
-    m = matrix_projection(t_fluid + t_nb + t_sp, c_iso, c_pair)
+    m = matrix_projection(t_fluid + t_nb + t_sp, c_iso, c_pair, c_free)
     print(
         f"Projected wall time of the reference matrix ({len(m)} scenes, one after the other, "
         "2 threads; work counts of the committed St_k = 5.8 run of each class):"
@@ -333,7 +340,7 @@ def main() -> None:
         f"step): {floor / 60:.1f} min (goal of the Ad = 64 scene end to end: 10 min)"
     )
     # the same with the isolated particles' exact one-step flight (free steps at its cost)
-    me = matrix_projection(t_fluid + t_nb + t_sp, c_exact, c_pair)
+    me = matrix_projection(t_fluid + t_nb + t_sp, c_exact, c_pair, c_free)
     print(
         f"  whole matrix with isolated_flight = 'exact': {me['total_min'].sum() / 60:.1f} h "
         f"(particles {me['particles_min'].sum() / 60:.1f} h against "

@@ -25,3 +25,16 @@ def test_end_to_end_scenes_are_the_committed_ones_at_two_threads_and_the_default
                     ("scene", "name"),
                 }:
                     assert bench[table][key] == value, (folder, table, key)
+
+
+def test_matrix_projection_prices_free_steps_by_the_interpolation_each_scene_uses():
+    from benchmarks.bench_dem import matrix_projection
+    from validation.matrix import SCENES
+
+    base = matrix_projection(0.05, 2e-7, 1e-7)
+    priced = matrix_projection(0.05, 2e-7, 1e-7, c_free_every_step=1e-6)
+    every_step = [SCENES[s].config().numerics.interpolate_every == 1 for s in base["scene"]]
+    assert any(every_step) and not all(every_step)
+    moved = priced["particles_min"].to_numpy() > base["particles_min"].to_numpy()
+    assert list(moved) == every_step
+    assert (priced["fluid_min"] == base["fluid_min"]).all()
