@@ -25,7 +25,6 @@ from __future__ import annotations
 import json
 import math
 import time
-from pathlib import Path
 
 import numba
 import numpy as np
@@ -38,6 +37,7 @@ from dnsdem.dem.particle_step import commit_flight, step_opening, step_setup
 from dnsdem.dem.simulation import build_models
 from dnsdem.interpolation import KERNELS, cell_order, spread
 from smolagg import jkr
+from validation.reference import DATA_DIR
 
 BOX = 2.0 * math.pi
 
@@ -170,7 +170,6 @@ def _fluid_step(n_grid, threads):
     return (time.perf_counter() - t0) / 3, solver
 
 
-DATA = Path(__file__).resolve().parents[1] / "dnsdem" / "data"
 #: Committed runs whose work counts stand for each class of matrix scene.
 WORK_OF_CLASS = {
     "weak": "dem_paper128_St5.8_Ad1.3",
@@ -210,7 +209,7 @@ def matrix_projection(
     work = {}
     dt_c = {}
     for cls, folder in WORK_OF_CLASS.items():
-        meta = json.loads((DATA / folder / "metadata.json").read_text())
+        meta = json.loads((DATA_DIR / folder / "metadata.json").read_text())
         c = meta["counters"]
         work[cls] = (float(c["free_particle_steps"]), float(c["collision_pair_substeps"]))
         dt_c[cls] = float(meta["scene"]["numerics"]["dt_collision"])

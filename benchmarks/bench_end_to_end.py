@@ -24,8 +24,7 @@ import tomllib
 from pathlib import Path
 
 from dnsdem.config import SceneConfig, parse_scene
-
-DATA = Path(__file__).resolve().parents[1] / "dnsdem" / "data"
+from validation.reference import DATA_DIR
 
 #: The goal's scenes: label → committed run folder.
 SCENES = {
@@ -39,7 +38,7 @@ GOAL_MIN = 10.0
 def scene_for_bench(folder: str, threads: int = THREADS) -> SceneConfig:
     """The committed scene of ``folder`` at ``threads`` threads with dnsdem's default stepper
     (the committed runs recorded the stepper they used, ``"substeps"``)."""
-    data = tomllib.loads((DATA / folder / "scene.toml").read_text())
+    data = tomllib.loads((DATA_DIR / folder / "scene.toml").read_text())
     data["fluid"]["threads"] = threads
     data["numerics"].pop("isolated_flight", None)
     data["scene"]["name"] = f"bench-{data['scene']['name']}"
@@ -61,9 +60,10 @@ def run_scene(label: str) -> dict:
         path = Path(tmp) / "scene.toml"
         path.write_text(scene_for_bench(SCENES[label]).to_toml())
         out = Path(tmp) / "out"
-        cmd = [sys.executable, "-m", "dnsdem.dem", "run", str(path), "--output", str(out)]
+        run = ["run", str(path), "--output", str(out), "--no-progress"]
+        cmd = [sys.executable, "-m", "dnsdem.dem", *run]
         t0 = time.perf_counter()
-        subprocess.run([*cmd, "--no-progress"], check=True, capture_output=True)
+        subprocess.run(cmd, check=True, capture_output=True)
         wall = time.perf_counter() - t0
         meta = json.loads((out / "metadata.json").read_text())
     step1, floor1 = _floor()
@@ -93,7 +93,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     print(
         f"  {'scene':6s} {'wall':>6s} {'kernel':>7s} {'nlist':>6s} {'rest':>6s}  "
-        f"{'step ms':>13s} {'floor ms':>13s}  {'4000 floors':>11s}  collisions  Γ/Γ0"
+        f"{'step ms':>13s} {'floor ms':>13s}  {'n_F floors':>11s}  collisions  Γ/Γ0"
     )
     for label in labels:
         r = run_scene(label)

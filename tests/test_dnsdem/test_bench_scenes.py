@@ -1,18 +1,15 @@
 """The end-to-end benchmark runs the committed goal scenes, changing only threads and stepper."""
 
-from pathlib import Path
-
 from benchmarks.bench_end_to_end import SCENES, THREADS, scene_for_bench
 from dnsdem.config import NumericsSection, load_scene
-
-DATA = Path(__file__).resolve().parents[2] / "dnsdem" / "data"
+from validation.reference import DATA_DIR
 
 
 def test_end_to_end_scenes_are_the_committed_ones_at_two_threads_and_the_default_stepper():
     default_flight = NumericsSection.__dataclass_fields__["isolated_flight"].default
     assert default_flight == "exact"
     for folder in SCENES.values():
-        committed = load_scene(DATA / folder / "scene.toml").as_dict()
+        committed = load_scene(DATA_DIR / folder / "scene.toml").as_dict()
         bench = scene_for_bench(folder).as_dict()
         assert committed["numerics"]["isolated_flight"] == "substeps"
         assert bench["numerics"]["isolated_flight"] == default_flight
