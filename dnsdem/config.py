@@ -16,7 +16,8 @@ an error::
                   compute_spinup, u_rms
     [numerics]    dt_fluid, dt_particle, dt_collision, kernel ("roma3" | "peskin4"),
                   v_max, flag_gap_ratio, min_contact_steps, stick_time, interpolate_every,
-                  isolated_flight ("substeps" | "exact")
+                  isolated_flight ("substeps" | "exact"),
+                  settled_agglomerates ("soft" | "rigid"), settle_speed, soft_every
 
 Units are the seed paper's (L0 = 1 mm, U0 = 10 m/s, M0 = ρ_f L0³). Material defaults are
 those of :class:`smolagg.params.Particles` converted with :data:`smolagg.units.PAPER_UNITS`
@@ -80,6 +81,8 @@ PAPER_ADHESION: tuple[float, ...] = PAPER_ADHESION_NUMBERS
 _DEFAULT_PARTICLES = Particles()
 #: How an isolated particle crosses a fluid step (the index is the kernels' code).
 ISOLATED_FLIGHTS = ("substeps", "exact")
+#: How an agglomerate of soft contacts that is free and settled crosses a fluid step.
+SETTLED_AGGLOMERATES = ("soft", "rigid")
 
 
 @dataclass(frozen=True)
@@ -241,7 +244,13 @@ class NumericsSection:
     velocity, docs/dem-models.md; checked against the other at Ad = 1.3, 13 and 64 within the
     seed spread, docs/validation.md; with ``contact = "hit-and-stick"`` free rigid bodies
     too) or ``"substeps"`` (the n_p particle steps of everyone
-    else, as the committed reference matrix ran)."""
+    else, as the committed reference matrix ran);
+    settled_agglomerates: ``"soft"`` (default: every agglomerate is sub-stepped with its
+    contact laws) or ``"rigid"``: an agglomerate that nothing can reach within the fluid step
+    and whose members move with its rigid motion to within settle_speed [U0] crosses the step
+    as one rigid body, except on every soft_every-th fluid step, when all take up the fluid
+    load of the moment with their contact laws (docs/dem-models.md; jkr and elastic contacts,
+    with isolated_flight = "exact")."""
 
     dt_fluid: float = 0.005
     dt_particle: float = 2.5e-4
@@ -253,10 +262,16 @@ class NumericsSection:
     stick_time: float = 0.01
     interpolate_every: int = 1
     isolated_flight: str = "exact"
+    settled_agglomerates: str = "soft"
+    settle_speed: float = 1e-3
+    soft_every: int = 10
 
     def __post_init__(self) -> None:
         _integer("interpolate_every", self.interpolate_every, 1)
         choice("isolated_flight", self.isolated_flight, ISOLATED_FLIGHTS)
+        choice("settled_agglomerates", self.settled_agglomerates, SETTLED_AGGLOMERATES)
+        positive("settle_speed", self.settle_speed)
+        _integer("soft_every", self.soft_every, 1)
         for name in ("dt_fluid", "dt_particle", "dt_collision", "v_max", "flag_gap_ratio"):
             positive(name, getattr(self, name))
         positive("min_contact_steps", self.min_contact_steps)
@@ -280,6 +295,14 @@ class SceneConfig:
 
     def __post_init__(self) -> None:
         s, num, fl = self.scene, self.numerics, self.fluid
+        if num.settled_agglomerates == "rigid":
+            if self.physics.contact not in ("jkr", "elastic"):
+                raise ValueError(
+                    "settled_agglomerates = 'rigid' applies to soft contacts ('jkr', "
+                    f"'elastic'), not to contact = {self.physics.contact!r}"
+                )
+            if num.isolated_flight != "exact":
+                raise ValueError("settled_agglomerates = 'rigid' needs isolated_flight = 'exact'")
         if s.t_end < num.dt_fluid * (1.0 - 1e-9):
             raise ValueError(
                 f"t_end = {s.t_end:g} is below dt_fluid = {num.dt_fluid:g}: the scene would run "

@@ -13,7 +13,8 @@ quadruples the collisions (~360 per unit time), for a 2 % counting error over t 
 The ablation scenes (``…_ablation_<switch>``) each change one switch of St_k = 5.8, Ad = 13
 (:data:`ABLATIONS`); the validation compares each with its base run only (case ``ablation``),
 or with the ablation run whose shortcut it refines (:data:`ABLATION_REFERENCE`).
-The exact flight is checked at Ad = 1.3 and 64 as well (:data:`SHORTCUT_CHECKS`).
+The exact flight and the rigid crossing of settled agglomerates are checked at Ad = 1.3 and 64
+as well (:data:`SHORTCUT_CHECKS`).
 """
 
 from __future__ import annotations
@@ -124,6 +125,12 @@ ABLATIONS: dict[str, tuple[str, dict[str, dict[str, Any]]]] = {
             "numerics": {"isolated_flight": "exact"},
         },
     ),
+    "rigid_settled": (
+        "shortcut on: agglomerates that nothing can reach within a fluid step and whose members "
+        "move as one rigid body cross it in one exact rigid step (every 10th fluid step soft), "
+        "with the exact flight of isolated particles",
+        {"numerics": {"isolated_flight": "exact", "settled_agglomerates": "rigid"}},
+    ),
     "one_way": (
         "physics off: no particle force on the fluid",
         {"physics": {"coupling": "one-way"}},
@@ -134,13 +141,18 @@ ABLATIONS: dict[str, tuple[str, dict[str, dict[str, Any]]]] = {
 ABLATION_TAG = "_ablation_"
 #: Ablations measured against another ablation run of the same scene, the shortcut they refine,
 #: instead of the base run: rigid agglomerates with exact flights against rigid agglomerates
-#: stepped at dt_p (the rigid mode itself is measured against JKR by ``hit_and_stick``).
-ABLATION_REFERENCE: dict[str, str] = {"hit_and_stick_exact_flight": "hit_and_stick"}
+#: stepped at dt_p (the rigid mode itself is measured against JKR by ``hit_and_stick``), and
+#: settled agglomerates moved rigidly against the exact-flight run they add to.
+ABLATION_REFERENCE: dict[str, str] = {
+    "hit_and_stick_exact_flight": "hit_and_stick",
+    "rigid_settled": "exact_flight",
+}
 #: Shortcuts checked on more scenes than the ablation base: switch → the (St_k, Ad) of the
 #: further bases (the weak and the strong adhesion of Fig. 5a), so that a default flips only
 #: once the shortcut holds at weak, intermediate and strong adhesion.
 SHORTCUT_CHECKS: dict[str, tuple[tuple[float, float], ...]] = {
     "exact_flight": ((5.8, 1.3), (5.8, 64.0)),
+    "rigid_settled": ((5.8, 1.3), (5.8, 64.0)),
 }
 
 

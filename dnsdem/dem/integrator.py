@@ -10,6 +10,9 @@ with the fluid velocity and vorticity frozen on the grid, in one call of a compi
 * :func:`dnsdem.dem.rigid.make_rigid_step_kernel` for ``"hit-and-stick"``: bonded particles move
   as rigid agglomerates, touching spheres bond, no contact mechanics.
 
+With ``settled_agglomerates = "rigid"`` the soft kernel first moves the agglomerates that are
+free and settled as rigid bodies over the whole fluid step (:mod:`dnsdem.dem.settled`).
+
 Both start every particle step the same way (:mod:`dnsdem.dem.particle_step`) and share one
 argument layout (:func:`make_fluid_step_kernel`). The driver builds the neighbour list once per
 fluid step (search radius r_s = 2r_p + flag_gap + 2 v_max dt_F + skin), carries the contact
@@ -29,7 +32,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from dnsdem.config import ISOLATED_FLIGHTS
+from dnsdem.config import ISOLATED_FLIGHTS, SETTLED_AGGLOMERATES
 from dnsdem.dem import contact as C
 from dnsdem.dem.events import (
     ERR_OK,
@@ -80,7 +83,15 @@ class StepCounters:
     wall_steps: float = 0.0
 
 
-def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, magnus: bool):
+def make_fluid_step_kernel(
+    kind: int,
+    lub: bool,
+    fluid_on: bool,
+    saffman: bool,
+    magnus: bool,
+    settle_speed: float = 0.0,
+    soft_every: int = 1,
+):
     """The compiled fluid-step kernel for one combination of physics switches (cached).
 
     ``kind`` is a :data:`dnsdem.dem.contact.KINDS` code; the switches are closure constants, so
@@ -92,11 +103,13 @@ def make_fluid_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, 
     dt_F/dt_p, dt_p/dt_C, t0, flag_gap, min_contact_steps), the event buffers of
     :func:`dnsdem.dem.events.event_buffers` and the counters (particle steps, free particle
     steps, collision particle sub-steps, collision pair sub-steps, agglomerate steps, isolated
-    particle steps); it returns (events, error code, next id).
+    particle steps); it returns (events, error code, next id). ``settle_speed`` > 0 and
+    ``soft_every`` switch on the rigid flights of settled agglomerates of the soft kinds
+    (:func:`dnsdem.dem.soft_kernel.make_soft_step_kernel`).
     """
     if kind == C.KIND_STICK:
         return make_rigid_step_kernel(fluid_on, saffman, magnus)
-    return make_soft_step_kernel(kind, lub, fluid_on, saffman, magnus)
+    return make_soft_step_kernel(kind, lub, fluid_on, saffman, magnus, settle_speed, soft_every)
 
 
 class DEMIntegrator:
@@ -123,6 +136,12 @@ class DEMIntegrator:
     isolated_flight : ``"substeps"`` (default) or ``"exact"``: a particle with no pair in the
         neighbour list crosses the fluid step in the n_p particle steps, or in one step exact
         for linear drag (:func:`dnsdem.dem.particle_step.exact_flight`)
+    settled_agglomerates : ``"soft"`` (default: every agglomerate sub-stepped with its contact
+        laws) or ``"rigid"``: an agglomerate of soft contacts that nothing can reach within
+        the fluid step and whose members move with its rigid motion to within
+        ``settle_speed`` [U0] crosses the step as one rigid body, except on every
+        ``soft_every``-th fluid step (:mod:`dnsdem.dem.settled`; needs ``isolated_flight =
+        "exact"`` and a ``"jkr"`` or ``"elastic"`` contact)
     """
 
     def __init__(
@@ -143,6 +162,9 @@ class DEMIntegrator:
         interpolate_every: int = 1,
         threads: int | None = None,
         isolated_flight: str = "substeps",
+        settled_agglomerates: str = "soft",
+        settle_speed: float = 1e-3,
+        soft_every: int = 10,
     ) -> None:
         if not isinstance(contact, C.ContactModel):
             raise ValueError("contact must be a ContactModel")
@@ -178,6 +200,21 @@ class DEMIntegrator:
         self.interpolate_every = int(interpolate_every)
         self.isolated_flight = choice("isolated_flight", isolated_flight, ISOLATED_FLIGHTS)
         self._flight = ISOLATED_FLIGHTS.index(self.isolated_flight)
+        self.settled_agglomerates = choice(
+            "settled_agglomerates", settled_agglomerates, SETTLED_AGGLOMERATES
+        )
+        self.settle_speed = positive("settle_speed", settle_speed)
+        if int(soft_every) != soft_every or soft_every < 1:
+            raise ValueError(f"soft_every must be an integer >= 1, got {soft_every}")
+        self.soft_every = int(soft_every)
+        rigid_settled = self.settled_agglomerates == "rigid"
+        if rigid_settled and contact.kind not in ("jkr", "elastic"):
+            raise ValueError(
+                "settled_agglomerates = 'rigid' applies to the soft contacts ('jkr', "
+                f"'elastic'), not to {contact.kind!r}"
+            )
+        if rigid_settled and self.isolated_flight != "exact":
+            raise ValueError("settled_agglomerates = 'rigid' needs isolated_flight = 'exact'")
         pool = numba.config.NUMBA_NUM_THREADS
         if threads is not None and (int(threads) != threads or threads < 1):
             raise ValueError(f"threads must be an integer >= 1, got {threads}")
@@ -193,6 +230,8 @@ class DEMIntegrator:
             fluid is not None,
             bool(fluid.saffman) if fluid is not None else False,
             bool(fluid.magnus) if fluid is not None else False,
+            self.settle_speed if rigid_settled else 0.0,
+            self.soft_every if rigid_settled else 1,
         )
         self.next_event_id = 0
         self.counters = StepCounters()

@@ -81,6 +81,7 @@ __all__ = [
     "B_V",
     "B_X",
     "N_BODY",
+    "blocked_bodies",
     "bodies_from_bonds",
     "body_exact_flight",
     "body_moments",
@@ -92,6 +93,7 @@ __all__ = [
     "rigid_velocities",
     "rotate",
     "solve_inertia",
+    "split_free_bodies",
     "touching_shift",
 ]
 
@@ -665,22 +667,11 @@ FREE_MARGIN = 1e-9
 
 
 @numba.extending.register_jitable
-def free_bodies(pi, pj, contact, x, root, nxt, size, box, dist, fluid_rest, rest):
-    """The free bodies of a fluid step: agglomerates none of whose members has an unbonded
-    listed pair that could touch within the step (the neighbour list holds every pair that can
-    meet; an unbonded pair inside one body farther apart than 2r_p (1 + ``FREE_MARGIN``) keeps
-    its distance). Nothing can bond to them before the next neighbour list, so each can take
-    all its particle steps back to back (:func:`free_body_steps`).
-
-    Parameters: the pair list (``pi``, ``pj``, ``contact``), positions x [L0] at the step start,
-    the member lists (:func:`bodies_from_bonds`), box [L0], dist = 2r_p [L0], and ``fluid_rest``,
-    ``rest`` (the particles with listed pairs, as from
-    :func:`dnsdem.dem.particle_step.isolated_flights`).
-
-    Returns (``fluid`` tuple whose order entry holds the free bodies' members, body after body,
-    each in ascending index order; the start of each body in it, (n_free + 1,); ``fluid_rest``
-    and ``rest`` without those members).
-    """
+def blocked_bodies(pi, pj, contact, x, root, box, dist):
+    """Which bodies (flag at their root) have a member with an unbonded listed pair that could
+    touch within the fluid step: every listed unbonded pair blocks both its bodies, except a
+    pair inside one body farther apart than 2r_p (1 + ``FREE_MARGIN``), which keeps its
+    distance (positions x [L0] at the step start, box [L0], dist = 2r_p [L0])."""
     n = x.shape[0]
     blocked = np.zeros(n, np.bool_)
     reach = dist * dist * (1.0 + FREE_MARGIN) ** 2
@@ -697,6 +688,14 @@ def free_bodies(pi, pj, contact, x, root, nxt, size, box, dist, fluid_rest, rest
                 continue
         blocked[root[i]] = True
         blocked[root[j]] = True
+    return blocked
+
+
+@numba.extending.register_jitable
+def split_free_bodies(blocked, root, nxt, size, fluid_rest, rest):
+    """The agglomerates whose root is not ``blocked``, taken out of the particles with listed
+    pairs (``fluid_rest``, ``rest``); returns them as :func:`free_bodies` does."""
+    n = root.shape[0]
     all_members = np.empty(n, np.int64)
     all_start = np.empty(n // 2 + 1, np.int64)
     n_bodies, n_members = gather_bodies(root, size, nxt, blocked, all_members, all_start)
@@ -712,6 +711,26 @@ def free_bodies(pi, pj, contact, x, root, nxt, size, box, dist, fluid_rest, rest
         (field, h, kcode, ksup, order[~is_free[order]], every, flight),
         rest[~is_free[rest]],
     )
+
+
+@numba.extending.register_jitable
+def free_bodies(pi, pj, contact, x, root, nxt, size, box, dist, fluid_rest, rest):
+    """The free bodies of a fluid step: agglomerates none of whose members has an unbonded
+    listed pair that could touch within the step (:func:`blocked_bodies`; the neighbour list
+    holds every pair that can meet). Nothing can bond to them before the next neighbour list,
+    so each can take all its particle steps back to back (:func:`free_body_steps`).
+
+    Parameters: the pair list (``pi``, ``pj``, ``contact``), positions x [L0] at the step start,
+    the member lists (:func:`bodies_from_bonds`), box [L0], dist = 2r_p [L0], and ``fluid_rest``,
+    ``rest`` (the particles with listed pairs, as from
+    :func:`dnsdem.dem.particle_step.isolated_flights`).
+
+    Returns (``fluid`` tuple whose order entry holds the free bodies' members, body after body,
+    each in ascending index order; the start of each body in it, (n_free + 1,); ``fluid_rest``
+    and ``rest`` without those members).
+    """
+    blocked = blocked_bodies(pi, pj, contact, x, root, box, dist)
+    return split_free_bodies(blocked, root, nxt, size, fluid_rest, rest)
 
 
 @numba.extending.register_jitable

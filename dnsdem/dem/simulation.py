@@ -217,6 +217,9 @@ class Simulation:
             interpolate_every=num.interpolate_every,
             threads=scene.fluid.threads,
             isolated_flight=num.isolated_flight,
+            settled_agglomerates=num.settled_agglomerates,
+            settle_speed=num.settle_speed,
+            soft_every=num.soft_every,
         )
 
     # --- set-up -------------------------------------------------------------------------------

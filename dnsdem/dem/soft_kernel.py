@@ -16,6 +16,11 @@ Per particle step dt_p (seed Sec. II.A.3; ``docs/dem-models.md``, time stepping)
 
 Ghosts get no forces and no roll-back: overlaps are logged at the particle-step resolution.
 
+With ``settled_agglomerates = "rigid"`` (and the exact isolated flight), agglomerates that
+nothing can reach within the fluid step and whose members move as one rigid body cross it
+first, in one exact rigid step each (:mod:`dnsdem.dem.settled`); they and their pairs then take
+no part in the particle steps.
+
 The rolled-back group falls into clusters, the connected components of its active pairs; no
 pair links two clusters within the particle step, so each cluster runs all its collision
 sub-steps on its own, and the clusters are shared among the threads in one parallel region per
@@ -49,6 +54,7 @@ from dnsdem.dem.events import (
 from dnsdem.dem.fluid_forces import rotational_drag_coefficient
 from dnsdem.dem.neighbors import minimum_image
 from dnsdem.dem.particle_step import (
+    FLIGHT_EXACT,
     all_finite,
     commit_flight,
     in_index_order,
@@ -56,6 +62,7 @@ from dnsdem.dem.particle_step import (
     step_opening,
     step_setup,
 )
+from dnsdem.dem.settled import is_soft_step, settled_flights
 from dnsdem.dem.state import H_EVENT, H_VCN
 from smolagg import jkr
 from smolagg._jit import JIT, cache_key
@@ -295,14 +302,26 @@ def _log_group_events(
 
 
 @functools.cache
-def make_soft_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, magnus: bool):
+def make_soft_step_kernel(
+    kind: int,
+    lub: bool,
+    fluid_on: bool,
+    saffman: bool,
+    magnus: bool,
+    settle_speed: float = 0.0,
+    soft_every: int = 1,
+):
     """Compile the soft-contact fluid-step kernel for one combination of physics switches.
 
     ``kind`` is a :data:`dnsdem.dem.contact.KINDS` code other than ``"hit-and-stick"``; the
     switches are closure constants, so numba removes the disabled branches. The arguments and
     results are those described in :func:`dnsdem.dem.integrator.make_fluid_step_kernel`.
+    With ``settle_speed`` > 0 [U0] and the exact isolated flight, the free and settled
+    agglomerates cross the fluid step as rigid bodies (:mod:`dnsdem.dem.settled`) except on
+    every ``soft_every``-th fluid step; their bonded pairs are then left out of the pair sweep.
     """
     ghost = kind == KIND_GHOST
+    settle = settle_speed > 0.0 and not ghost
     key = cache_key()
 
     @numba.njit(parallel=True, **JIT)
@@ -368,6 +387,14 @@ def make_soft_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, m
             pi, pj, fluid, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box, dt_p, n_p,
             inv_m, inv_i, force_avg, counters, n_threads,
         )  # fmt: skip
+        # --- free and settled agglomerates: the whole fluid step as rigid bodies --------------
+        rigid = np.zeros(n if settle else 1, np.bool_)
+        if settle and fluid[6] == FLIGHT_EXACT and not is_soft_step(t0, dt_p * n_p, soft_every):
+            fluid_rest, rest, rigid = settled_flights(
+                pi, pj, contact, fluid_rest, rest, fluid_on, saffman, magnus, taylor, pf, x, v,
+                w, buf, box, dt_p * n_p, force_avg, mass, inertia, rp, settle_speed, counters,
+                n_p, n_threads,
+            )  # fmt: skip
         n_rest = rest.shape[0]
         rch = max(1, min(nchunk, n_rest // 512))
         fluid_seq = in_index_order(fluid_rest, rest)
@@ -387,6 +414,8 @@ def make_soft_step_kernel(kind: int, lub: bool, fluid_on: bool, saffman: bool, m
             for k in range(m):
                 i = pi[k]
                 j = pj[k]
+                if settle and rigid[i]:  # a pair inside a body that crossed the step rigidly
+                    continue
                 if ghost:
                     dx = minimum_image(xt[j, 0] - xt[i, 0], box)
                     dy = minimum_image(xt[j, 1] - xt[i, 1], box)

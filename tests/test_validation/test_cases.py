@@ -368,8 +368,11 @@ def test_the_matrix_keeps_one_stepper_and_every_committed_run_records_its_own():
     from validation.reference import DATA_DIR
 
     for name, scene in SCENES.items():
-        flight = scene.config().numerics.isolated_flight
-        assert flight == ("exact" if name.endswith("_exact_flight") else MATRIX_FLIGHT), name
+        num = scene.config().numerics
+        exact = name.endswith(("_exact_flight", "_rigid_settled"))
+        assert num.isolated_flight == ("exact" if exact else MATRIX_FLIGHT), name
+        rigid = "rigid" if name.endswith("_rigid_settled") else "soft"
+        assert num.settled_agglomerates == rigid, name
     for path in sorted(DATA_DIR.glob("dem_*/scene.toml")):
         with open(path, "rb") as fh:
             numerics = tomllib.load(fh)["numerics"]

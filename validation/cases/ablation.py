@@ -58,6 +58,7 @@ SHORTCUTS = (
     "exact_flight",
     "hit_and_stick",
     "hit_and_stick_exact_flight",
+    "rigid_settled",
 )
 
 
