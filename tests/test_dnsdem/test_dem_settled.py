@@ -84,7 +84,8 @@ def _flow():
 
 @pytest.mark.numba
 def test_rigid_deviation_is_zero_for_a_rigid_motion_and_finds_a_moving_member(rng):
-    x = np.array([1.0, 1.0, 1.0]) + 2 * RP * np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [2, 1, 0.3]])
+    offsets = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [2, 1, 0.3]])
+    x = np.array([1.0, 1.0, 1.0]) + 2 * RP * offsets
     vc, om = rng.normal(size=3), rng.normal(size=3)
     r = x - x.mean(axis=0)
     v = vc + np.cross(om, r)
@@ -131,7 +132,7 @@ def test_settled_doublet_crosses_the_fluid_step_as_one_rigid_body():
         integ = _integrator(mode)
         pairs = _steps(integ, p, pairs, 101, 1, _flow())
         out[mode] = (p, pairs, integ.counters)
-    (pr, qr, cr), (ps, qs, cs) = out["rigid"], out["soft"]
+    (pr, qr, cr), (ps, _qs, cs) = out["rigid"], out["soft"]
     assert cr.collision_pair_substeps == 0 and cr.collision_particle_substeps == 0
     assert cr.agglomerate_steps == cr.particle_steps // 2 == 20
     assert cs.collision_pair_substeps > 0 and cs.agglomerate_steps == 0
