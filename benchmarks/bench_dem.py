@@ -179,6 +179,31 @@ WORK_OF_CLASS = {
 }
 
 
+#: The same classes with settled agglomerates crossing fluid steps rigidly
+#: (``settled_agglomerates = "rigid"``, with the exact flight): the ablation runs of the classes.
+WORK_OF_CLASS_SETTLED = {
+    "weak": "dem_paper128_St5.8_Ad1.3_ablation_rigid_settled",
+    "reduced": "dem_paper128_St5.8_Ad13_ablation_rigid_settled",
+    "strong": "dem_paper128_St5.8_Ad64_ablation_rigid_settled",
+    "ghost": "dem_paper128_St5.8_ghost",
+}
+
+
+def _class_work(folder: str) -> tuple[float, float, float]:
+    """(free particle steps, collision pair sub-steps, dt_C) of a committed run; the particle
+    steps of agglomerates that crossed fluid steps rigidly count as free steps (one exact step
+    per member and fluid step, as an isolated particle's)."""
+    meta = json.loads((DATA_DIR / folder / "metadata.json").read_text())
+    c = meta["counters"]
+    num = meta["scene"]["numerics"]
+    free = float(c["free_particle_steps"])
+    if meta["scene"]["physics"]["contact"] in ("jkr", "elastic"):
+        n_sub = round(float(num["dt_particle"]) / float(num["dt_collision"]))
+        flagged = float(c["collision_particle_substeps"]) / n_sub
+        free += float(c["particle_steps"]) - float(c["free_particle_steps"]) - flagged
+    return free, float(c["collision_pair_substeps"]), float(num["dt_collision"])
+
+
 #: Class "stiff" (full stiffness where bonds last, Ad ≥ 13) takes the work of this class's run
 #: (λ = 1/32, same Ad) with its collision sub-steps times the ratio of the two dt_C: the bonds,
 #: which carry most pair sub-steps, last as long, and each sub-step is shorter.
@@ -194,7 +219,11 @@ def _scene_class(cfg) -> str:
 
 
 def matrix_projection(
-    t_fluid_step: float, c_free: float, c_pair: float, c_free_every_step: float | None = None
+    t_fluid_step: float,
+    c_free: float,
+    c_pair: float,
+    c_free_every_step: float | None = None,
+    work_of_class: dict[str, str] | None = None,
 ) -> pd.DataFrame:
     """Projected wall time [min] of every reference scene: its fluid steps at ``t_fluid_step``
     [s] (fluid + neighbour list + spreading), and the free particle steps and collision pair
@@ -202,17 +231,16 @@ def matrix_projection(
     λ = 1/32 below and from Ad = 64, contact-free; full stiffness from Ad = 13 as
     :data:`STIFF_BASE`) at ``c_free`` and ``c_pair`` [s] each; the free steps of a scene that
     interpolates u, ω and ∇u at every particle step (``interpolate_every = 1``) at
-    ``c_free_every_step`` where given. The Stokes number's effect on the collision rate is not
+    ``c_free_every_step`` where given. ``work_of_class`` names the runs whose work is taken
+    (default :data:`WORK_OF_CLASS`). The Stokes number's effect on the collision rate is not
     modelled."""
     from validation.matrix import SCENES
 
     work = {}
     dt_c = {}
-    for cls, folder in WORK_OF_CLASS.items():
-        meta = json.loads((DATA_DIR / folder / "metadata.json").read_text())
-        c = meta["counters"]
-        work[cls] = (float(c["free_particle_steps"]), float(c["collision_pair_substeps"]))
-        dt_c[cls] = float(meta["scene"]["numerics"]["dt_collision"])
+    for cls, folder in (work_of_class or WORK_OF_CLASS).items():
+        free, pair, dt_c[cls] = _class_work(folder)
+        work[cls] = (free, pair)
     free, pair = work[STIFF_BASE]
     work["stiff"] = (free, pair * dt_c[STIFF_BASE] / dt_c["weak"])
     rows = []
@@ -345,6 +373,15 @@ def main() -> None:
         f"(particles {me['particles_min'].sum() / 60:.1f} h against "
         f"{m['particles_min'].sum() / 60:.1f} h)"
     )
+    if all((DATA_DIR / f / "metadata.json").exists() for f in WORK_OF_CLASS_SETTLED.values()):
+        ms = matrix_projection(
+            t_fluid + t_nb + t_sp, c_exact, c_pair, c_free, WORK_OF_CLASS_SETTLED
+        )
+        print(
+            "  ... and settled_agglomerates = 'rigid' (work of the rigid_settled runs): "
+            f"{ms['total_min'].sum() / 60:.1f} h (particles "
+            f"{ms['particles_min'].sum() / 60:.1f} h)"
+        )
 
 
 if __name__ == "__main__":

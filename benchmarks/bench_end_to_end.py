@@ -1,13 +1,15 @@
 """The DEM speed goals' two scenes end to end, beside the FFT floor (``make bench``).
 
 For each scene — St_k = 5.8 at Ad = 64 (JKR at λ = 1/32, dt_C = 6.25e-5) and at Ad = 1.3 (JKR
-at full stiffness, the paper's dt_C = 6.25e-6) — the committed scene file of
-``dnsdem/data/`` is run as ``python -m dnsdem.dem run`` in a subprocess at 2 threads with
-dnsdem's defaults (one exact step per fluid step for the isolated particles), from process
-start to the last table (the spin-up field comes from the cache; a fresh machine computes it
-first, ~20 min). The 128³ fluid step and its 9-FFT floor at 2 threads are measured just before
-and just after each scene: this VM's speed moves by 2× within an hour, and the bracket says
-which speed a wall time was measured at. Goal: ≤ 10 min each.
+at full stiffness, the paper's dt_C = 6.25e-6) — the committed scene file of ``dnsdem/data/``
+is run as ``python -m dnsdem.dem run`` in a subprocess at 2 threads with the stepper of
+:data:`STEPPER` (dnsdem's default exact flight of isolated particles, and settled agglomerates
+crossing fluid steps as rigid bodies: the shortcuts checked against the seed spread at Ad =
+1.3, 13 and 64, ``docs/validation.md``), from process start to the last table (the spin-up
+field comes from the cache; a fresh machine computes it first, ~20 min). The 128³ fluid step
+and its 9-FFT floor at 2 threads are measured just before and just after each scene: this VM's
+speed moves by 2× within an hour, and the bracket says which speed a wall time was measured at.
+Goal: ≤ 10 min each.
 
 Run alone: ``.venv/bin/python -m benchmarks.bench_end_to_end [Ad64] [Ad1.3]`` (40–60 min for
 both on a quiet machine).
@@ -33,14 +35,19 @@ SCENES = {
 }
 THREADS = 2
 GOAL_MIN = 10.0
+#: The [numerics] keys the bench sets on the committed scenes (the committed runs recorded the
+#: stepper they used: ``isolated_flight = "substeps"``, soft agglomerates); a key absent here
+#: takes dnsdem's default.
+STEPPER = {"settled_agglomerates": "rigid"}
 
 
 def scene_for_bench(folder: str, threads: int = THREADS) -> SceneConfig:
-    """The committed scene of ``folder`` at ``threads`` threads with dnsdem's default stepper
-    (the committed runs recorded the stepper they used, ``"substeps"``)."""
+    """The committed scene of ``folder`` at ``threads`` threads with dnsdem's default isolated
+    flight and the settings of :data:`STEPPER`."""
     data = tomllib.loads((DATA_DIR / folder / "scene.toml").read_text())
     data["fluid"]["threads"] = threads
     data["numerics"].pop("isolated_flight", None)
+    data["numerics"].update(STEPPER)
     data["scene"]["name"] = f"bench-{data['scene']['name']}"
     return parse_scene(data)
 
@@ -88,7 +95,8 @@ def run_scene(label: str) -> dict:
 def main(argv: list[str] | None = None) -> None:
     labels = [a for a in (argv or []) if a in SCENES] or list(SCENES)
     print(
-        f"End to end at {THREADS} threads, dnsdem defaults (committed scene files; goal "
+        f"End to end at {THREADS} threads, dnsdem defaults with {STEPPER} (committed scene "
+        "files; goal "
         f"{GOAL_MIN:g} min each), with the 128³ fluid step and 9-FFT floor before / after"
     )
     print(

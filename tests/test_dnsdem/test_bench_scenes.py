@@ -1,11 +1,11 @@
 """The end-to-end benchmark runs the committed goal scenes, changing only threads and stepper."""
 
-from benchmarks.bench_end_to_end import SCENES, THREADS, scene_for_bench
+from benchmarks.bench_end_to_end import SCENES, STEPPER, THREADS, scene_for_bench
 from dnsdem.config import NumericsSection, load_scene
 from validation.reference import DATA_DIR
 
 
-def test_end_to_end_scenes_are_the_committed_ones_at_two_threads_and_the_default_stepper():
+def test_end_to_end_scenes_are_the_committed_ones_at_two_threads_and_the_bench_stepper():
     default_flight = NumericsSection.__dataclass_fields__["isolated_flight"].default
     assert default_flight == "exact"
     for folder in SCENES.values():
@@ -14,13 +14,14 @@ def test_end_to_end_scenes_are_the_committed_ones_at_two_threads_and_the_default
         assert committed["numerics"]["isolated_flight"] == "substeps"
         assert bench["numerics"]["isolated_flight"] == default_flight
         assert bench["fluid"]["threads"] == THREADS
+        assert committed["numerics"]["settled_agglomerates"] == "soft"
+        for key, value in STEPPER.items():
+            assert bench["numerics"][key] == value
+        changed = {("numerics", "isolated_flight"), ("fluid", "threads"), ("scene", "name")}
+        changed |= {("numerics", key) for key in STEPPER}
         for table, fields in committed.items():
             for key, value in fields.items():
-                if (table, key) not in {
-                    ("numerics", "isolated_flight"),
-                    ("fluid", "threads"),
-                    ("scene", "name"),
-                }:
+                if (table, key) not in changed:
                     assert bench[table][key] == value, (folder, table, key)
 
 
@@ -35,3 +36,25 @@ def test_matrix_projection_prices_free_steps_by_the_interpolation_each_scene_use
     moved = priced["particles_min"].to_numpy() > base["particles_min"].to_numpy()
     assert list(moved) == every_step
     assert (priced["fluid_min"] == base["fluid_min"]).all()
+
+
+def test_class_work_counts_rigidly_crossed_agglomerate_steps_as_free_steps(tmp_path, monkeypatch):
+    import json
+
+    import benchmarks.bench_dem as B
+
+    def write(name, contact, counters):
+        scene = {"physics": {"contact": contact},
+                 "numerics": {"dt_particle": 2.5e-4, "dt_collision": 6.25e-5}}  # fmt: skip
+        (tmp_path / name).mkdir()
+        meta = {"scene": scene, "counters": counters}
+        (tmp_path / name / "metadata.json").write_text(json.dumps(meta))
+
+    # 100 particle steps: 50 free, 10 rolled back (40 sub-steps of dt_p/4), 40 in rigid bodies
+    keys = ("particle_steps", "free_particle_steps", "collision_particle_substeps",
+            "collision_pair_substeps")  # fmt: skip
+    write("soft", "jkr", dict(zip(keys, (100, 50, 40, 30), strict=True)))
+    write("ghost", "ghost", dict(zip(keys, (100, 100, 0, 0), strict=True)))
+    monkeypatch.setattr(B, "DATA_DIR", tmp_path)
+    assert B._class_work("soft") == (90.0, 30.0, 6.25e-5)
+    assert B._class_work("ghost") == (100.0, 0.0, 6.25e-5)
