@@ -4,7 +4,8 @@ The base is the committed St_k = 5.8, Ad = 13 run (seed 1); each ablation run
 (``validation.matrix.ABLATIONS``) switches one thing: the full JKR stiffness with the paper's
 dt_C instead of the reduced stiffness, interpolation of the fluid every particle step instead
 of once per fluid step, one exact step per fluid step for particles with no neighbour in reach
-instead of the particle steps, hit-and-stick rigid agglomerates instead of JKR contacts, one-way
+instead of the particle steps, hit-and-stick rigid agglomerates instead of JKR contacts, settled
+agglomerates crossing fluid steps as rigid bodies (against the exact-flight run), one-way
 instead of two-way coupling, no lift, no lubrication. For each: the change of Γ/Γ0 (t ≥ 2), κ
 at t_end (Eq. 14 fit and from M0), the fraction in agglomerates, the per-collision sticking
 fraction, Θ of Eq. (16), in units of the seed ensemble's run-to-run spread σ of the same
@@ -13,11 +14,11 @@ quantity (case ``seed_spread``), and the wall time against the base run's.
 A numerical shortcut is justified when it changes nothing beyond 3σ; a physics term whose
 removal changes nothing beyond 3σ is one that this scene need not compute.
 
-Some shortcuts are checked on further bases as well (``validation.matrix.SHORTCUT_CHECKS``:
-the exact flight at Ad = 1.3 and 64, weak and strong adhesion). Only the Ad = 13 scene has a
-seed ensemble, so there σ is its relative spread times the base run's value: the κ's of a
-weakly adhesive run rest on fewer merges, so this σ is, if anything, too small there, and the
-check stricter than at Ad = 13.
+Some shortcuts are checked on further bases as well (``validation.matrix.SHORTCUT_CHECKS``: the
+exact flight and the rigid settled agglomerates at Ad = 1.3 and 64, weak and strong adhesion).
+Only the Ad = 13 scene has a seed ensemble, so there σ is its relative spread times the base
+run's value: the κ's of a weakly adhesive run rest on fewer merges, so this σ is, if anything,
+too small there, and the check stricter than at Ad = 13.
 """
 
 from __future__ import annotations
@@ -40,8 +41,8 @@ from validation.matrix import (
 from validation.reference import ReferenceRun, paper_runs
 
 TITLE = (
-    "Ablation at St_k = 5.8, Ad = 13 (and the exact flight at Ad = 1.3, 64): each shortcut and "
-    "physics term against the seed spread"
+    "Ablation at St_k = 5.8, Ad = 13 (and the exact flight and rigid settled agglomerates at "
+    "Ad = 1.3, 64): each shortcut and physics term against the seed spread"
 )
 #: The compared quantities: column of :func:`seed_table` → label.
 QUANTITIES = {
