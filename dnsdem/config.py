@@ -65,6 +65,7 @@ __all__ = [
     "PhysicsSection",
     "SceneConfig",
     "SceneSection",
+    "check_settled_agglomerates",
     "load_scene",
     "parse_scene",
     "preset",
@@ -83,6 +84,21 @@ _DEFAULT_PARTICLES = Particles()
 ISOLATED_FLIGHTS = ("substeps", "exact")
 #: How an agglomerate of soft contacts that is free and settled crosses a fluid step.
 SETTLED_AGGLOMERATES = ("soft", "rigid")
+
+
+def check_settled_agglomerates(settled: str, contact: str, isolated_flight: str) -> None:
+    """Raise ValueError unless ``settled_agglomerates`` fits the contact and the isolated
+    flight: ``"rigid"`` needs soft contacts (``"jkr"``, ``"elastic"``) and the exact flight."""
+    choice("settled_agglomerates", settled, SETTLED_AGGLOMERATES)
+    if settled != "rigid":
+        return
+    if contact not in ("jkr", "elastic"):
+        raise ValueError(
+            "settled_agglomerates = 'rigid' applies to soft contacts ('jkr', 'elastic'), not to "
+            f"contact = {contact!r}"
+        )
+    if isolated_flight != "exact":
+        raise ValueError("settled_agglomerates = 'rigid' needs isolated_flight = 'exact'")
 
 
 @dataclass(frozen=True)
@@ -295,14 +311,9 @@ class SceneConfig:
 
     def __post_init__(self) -> None:
         s, num, fl = self.scene, self.numerics, self.fluid
-        if num.settled_agglomerates == "rigid":
-            if self.physics.contact not in ("jkr", "elastic"):
-                raise ValueError(
-                    "settled_agglomerates = 'rigid' applies to soft contacts ('jkr', "
-                    f"'elastic'), not to contact = {self.physics.contact!r}"
-                )
-            if num.isolated_flight != "exact":
-                raise ValueError("settled_agglomerates = 'rigid' needs isolated_flight = 'exact'")
+        check_settled_agglomerates(
+            num.settled_agglomerates, self.physics.contact, num.isolated_flight
+        )
         if s.t_end < num.dt_fluid * (1.0 - 1e-9):
             raise ValueError(
                 f"t_end = {s.t_end:g} is below dt_fluid = {num.dt_fluid:g}: the scene would run "

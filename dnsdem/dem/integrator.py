@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from dnsdem.config import ISOLATED_FLIGHTS, SETTLED_AGGLOMERATES
+from dnsdem.config import ISOLATED_FLIGHTS, check_settled_agglomerates
 from dnsdem.dem import contact as C
 from dnsdem.dem.events import (
     ERR_OK,
@@ -200,21 +200,13 @@ class DEMIntegrator:
         self.interpolate_every = int(interpolate_every)
         self.isolated_flight = choice("isolated_flight", isolated_flight, ISOLATED_FLIGHTS)
         self._flight = ISOLATED_FLIGHTS.index(self.isolated_flight)
-        self.settled_agglomerates = choice(
-            "settled_agglomerates", settled_agglomerates, SETTLED_AGGLOMERATES
-        )
+        check_settled_agglomerates(settled_agglomerates, contact.kind, self.isolated_flight)
+        self.settled_agglomerates = settled_agglomerates
         self.settle_speed = positive("settle_speed", settle_speed)
         if int(soft_every) != soft_every or soft_every < 1:
             raise ValueError(f"soft_every must be an integer >= 1, got {soft_every}")
         self.soft_every = int(soft_every)
         rigid_settled = self.settled_agglomerates == "rigid"
-        if rigid_settled and contact.kind not in ("jkr", "elastic"):
-            raise ValueError(
-                "settled_agglomerates = 'rigid' applies to the soft contacts ('jkr', "
-                f"'elastic'), not to {contact.kind!r}"
-            )
-        if rigid_settled and self.isolated_flight != "exact":
-            raise ValueError("settled_agglomerates = 'rigid' needs isolated_flight = 'exact'")
         pool = numba.config.NUMBA_NUM_THREADS
         if threads is not None and (int(threads) != threads or threads < 1):
             raise ValueError(f"threads must be an integer >= 1, got {threads}")
