@@ -303,14 +303,9 @@ def _log_group_events(
 
 @functools.cache
 def make_soft_step_kernel(
-    kind: int,
-    lub: bool,
-    fluid_on: bool,
-    saffman: bool,
-    magnus: bool,
-    settle_speed: float = 0.0,
-    soft_every: int = 1,
-):
+    kind: int, lub: bool, fluid_on: bool, saffman: bool, magnus: bool,
+    settle_speed: float = 0.0, soft_every: int = 1,
+):  # fmt: skip
     """Compile the soft-contact fluid-step kernel for one combination of physics switches.
 
     ``kind`` is a :data:`dnsdem.dem.contact.KINDS` code other than ``"hit-and-stick"``; the
