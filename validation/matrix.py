@@ -168,13 +168,20 @@ def _ablation(variant: str, base_scene: tuple[float, float] = ABLATION_BASE) -> 
     )
 
 
+#: The Ad of St_k = 5.8 with a seed ensemble (seeds 1–3): the ablation base, and the weak and
+#: strong adhesion at which the shortcuts are checked (:data:`SHORTCUT_CHECKS`).
+SEED_ADS = (13.0, 1.3, 64.0)
+
+
 def _build() -> dict[str, ReferenceScene]:
     scenes = [_adhesive(5.8, ad, "Fig. 5(a)") for ad in (0.013, 1.3, 13, 64, 128, 256)]
     scenes += [_adhesive(st, ad, "Figs. 5(b), 6") for st in (2.9, 12, 23) for ad in (1.3, 13, 64)]
     scenes.append(_adhesive(0.72, 64, "Fig. 3, strong adhesion at low inertia"))
     scenes += [_ghost(st) for st in (0.72, 2.9, 5.8, 12, 23)]
     scenes.append(_tracer())
-    scenes += [_adhesive(5.8, 13, "seed ensemble", scene={"seed": s}) for s in (2, 3)]
+    scenes += [
+        _adhesive(5.8, ad, "seed ensemble", scene={"seed": s}) for ad in SEED_ADS for s in (2, 3)
+    ]
     scenes.append(_rigid(5.8, 64))
     scenes += [_ablation(v) for v in ABLATIONS]
     scenes += [_ablation(v, b) for v, bases in SHORTCUT_CHECKS.items() for b in bases]
