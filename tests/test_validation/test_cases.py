@@ -424,6 +424,32 @@ def test_ablation_sigma_on_another_base_is_the_relative_spread():
     )
 
 
+def test_ablation_sigma_on_another_base_is_its_own_ensemble_once_committed(monkeypatch):
+    import pandas as pd
+
+    from validation.cases import ablation
+
+    noise = pd.Series({q: 0.1 for q in ablation.QUANTITIES})
+    ensemble_row = pd.Series({q: 2.0 for q in ablation.QUANTITIES})
+    base_row = pd.Series({q: 0.5 for q in ablation.QUANTITIES})
+    weak = (5.8, 1.3)
+    monkeypatch.setattr(ablation, "ensembles", lambda: {})
+    sigma, source = ablation._noise_for(weak, noise, ensemble_row, base_row, {}, True)
+    assert sigma.to_numpy() == pytest.approx(0.025) and source.endswith("scaled")
+    # the Ad = 13 seeds posing as an ensemble at Ad = 1.3: their own spread, unscaled
+    monkeypatch.undo()
+    group = ablation.ensembles()[(*ablation.ABLATION_BASE, "jkr")]
+    _, own13 = ablation._base_and_noise(True)
+    monkeypatch.setattr(ablation, "ensembles", lambda: {(*weak, "jkr"): group})
+    sigma, source = ablation._noise_for(weak, noise, ensemble_row, base_row, {}, True)
+    assert source == "seeds at Ad = 1.3"
+    assert sigma["gamma_over_gamma0"] == pytest.approx(own13["gamma_over_gamma0"])
+    same, source = ablation._noise_for(
+        ablation.ABLATION_BASE, noise, ensemble_row, base_row, {}, True
+    )
+    assert same is noise and source == "seeds at Ad = 13"
+
+
 def test_ablation_measures_changes_in_seed_sigmas_and_sees_a_different_scene():
     import dataclasses
 

@@ -16,9 +16,10 @@ removal changes nothing beyond 3σ is one that this scene need not compute.
 
 Some shortcuts are checked on further bases as well (``validation.matrix.SHORTCUT_CHECKS``: the
 exact flight and the rigid settled agglomerates at Ad = 1.3 and 64, weak and strong adhesion).
-Only the Ad = 13 scene has a seed ensemble, so there σ is its relative spread times the base
-run's value: the κ's of a weakly adhesive run rest on fewer merges, so this σ is, if anything,
-too small there, and the check stricter than at Ad = 13.
+Each further base is measured in the spread of its own seed ensemble
+(``validation.matrix.SEED_ADS``) once two of its seeds are committed; until then σ is the Ad = 13
+ensemble's relative spread times the base run's value (the κ's of a weakly adhesive run rest on
+fewer merges, so this σ is, if anything, too small there, and the check stricter).
 """
 
 from __future__ import annotations
@@ -76,13 +77,15 @@ class Settings:
     fast: bool = False
 
 
-def _base_and_noise(fast: bool) -> tuple[ReferenceRun | None, pd.Series]:
-    """The base run (seed 1) and the seed ensemble's std of every quantity."""
-    key = (*ABLATION_BASE, "jkr")
-    group = ensembles().get(key, [])
+def _base_and_noise(
+    fast: bool, base_scene: tuple[float, float] = ABLATION_BASE
+) -> tuple[ReferenceRun | None, pd.Series]:
+    """The base run (seed 1) at (St_k, Ad) and its seed ensemble's std of every quantity (NaN
+    with fewer than two seeds committed)."""
+    group = ensembles().get((*base_scene, "jkr"), [])
     base = next((r for r in group if r.seed == 1), None)
     if base is None:
-        base = _base_run(ABLATION_BASE)
+        base = _base_run(base_scene)
     if len(group) >= 2:
         s = spread(seed_table(group, fast=fast)).set_index("quantity")["std"]
     else:
@@ -108,6 +111,28 @@ def _scaled_noise(noise: pd.Series, ensemble_row: pd.Series, base_row: pd.Series
             for q in QUANTITIES
         }
     )
+
+
+def _noise_for(
+    base_scene: tuple[float, float],
+    noise: pd.Series,
+    ensemble_row: pd.Series,
+    base_row: pd.Series,
+    cache: dict[tuple[float, float], pd.Series],
+    fast: bool,
+) -> tuple[pd.Series, str]:
+    """σ of every quantity on ``base_scene`` and where it comes from: the ablation base's own
+    ensemble (``noise``), the base scene's own ensemble once two seeds are committed, else the
+    ablation base's relative spread scaled to ``base_row`` (:func:`_scaled_noise`)."""
+    if tuple(base_scene) == tuple(ABLATION_BASE):
+        return noise, f"seeds at Ad = {ABLATION_BASE[1]:g}"
+    if base_scene not in cache:
+        cache[base_scene] = _base_and_noise(fast, base_scene)[1]
+    own = cache[base_scene]
+    if np.isfinite(own.get("gamma_over_gamma0", math.nan)):
+        return own, f"seeds at Ad = {base_scene[1]:g}"
+    scaled = _scaled_noise(noise, ensemble_row, base_row)
+    return scaled, f"seeds at Ad = {ABLATION_BASE[1]:g}, scaled"
 
 
 def _label(row: dict) -> str:
@@ -155,6 +180,7 @@ def run(settings: Settings = Settings()) -> CaseResult:
     wanted += [(switch, b) for switch, bases in SHORTCUT_CHECKS.items() for b in bases]
     checks: list[Check] = []
     rows: list[dict] = []
+    noises: dict[tuple[float, float], pd.Series] = {}
     if base is not None:
         ensemble_row = seed_table([base], fast=settings.fast).iloc[0]
         for switch, base_scene in wanted:
@@ -166,8 +192,11 @@ def run(settings: Settings = Settings()) -> CaseResult:
             if r is None or this_base is None:
                 continue
             base_row = seed_table([this_base], fast=settings.fast).iloc[0]
-            sigma = noise if this_base is base else _scaled_noise(noise, ensemble_row, base_row)
-            rows.append(compare(r, base_row, this_base.wall_time, sigma, settings.fast))
+            sigma, source = _noise_for(
+                tuple(base_scene), noise, ensemble_row, base_row, noises, settings.fast
+            )
+            row = compare(r, base_row, this_base.wall_time, sigma, settings.fast)
+            rows.append({**row, "sigma_from": source})
     frame = pd.DataFrame(rows)
     for row in rows:
         kind = "shortcut" if row["switch"] in SHORTCUTS else "physics term"
