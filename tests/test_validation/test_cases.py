@@ -450,6 +450,30 @@ def test_ablation_sigma_on_another_base_is_its_own_ensemble_once_committed(monke
     assert same is noise and source == "seeds at Ad = 13"
 
 
+def test_shortcuts_against_the_old_step_in_the_seed_spread_of_their_scene():
+    from validation.cases import ablation
+
+    base = ablation.ABLATION_BASE
+    # another seed posing as the exact flight: within its ensemble's spread; a different
+    # scene posing as the rigid crossing: far out
+    variants = {
+        ("exact_flight", base): load_run("dem_paper128_St5.8_Ad13_seed2"),
+        ("rigid_settled", base): load_run("dem_paper128_St5.8_Ad64"),
+    }
+    rows, checks = ablation.against_old_step(variants, fast=True)
+    by_name = {c.name.split(" against")[0]: c for c in checks}
+    assert by_name["exact flight"].passed and not by_name["rigid settled"].passed
+    assert [r["seeds"] for r in rows] == [3, 3]
+    row = rows[0]
+    assert row["kappa_fit_t20_sigmas"] == pytest.approx(
+        (row["kappa_fit_t20"] - row["kappa_fit_t20_old"]) / row["kappa_fit_t20_sigma"]
+    )
+    # scenes without the run or the seeds stay open
+    assert all("committed" in c.name for n, c in by_name.items() if "Ad = " in n)
+    _, checks = ablation.against_old_step(variants, fast=True, min_seeds=4)
+    assert all("committed" in c.name for c in checks)
+
+
 def test_ablation_measures_changes_in_seed_sigmas_and_sees_a_different_scene():
     import dataclasses
 

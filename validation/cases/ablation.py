@@ -31,7 +31,8 @@ import numpy as np
 import pandas as pd
 
 from validation.case import CaseResult, Check, markdown_table, new_figure
-from validation.ensemble import ensembles, seed_table, spread
+from validation.cases.seed_spread import MIN_SEEDS
+from validation.ensemble import TIMES, ensembles, seed_table, spread
 from validation.matrix import (
     ABLATION_BASE,
     ABLATION_REFERENCE,
@@ -170,6 +171,73 @@ def compare(
     return out
 
 
+#: The new step against the old one (the committed stepper of the seed ensembles): Γ/Γ0, κ
+#: (Eq. 14 fit) at every time of :data:`validation.ensemble.TIMES` and the sticking fraction.
+OLD_STEP_QUANTITIES = {
+    "gamma_over_gamma0": "Γ/Γ0",
+    **{f"kappa_fit_t{t:g}": f"κ({t:g})" for t in TIMES},
+    "sticking": "sticking",
+}
+
+
+def against_old_step(
+    variants: dict, fast: bool, min_seeds: int = MIN_SEEDS
+) -> tuple[list[dict], list[Check]]:
+    """Each shortcut of :data:`SHORTCUT_CHECKS` on each of its bases (and the ablation base)
+    against the base run of the old step, in the spread σ (std) of that scene's seed
+    ensemble of the old step: one row and one check (the largest |Δ|/σ of
+    :data:`OLD_STEP_QUANTITIES` within 3σ) per shortcut and base; an open check while the
+    ensemble has fewer than ``min_seeds`` seeds."""
+    rows: list[dict] = []
+    checks: list[Check] = []
+    groups = ensembles()
+    for switch, bases in SHORTCUT_CHECKS.items():
+        for base_scene in (ABLATION_BASE, *bases):
+            r = variants.get((switch, tuple(base_scene)))
+            label = _label({"switch": switch, "adhesion": base_scene[1]})
+            group = groups.get((*base_scene, "jkr"), [])
+            old = next((g for g in group if g.seed == 1), None) or _base_run(base_scene)
+            if r is None or old is None or len(group) < min_seeds:
+                checks.append(
+                    Check(
+                        f"{label} against the old step: run and {min_seeds} seeds committed",
+                        0.0,
+                        1.0,
+                        0.0,
+                        kind="absolute",
+                        required=False,
+                        note=f"{len(group)} seeds; run {'missing' if r is None else r.name}",
+                    )
+                )
+                continue
+            sd = spread(seed_table(group, fast=True)).set_index("quantity")["std"]
+            new_row = seed_table([r], fast=True).iloc[0]
+            old_row = seed_table([old], fast=True).iloc[0]
+            row: dict = {"switch": switch, "adhesion": base_scene[1], "seeds": len(group)}
+            for q in OLD_STEP_QUANTITIES:
+                sigma = float(sd[q])
+                row[q] = float(new_row[q])
+                row[f"{q}_old"] = float(old_row[q])
+                row[f"{q}_sigma"] = sigma
+                row[f"{q}_sigmas"] = (row[q] - row[f"{q}_old"]) / sigma if sigma > 0 else math.nan
+            rows.append(row)
+            zs = {q: row[f"{q}_sigmas"] for q in OLD_STEP_QUANTITIES}
+            worst = max(zs, key=lambda q: abs(zs[q]) if math.isfinite(zs[q]) else math.inf)
+            checks.append(
+                Check(
+                    f"{label} against the old step: Γ/Γ0, κ(t = 5–20), sticking within 3σ of "
+                    f"its {len(group)} seeds",
+                    abs(zs[worst]),
+                    0.0,
+                    3.0,
+                    kind="at-most",
+                    required=False,
+                    note=", ".join(f"{OLD_STEP_QUANTITIES[q]} {z:+.1f}σ" for q, z in zs.items()),
+                )
+            )
+    return rows, checks
+
+
 def run(settings: Settings = Settings()) -> CaseResult:
     base, noise = _base_and_noise(settings.fast)
     variants = {
@@ -241,6 +309,8 @@ def run(settings: Settings = Settings()) -> CaseResult:
             note="the error bar every ablation difference is measured in",
         )
     )
+    old_rows, old_checks = against_old_step(variants, settings.fast)
+    checks += old_checks
     fig, (ax,) = new_figure(width=6.0)
     if rows:
         qs = list(QUANTITIES)
@@ -261,4 +331,12 @@ def run(settings: Settings = Settings()) -> CaseResult:
         f"±{settings.sigmas:g} seed σ.\n\n"
     )
     text += markdown_table(frame) if rows else "No ablation run is committed yet.\n"
-    return CaseResult("ablation", TITLE, checks, {"ablation": frame}, {"ablation": fig}, text)
+    old_frame = pd.DataFrame(old_rows)
+    text += (
+        "\n### The shortcuts against the old step, in the seed spread of each scene\n\n"
+        "Each run against the old step's seed-1 run; σ is the std of the scene's own seeds of "
+        "the old step.\n\n"
+    )
+    text += markdown_table(old_frame) if old_rows else "No scene has its seeds committed yet.\n"
+    tables = {"ablation": frame, "against_old_step": old_frame}
+    return CaseResult("ablation", TITLE, checks, tables, {"ablation": fig}, text)
