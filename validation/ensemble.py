@@ -14,6 +14,9 @@ from validation.reference import ReferenceRun, paper_runs
 
 #: Times of the per-seed κ and agglomerated fraction [T0].
 TIMES = (5.0, 10.0, 15.0, 20.0)
+#: The (St_k, Ad) whose ensemble gives :func:`reference_spread` among ensembles of as many
+#: seeds (the intermediate adhesion, where both sticking and breakage matter).
+REFERENCE_SPREAD_SCENE = (5.8, 13.0)
 
 
 def ensembles(runs: list[ReferenceRun] | None = None) -> dict[tuple, list[ReferenceRun]]:
@@ -61,14 +64,18 @@ def spread(table: pd.DataFrame) -> pd.DataFrame:
 
 
 def reference_spread(runs: list[ReferenceRun] | None = None) -> dict:
-    """The relative seed-to-seed spread (std/mean) of the largest committed ensemble, in the
+    """The relative seed-to-seed spread (std/mean) of the largest committed ensemble (ties:
+    :data:`REFERENCE_SPREAD_SCENE`), in the
     terms of a model error: κ (Eq. 14 fit) and κ from M0 as their largest over :data:`TIMES`,
     the agglomerated fraction at the last time and Γ/Γ0 (t ≥ 2), with the ensemble it comes
     from; empty without an ensemble."""
     groups = ensembles(runs)
     if not groups:
         return {}
-    (st, ad, contact), members = max(groups.items(), key=lambda kv: len(kv[1]))
+    # the most seeds; among equals the intermediate adhesion of the ablation base
+    (st, ad, contact), members = max(
+        groups.items(), key=lambda kv: (len(kv[1]), kv[0][:2] == REFERENCE_SPREAD_SCENE)
+    )
     rel = spread(seed_table(members, fast=True)).set_index("quantity")["relative"]
     return {
         "kappa_fit": float(max(rel[f"kappa_fit_t{t:g}"] for t in TIMES)),

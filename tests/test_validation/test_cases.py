@@ -340,6 +340,13 @@ def test_reference_spread_is_the_ensembles_relative_spread():
     assert sp["kappa_m0"] >= col.std(ddof=1) / col.mean() - 1e-12
     g = t["gamma_over_gamma0"]
     assert sp["gamma"] == pytest.approx(g.std(ddof=1) / g.mean(), rel=1e-12)
+    # ensembles of as many seeds: the Ad = 13 one, whichever comes first
+    weak = [as_seed(runs[1.3], s) for s in (1, 2, 3)]
+    for order in (weak + copies, copies + weak):
+        assert reference_spread(order)["basis"].startswith("3 seeds of St_k = 5.8, Ad = 13")
+    assert reference_spread(weak + copies[:2])["basis"].startswith(
+        "3 seeds of St_k = 5.8, Ad = 1.3"
+    )
 
 
 def test_ablation_scenes_change_one_switch_each():
