@@ -70,7 +70,10 @@ __all__ = [
     "open_contact",
     "pair_interaction",
     "rolling",
+    "rolling_stiffness",
     "sliding",
+    "sliding_stiffness",
+    "spring_loads",
     "twisting",
 ]
 
@@ -197,6 +200,18 @@ def normal_damping(p, a):
 
 
 @numba.extending.register_jitable
+def sliding_stiffness(p, a):
+    """k_T = factor·G_ij a [M0/T0²] of the sliding spring (seed Eq. 6b) at contact radius a."""
+    return p[PRM_KT_FACTOR] * p[PRM_GIJ] * a
+
+
+@numba.extending.register_jitable
+def rolling_stiffness(p, a_hat):
+    """k_R = 4F_C â^{3/2} [M0 L0/T0²] of the rolling spring (seed Eq. 6d) at â [-]."""
+    return 4.0 * p[PRM_FC] * a_hat * math.sqrt(a_hat)
+
+
+@numba.extending.register_jitable
 def sliding(p, hist, k, sticky, a, pn, eta_n, vx, vy, vz, ddot, nx, ny, nz, w, i, j, dt):
     """Sliding spring–dashpot–slider (seed Eq. 6b) on the spring ``hist[k, H_XI_S:+3]``.
 
@@ -209,7 +224,7 @@ def sliding(p, hist, k, sticky, a, pn, eta_n, vx, vy, vz, ddot, nx, ny, nz, w, i
     fc = p[PRM_FC]
     rp = p[PRM_RADIUS]
     f_crit = p[PRM_MU] * abs(pn + 2.0 * fc) * p[PRM_LIMIT_F]
-    kt = p[PRM_KT_FACTOR] * p[PRM_GIJ] * a
+    kt = sliding_stiffness(p, a)
     eta_t = p[PRM_ETA_T_RATIO] * eta_n
     wsx = rp * (w[i, 0] + w[j, 0])
     wsy = rp * (w[i, 1] + w[j, 1])
@@ -250,7 +265,7 @@ def rolling(p, hist, k, sticky, a_hat, nx, ny, nz, w, i, j, dt):
     if not (fc > 0.0):
         return 0.0, 0.0, 0.0, False
     rr = p[PRM_R]
-    kr = 4.0 * fc * a_hat * math.sqrt(a_hat)
+    kr = rolling_stiffness(p, a_hat)
     mr_crit = kr * p[PRM_THETA] * rr * p[PRM_LIMIT_F]
     eta_r = 0.0
     if p[PRM_ROLL_DAMP] > 0.0:
@@ -298,6 +313,49 @@ def twisting(p, hist, k, sticky, a, f_crit, kt, eta_t, nx, ny, nz, w, i, j, dt):
         if k_tw > 0.0:
             hist[k, H_THETA_T] = -(mt + eta_tw * om_t) / k_tw
     return mt
+
+
+@numba.extending.register_jitable
+def spring_loads(kind, p, hist, k, dx, dy, dz, out):
+    """The elastic loads of the bonded pair k = (i, j) at its stored state, without a step and
+    without changing its history: the normal force (JKR or Hertz at δ = 2r_p − |x_j − x_i|,
+    the JKR root from the warm start of ``hist[k, H_S_HAT]``, not stored) and the sliding,
+    rolling and twisting springs as stored (within their slip limits, where the pair law
+    leaves them; no dashpots: they vanish under rigid motion).
+    ``dx, dy, dz``: minimum-image x_j − x_i [L0]. Writes ``out`` (9,): the force on i (the
+    force on j is its opposite), the torque on i, the torque on j."""
+    r = math.sqrt(dx * dx + dy * dy + dz * dz)
+    nx, ny, nz = dx / r, dy / r, dz / r
+    delta = 2.0 * p[PRM_RADIUS] - r
+    if kind == KIND_ELASTIC:
+        pn, a, a_hat = normal_hertz(p, delta)
+        kr = 0.0
+    else:
+        x = max(delta / p[PRM_DC], -1.0)
+        s = _jkr_sqrt_a_hat(x, hist[k, H_S_HAT])
+        a_hat = s * s
+        a = a_hat * p[PRM_A0]
+        pn = _jkr_force(a_hat, p[PRM_FC])
+        kr = rolling_stiffness(p, a_hat) if p[PRM_FC] > 0.0 else 0.0
+    kt = sliding_stiffness(p, a)
+    c = H_XI_S
+    ftx, fty, ftz = -kt * hist[k, c], -kt * hist[k, c + 1], -kt * hist[k, c + 2]
+    out[0] = -pn * nx + ftx
+    out[1] = -pn * ny + fty
+    out[2] = -pn * nz + ftz
+    rp = p[PRM_RADIUS]
+    c = H_XI_R
+    qx, qy, qz = kr * hist[k, c], kr * hist[k, c + 1], kr * hist[k, c + 2]
+    mt = -0.5 * kt * a * a * hist[k, H_THETA_T]
+    # sliding r_p n × F_t on both; rolling ±n × Q; twisting ±M n
+    sx, sy, sz = rp * (ny * ftz - nz * fty), rp * (nz * ftx - nx * ftz), rp * (nx * fty - ny * ftx)
+    rx, ry, rz = ny * qz - nz * qy, nz * qx - nx * qz, nx * qy - ny * qx
+    out[3] = sx + rx + mt * nx
+    out[4] = sy + ry + mt * ny
+    out[5] = sz + rz + mt * nz
+    out[6] = sx - rx - mt * nx
+    out[7] = sy - ry - mt * ny
+    out[8] = sz - rz - mt * nz
 
 
 @numba.extending.register_jitable

@@ -13,7 +13,13 @@ linear drag under the step's frozen fluid velocity) when
    (:func:`dnsdem.dem.rigid.blocked_bodies`), so nothing can hit it before the next neighbour
    list;
 2. it is settled: every member moves with the body's rigid motion to within ``settle_speed``
-   s [U0], |v_q − V − Ω × r_q| < s and r_p |w_q − Ω| < s (:func:`rigid_deviation`);
+   s [U0], |v_q − V − Ω × r_q| < s and r_p |w_q − Ω| < s (:func:`rigid_deviation`), and its
+   bonds hold their balance: the net elastic contact force F_q and torque τ_q on each member
+   (:func:`spring_imbalance`) would change its velocity by less than s within the fluid step,
+   |F_q| dt_F/m < s and r_p |τ_q| dt_F/I < s (:func:`load_deviation`). The velocities alone
+   would also pass a pair caught at a turning point of its contact, at the deepest compression
+   of an impact or in the slow end of a rebound with the neck stretched, and crossing the step
+   rigidly would freeze it there;
 3. the fluid step is not a soft one: every ``soft_every``-th fluid step (counted from t = 0)
    every agglomerate is sub-stepped with its contact laws, so that its bonds take up the
    fluid load of the moment; a bond loaded past its strength then breaks, a member that rolls
@@ -32,6 +38,8 @@ import math
 import numba
 import numpy as np
 
+from dnsdem.dem.contact_laws import spring_loads
+from dnsdem.dem.neighbors import minimum_image
 from dnsdem.dem.rigid import (
     B_EXTENT,
     B_INERTIA,
@@ -48,7 +56,14 @@ from dnsdem.dem.rigid import (
 )
 from smolagg._jit import JIT
 
-__all__ = ["block_unsettled", "is_soft_step", "rigid_deviation", "settled_flights"]
+__all__ = [
+    "block_unsettled",
+    "is_soft_step",
+    "load_deviation",
+    "rigid_deviation",
+    "settled_flights",
+    "spring_imbalance",
+]
 
 
 @numba.extending.register_jitable
@@ -73,10 +88,52 @@ def rigid_deviation(idx, rel, b, v, w, radius):
 
 
 @numba.extending.register_jitable
-def block_unsettled(blocked, root, nxt, size, x, v, w, mass, ip, box, radius, settle_speed):
+def spring_imbalance(pi, pj, contact, hist, kind, pc, x, box, loads):
+    """Sum the elastic loads of every bonded pair (:func:`dnsdem.dem.contact_laws.spring_loads`)
+    on its two particles: ``loads`` (n, 6) gets each particle's net contact force [M0 L0/T0²]
+    and torque [M0 L0²/T0²] at the stored contact state (zeroed first)."""
+    loads[:, :] = 0.0
+    out = np.empty(9)
+    for k in range(pi.shape[0]):
+        if contact[k] == 0:
+            continue
+        i = pi[k]
+        j = pj[k]
+        dx = minimum_image(x[j, 0] - x[i, 0], box)
+        dy = minimum_image(x[j, 1] - x[i, 1], box)
+        dz = minimum_image(x[j, 2] - x[i, 2], box)
+        spring_loads(kind, pc, hist, k, dx, dy, dz, out)
+        for c in range(3):
+            loads[i, c] += out[c]
+            loads[j, c] -= out[c]
+            loads[i, 3 + c] += out[3 + c]
+            loads[j, 3 + c] += out[6 + c]
+
+
+@numba.extending.register_jitable
+def load_deviation(idx, loads, mass, ip, radius, dt):
+    """The largest change [U0] of a member's velocity (or r_p × spin) that its net contact
+    force (torque) in ``loads`` (:func:`spring_imbalance`) would make within dt [T0]:
+    max_q max(|F_q| dt/m, r_p |τ_q| dt/I); zero for an agglomerate whose bonds hold their
+    equilibrium. ``mass`` m, ``ip`` I of one particle; ``radius`` r_p [L0]."""
+    worst = 0.0
+    for a in range(idx.shape[0]):
+        q = idx[a]
+        f = math.sqrt(loads[q, 0] ** 2 + loads[q, 1] ** 2 + loads[q, 2] ** 2)
+        t = math.sqrt(loads[q, 3] ** 2 + loads[q, 4] ** 2 + loads[q, 5] ** 2)
+        worst = max(worst, max(f * dt / mass, radius * t * dt / ip))
+    return worst
+
+
+@numba.extending.register_jitable
+def block_unsettled(
+    blocked, root, nxt, size, x, v, w, mass, ip, box, radius, settle_speed, loads, dt
+):
     """Flag (at its root, in ``blocked``) every agglomerate not yet blocked whose
-    :func:`rigid_deviation` is not below ``settle_speed`` [U0] or whose extent reaches half the
-    box (the periodic unwrapping of a body needs less). Returns the number of bodies checked."""
+    :func:`rigid_deviation` is not below ``settle_speed`` [U0], whose bonds are out of balance
+    (:func:`load_deviation` over the fluid step dt [T0], from ``loads`` of
+    :func:`spring_imbalance`, not below ``settle_speed``) or whose extent reaches half the box
+    (the periodic unwrapping of a body needs less). Returns the number of bodies checked."""
     n = root.shape[0]
     members = np.empty(n, np.int64)
     start = np.empty(n // 2 + 1, np.int64)
@@ -87,8 +144,10 @@ def block_unsettled(blocked, root, nxt, size, x, v, w, mass, ip, box, radius, se
     for bb in range(n_bodies):
         idx = members[start[bb] : start[bb + 1]]
         body_moments(idx, x, v, w, mass, ip, box, rel, row)
-        if not (row[B_EXTENT] < half) or not (
-            rigid_deviation(idx, rel, row, v, w, radius) < settle_speed
+        if (
+            not (row[B_EXTENT] < half)
+            or not (rigid_deviation(idx, rel, row, v, w, radius) < settle_speed)
+            or not (load_deviation(idx, loads, mass, ip, radius, dt) < settle_speed)
         ):
             blocked[idx[0]] = True  # members ascend: the first is the root
     return n_bodies
@@ -103,12 +162,14 @@ def is_soft_step(t0, dt_fluid, soft_every):
 
 @numba.njit(parallel=True, **JIT)
 def settled_flights(
-    pi, pj, contact, fluid_rest, rest, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box,
-    dt, force_avg, mass, inertia, radius, settle_speed, counters, n_p, n_threads,
+    pi, pj, contact, hist, kind, pc, fluid_rest, rest, fluid_on, saffman, magnus, taylor, pf, x,
+    v, w, buf, box, dt, force_avg, mass, inertia, radius, settle_speed, counters, n_p, n_threads,
 ):  # fmt: skip  # pragma: no cover - compiled
     """The free and settled agglomerates (module docstring) across the fluid step dt [T0] in
-    one exact rigid step each, bodies in parallel chunks. ``fluid_rest``, ``rest``: the
-    particles with listed pairs (from :func:`dnsdem.dem.particle_step.isolated_flights`).
+    one exact rigid step each, bodies in parallel chunks. ``hist``, ``kind``, ``pc``: the pair
+    histories, contact kind and packed contact coefficients (for the bonds' balance);
+    ``fluid_rest``, ``rest``: the particles with listed pairs (from
+    :func:`dnsdem.dem.particle_step.isolated_flights`).
     Counts their members' particle steps and the bodies' agglomerate steps (n_p each).
 
     Returns (``fluid_rest`` and ``rest`` without the members moved, a (n,) mask of them).
@@ -119,7 +180,11 @@ def settled_flights(
     size = np.empty(n, np.int64)
     bodies_from_bonds(pi, pj, contact, n, root, nxt, size)
     blocked = blocked_bodies(pi, pj, contact, x, root, box, 2.0 * radius)
-    block_unsettled(blocked, root, nxt, size, x, v, w, mass, inertia, box, radius, settle_speed)
+    loads = np.empty((n, 6))
+    spring_imbalance(pi, pj, contact, hist, kind, pc, x, box, loads)
+    block_unsettled(
+        blocked, root, nxt, size, x, v, w, mass, inertia, box, radius, settle_speed, loads, dt
+    )
     fluid_free, fstart, fluid_rest, rest = split_free_bodies(
         blocked, root, nxt, size, fluid_rest, rest
     )

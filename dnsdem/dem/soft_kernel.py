@@ -386,9 +386,9 @@ def make_soft_step_kernel(
         rigid = np.zeros(n if settle else 1, np.bool_)
         if settle and fluid[6] == FLIGHT_EXACT and not is_soft_step(t0, dt_p * n_p, soft_every):
             fluid_rest, rest, rigid = settled_flights(
-                pi, pj, contact, fluid_rest, rest, fluid_on, saffman, magnus, taylor, pf, x, v,
-                w, buf, box, dt_p * n_p, force_avg, mass, inertia, rp, settle_speed, counters,
-                n_p, n_threads,
+                pi, pj, contact, hist, kind, pc, fluid_rest, rest, fluid_on, saffman, magnus,
+                taylor, pf, x, v, w, buf, box, dt_p * n_p, force_avg, mass, inertia, rp,
+                settle_speed, counters, n_p, n_threads,
             )  # fmt: skip
         n_rest = rest.shape[0]
         rch = max(1, min(nchunk, n_rest // 512))

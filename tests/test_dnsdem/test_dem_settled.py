@@ -151,8 +151,22 @@ def test_settled_doublet_crosses_the_fluid_step_as_one_rigid_body():
     assert np.max(np.abs(pr.angular_velocity - ps.angular_velocity)) < 0.01
 
 
+def _held_at(overlap_ratio):
+    """The rung-down doublet at rest, its bond held at δ/δ_C = ``overlap_ratio``."""
+    p, pairs = _settled_doublet()
+    p.velocity[:] = 0.0
+    p.angular_velocity[:] = 0.0
+    axis = p.position[1] - p.position[0]
+    axis /= np.linalg.norm(axis)
+    centre = p.position.mean(axis=0)
+    half = 0.5 * (2 * RP - overlap_ratio * MODEL.critical_overlap)
+    p.position[0], p.position[1] = centre - half * axis, centre + half * axis
+    assert _deviation_of(p, np.arange(2)) == 0.0
+    return p, pairs
+
+
 @pytest.mark.numba
-@pytest.mark.parametrize("why", ["ringing", "reachable", "soft_step"])
+@pytest.mark.parametrize("why", ["ringing", "reachable", "soft_step", "stretched", "compressed"])
 def test_an_agglomerate_that_is_not_settled_free_and_off_a_soft_step_is_sub_stepped(why):
     if why == "ringing":  # just released: its bond still rings (deviation ~ 0.04)
         p, pairs = _settled_doublet(steps=2)
@@ -160,6 +174,10 @@ def test_an_agglomerate_that_is_not_settled_free_and_off_a_soft_step_is_sub_step
     elif why == "reachable":  # a third particle within the search radius
         p, pairs = _settled_doublet(extra=np.array([[1.0, 2.0, 3.0 + 3.2 * RP]]))
         assert _deviation_of(p, np.arange(2)) < 1e-5
+    elif why == "stretched":  # at rest in the slow end of a rebound, the neck stretched
+        p, pairs = _held_at(-0.9)
+    elif why == "compressed":  # at rest at the deepest compression of an impact
+        p, pairs = _held_at(3.0)
     else:
         p, pairs = _settled_doublet()
     integ = _integrator("rigid", soft_every=10)
@@ -167,6 +185,49 @@ def test_an_agglomerate_that_is_not_settled_free_and_off_a_soft_step_is_sub_step
     _steps(integ, p, pairs, first, 1, _flow())
     assert integ.counters.agglomerate_steps == 0
     assert integ.counters.collision_pair_substeps > 0
+
+
+def test_spring_loads_are_the_pair_law_at_rest_without_touching_the_history(rng):
+    from dnsdem.dem.contact_laws import pair_interaction, spring_loads
+
+    pc = MODEL.pack()
+    n = np.array([0.6, 0.8, 0.0])
+    for ratio in (-0.9, -0.3, 1.2, 3.0):
+        d = (2 * RP - ratio * MODEL.critical_overlap) * n
+        hist = np.zeros((1, S.HIST_SIZE))
+        hist[0, S.H_S_HAT] = 1.0
+        # springs in the tangent plane and within their slip limits, as the pair law leaves
+        # them after every step
+        for c in (S.H_XI_S, S.H_XI_R):
+            t = rng.normal(size=3) * 1e-7
+            hist[0, c : c + 3] = t - (t @ n) * n
+        hist[0, S.H_THETA_T] = 1e-6
+        out = np.empty(9)
+        before = hist.copy()
+        spring_loads(C.KIND_JKR, pc, hist, 0, *d, out)
+        assert np.array_equal(hist, before)
+        # the pair law at rest, for a step of zero length: the same loads
+        f, tq = np.zeros((2, 3)), np.zeros((2, 3))
+        zero = np.zeros((2, 3))
+        pair_interaction(C.KIND_JKR, False, pc, 0, 1, *d, zero, zero, np.ones(1, np.int8),
+                         hist, 0, 0.0, 0.0, f, tq)  # fmt: skip
+        scale = np.abs(f).max() + 1e-300
+        assert np.allclose(out[:3], f[0], rtol=1e-10, atol=1e-12 * scale)
+        assert np.allclose(-out[:3], f[1], rtol=1e-10, atol=1e-12 * scale)
+        tscale = np.abs(tq).max() + 1e-300
+        assert np.allclose(out[3:6], tq[0], rtol=1e-10, atol=1e-12 * tscale)
+        assert np.allclose(out[6:9], tq[1], rtol=1e-10, atol=1e-12 * tscale)
+        assert np.abs(out[3:]).max() > 0
+
+
+def test_load_deviation_is_the_velocity_change_of_the_largest_net_load():
+    loads = np.zeros((3, 6))
+    loads[1, :3] = [3.0, 4.0, 0.0]  # |F| = 5
+    loads[2, 3:] = [0.0, 0.0, 2.0]  # |τ| = 2
+    m, ip, dt = 2.0, 0.5, 0.01
+    got = ST.load_deviation(np.arange(3), loads, m, ip, RP, dt)
+    assert got == pytest.approx(max(5 * dt / m, RP * 2 * dt / ip))
+    assert ST.load_deviation(np.array([0]), loads, m, ip, RP, dt) == 0.0
 
 
 @pytest.mark.numba
