@@ -180,9 +180,11 @@ WORK_OF_CLASS = {
 
 
 #: The same classes with settled agglomerates crossing fluid steps rigidly
-#: (``settled_agglomerates = "rigid"``, with the exact flight): the ablation runs of the classes.
+#: (``settled_agglomerates = "rigid"``, with the exact flight) where that holds against the seed
+#: spread, at Ad ≥ 13: the ablation runs of the classes; the weak class (where it moves the
+#: sticking fraction, ``docs/validation.md``) keeps the exact flight alone.
 WORK_OF_CLASS_SETTLED = {
-    "weak": "dem_paper128_St5.8_Ad1.3_ablation_rigid_settled",
+    "weak": "dem_paper128_St5.8_Ad1.3_ablation_exact_flight",
     "reduced": "dem_paper128_St5.8_Ad13_ablation_rigid_settled",
     "strong": "dem_paper128_St5.8_Ad64_ablation_rigid_settled",
     "ghost": "dem_paper128_St5.8_ghost",
@@ -378,7 +380,8 @@ def main() -> None:
             t_fluid + t_nb + t_sp, c_exact, c_pair, c_free, WORK_OF_CLASS_SETTLED
         )
         print(
-            "  ... and settled_agglomerates = 'rigid' (work of the rigid_settled runs): "
+            "  ... and settled_agglomerates = 'rigid' at Ad >= 13 (work of the rigid_settled "
+            "runs): "
             f"{ms['total_min'].sum() / 60:.1f} h (particles "
             f"{ms['particles_min'].sum() / 60:.1f} h)"
         )

@@ -3,9 +3,10 @@
 For each scene — St_k = 5.8 at Ad = 64 (JKR at λ = 1/32, dt_C = 6.25e-5) and at Ad = 1.3 (JKR
 at full stiffness, the paper's dt_C = 6.25e-6) — the committed scene file of ``dnsdem/data/``
 is run as ``python -m dnsdem.dem run`` in a subprocess at 2 threads with the stepper of
-:data:`STEPPER` (dnsdem's default exact flight of isolated particles, and settled agglomerates
-crossing fluid steps as rigid bodies: the shortcuts checked against the seed spread at Ad =
-1.3, 13 and 64, ``docs/validation.md``), from process start to the last table (the spin-up
+:data:`STEPPERS` (dnsdem's default exact flight of isolated particles, checked against the
+seed spread at Ad = 1.3, 13 and 64; at Ad = 64 also settled agglomerates crossing fluid steps
+as rigid bodies, which holds at Ad = 13 and 64 but moves the sticking fraction at Ad = 1.3,
+``docs/validation.md``), from process start to the last table (the spin-up
 field comes from the cache; a fresh machine computes it first, ~20 min). The 128³ fluid step
 and its 9-FFT floor at 2 threads are measured just before and just after each scene: this VM's
 speed moves by 2× within an hour, and the bracket says which speed a wall time was measured at.
@@ -35,19 +36,23 @@ SCENES = {
 }
 THREADS = 2
 GOAL_MIN = 10.0
-#: The [numerics] keys the bench sets on the committed scenes (the committed runs recorded the
+#: The [numerics] keys the bench sets on each committed scene (the committed runs recorded the
 #: stepper they used: ``isolated_flight = "substeps"``, soft agglomerates); a key absent here
-#: takes dnsdem's default.
-STEPPER = {"settled_agglomerates": "rigid"}
+#: takes dnsdem's default. Only the shortcuts that hold on the scene's adhesion against its
+#: seed spread.
+STEPPERS: dict[str, dict[str, str]] = {
+    "Ad64": {"settled_agglomerates": "rigid"},
+    "Ad1.3": {},
+}
 
 
-def scene_for_bench(folder: str, threads: int = THREADS) -> SceneConfig:
-    """The committed scene of ``folder`` at ``threads`` threads with dnsdem's default isolated
-    flight and the settings of :data:`STEPPER`."""
-    data = tomllib.loads((DATA_DIR / folder / "scene.toml").read_text())
+def scene_for_bench(label: str, threads: int = THREADS) -> SceneConfig:
+    """The committed scene of :data:`SCENES` ``label`` at ``threads`` threads with dnsdem's
+    default isolated flight and the settings of :data:`STEPPERS`."""
+    data = tomllib.loads((DATA_DIR / SCENES[label] / "scene.toml").read_text())
     data["fluid"]["threads"] = threads
     data["numerics"].pop("isolated_flight", None)
-    data["numerics"].update(STEPPER)
+    data["numerics"].update(STEPPERS[label])
     data["scene"]["name"] = f"bench-{data['scene']['name']}"
     return parse_scene(data)
 
@@ -65,7 +70,7 @@ def run_scene(label: str) -> dict:
     step0, floor0 = _floor()
     with tempfile.TemporaryDirectory(prefix="bench-e2e-") as tmp:
         path = Path(tmp) / "scene.toml"
-        path.write_text(scene_for_bench(SCENES[label]).to_toml())
+        path.write_text(scene_for_bench(label).to_toml())
         out = Path(tmp) / "out"
         run = ["run", str(path), "--output", str(out), "--no-progress"]
         cmd = [sys.executable, "-m", "dnsdem.dem", *run]
@@ -95,7 +100,7 @@ def run_scene(label: str) -> dict:
 def main(argv: list[str] | None = None) -> None:
     labels = [a for a in (argv or []) if a in SCENES] or list(SCENES)
     print(
-        f"End to end at {THREADS} threads, dnsdem defaults with {STEPPER} (committed scene "
+        f"End to end at {THREADS} threads, dnsdem defaults with {STEPPERS} (committed scene "
         "files; goal "
         f"{GOAL_MIN:g} min each), with the 128³ fluid step and 9-FFT floor before / after"
     )

@@ -1,6 +1,6 @@
 """The end-to-end benchmark runs the committed goal scenes, changing only threads and stepper."""
 
-from benchmarks.bench_end_to_end import SCENES, STEPPER, THREADS, scene_for_bench
+from benchmarks.bench_end_to_end import SCENES, STEPPERS, THREADS, scene_for_bench
 from dnsdem.config import NumericsSection, load_scene
 from validation.reference import DATA_DIR
 
@@ -8,17 +8,20 @@ from validation.reference import DATA_DIR
 def test_end_to_end_scenes_are_the_committed_ones_at_two_threads_and_the_bench_stepper():
     default_flight = NumericsSection.__dataclass_fields__["isolated_flight"].default
     assert default_flight == "exact"
-    for folder in SCENES.values():
+    assert set(STEPPERS) == set(SCENES)
+    # the rigid crossing of settled agglomerates only where it holds (not at weak adhesion)
+    assert "settled_agglomerates" not in STEPPERS["Ad1.3"]
+    for label, folder in SCENES.items():
         committed = load_scene(DATA_DIR / folder / "scene.toml").as_dict()
-        bench = scene_for_bench(folder).as_dict()
+        bench = scene_for_bench(label).as_dict()
         assert committed["numerics"]["isolated_flight"] == "substeps"
         assert bench["numerics"]["isolated_flight"] == default_flight
         assert bench["fluid"]["threads"] == THREADS
         assert committed["numerics"]["settled_agglomerates"] == "soft"
-        for key, value in STEPPER.items():
+        for key, value in STEPPERS[label].items():
             assert bench["numerics"][key] == value
         changed = {("numerics", "isolated_flight"), ("fluid", "threads"), ("scene", "name")}
-        changed |= {("numerics", key) for key in STEPPER}
+        changed |= {("numerics", key) for key in STEPPERS[label]}
         for table, fields in committed.items():
             for key, value in fields.items():
                 if (table, key) not in changed:
