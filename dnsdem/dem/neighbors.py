@@ -22,13 +22,23 @@ import numpy as np
 from smolagg._checks import positive
 from smolagg._jit import JIT
 
-__all__ = ["brute_force_pairs", "minimum_image", "pair_keys", "pair_list"]
+__all__ = ["brute_force_pairs", "minimum_image", "pair_keys", "pair_list", "separation"]
 
 
 @numba.extending.register_jitable
 def minimum_image(d: float, box: float) -> float:
     """Minimum-image component of a displacement d [length] in a periodic box [length]."""
     return d - box * math.floor(d / box + 0.5)
+
+
+@numba.extending.register_jitable
+def separation(x, i, j, box):
+    """Minimum-image x_j − x_i [length] of particles i, j (rows of x) in a periodic box."""
+    return (
+        minimum_image(x[j, 0] - x[i, 0], box),
+        minimum_image(x[j, 1] - x[i, 1], box),
+        minimum_image(x[j, 2] - x[i, 2], box),
+    )
 
 
 # The 13 "forward" neighbour cells of the half shell: with the cell itself they cover each

@@ -39,7 +39,7 @@ import numba
 import numpy as np
 
 from dnsdem.dem.contact_laws import spring_loads
-from dnsdem.dem.neighbors import minimum_image
+from dnsdem.dem.neighbors import separation
 from dnsdem.dem.rigid import (
     B_EXTENT,
     B_INERTIA,
@@ -97,11 +97,8 @@ def spring_imbalance(pi, pj, contact, hist, kind, pc, x, box, loads):
     for k in range(pi.shape[0]):
         if contact[k] == 0:
             continue
-        i = pi[k]
-        j = pj[k]
-        dx = minimum_image(x[j, 0] - x[i, 0], box)
-        dy = minimum_image(x[j, 1] - x[i, 1], box)
-        dz = minimum_image(x[j, 2] - x[i, 2], box)
+        i, j = pi[k], pj[k]
+        dx, dy, dz = separation(x, i, j, box)
         spring_loads(kind, pc, hist, k, dx, dy, dz, out)
         for c in range(3):
             loads[i, c] += out[c]
