@@ -479,6 +479,10 @@ def test_shortcuts_against_the_old_step_in_the_seed_spread_of_their_scene():
     assert all("committed" in c.name for n, c in by_name.items() if "Ad = " in n)
     _, checks = ablation.against_old_step(variants, fast=True, min_seeds=4)
     assert all("committed" in c.name for c in checks)
+    # seeds that agree exactly (every collision sticks): no change is 0σ, any change is out
+    assert ablation._in_sigmas(0.0, 0.0) == 0.0
+    assert ablation._in_sigmas(-1e-3, 0.0) == -math.inf
+    assert ablation._in_sigmas(0.2, 0.1) == pytest.approx(2.0)
 
 
 def test_ablation_measures_changes_in_seed_sigmas_and_sees_a_different_scene():

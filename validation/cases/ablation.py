@@ -180,6 +180,16 @@ OLD_STEP_QUANTITIES = {
 }
 
 
+def _in_sigmas(difference: float, sigma: float) -> float:
+    """difference/σ; with σ = 0 (the seeds agree exactly, e.g. every collision sticks) 0 for
+    no difference and ±∞ for any other."""
+    if sigma > 0:
+        return difference / sigma
+    if difference == 0:
+        return 0.0
+    return math.copysign(math.inf, difference) if math.isfinite(difference) else math.nan
+
+
 def against_old_step(
     variants: dict, fast: bool, min_seeds: int = MIN_SEEDS
 ) -> tuple[list[dict], list[Check]]:
@@ -219,7 +229,7 @@ def against_old_step(
                 row[q] = float(new_row[q])
                 row[f"{q}_old"] = float(old_row[q])
                 row[f"{q}_sigma"] = sigma
-                row[f"{q}_sigmas"] = (row[q] - row[f"{q}_old"]) / sigma if sigma > 0 else math.nan
+                row[f"{q}_sigmas"] = _in_sigmas(row[q] - row[f"{q}_old"], sigma)
             rows.append(row)
             zs = {q: row[f"{q}_sigmas"] for q in OLD_STEP_QUANTITIES}
             worst = max(zs, key=lambda q: abs(zs[q]) if math.isfinite(zs[q]) else math.inf)
