@@ -63,6 +63,7 @@ from smolagg._jit import JIT
 
 __all__ = [
     "contact_state",
+    "jkr_at",
     "lubrication",
     "normal_damping",
     "normal_hertz",
@@ -170,19 +171,27 @@ def lubrication(p, in_c, delta, ddot):
 
 
 @numba.extending.register_jitable
-def normal_jkr(p, hist, k, delta):
-    """JKR elastic force P = 4F_C(â³ − â^{3/2}) (seed Eq. 6a), â from δ/δ_C by seed Eq. (7),
-    warm-started from ``hist[k, H_S_HAT]`` (updated). δ/δ_C is held at −1 (the end of the stable
-    branch) below it: only the never-breaking ``"hit-and-stick"`` bond gets there.
-    Returns (P [M0 L0/T0²], a [L0], â [-])."""
+def jkr_at(p, delta, s_guess):
+    """The JKR elastic force P = 4F_C(â³ − â^{3/2}) (seed Eq. 6a) at overlap δ [L0], â from
+    δ/δ_C by seed Eq. (7) warm-started from s_guess = â^{1/2}. δ/δ_C is held at −1 (the end of
+    the stable branch) below it: only the never-breaking ``"hit-and-stick"`` bond gets there.
+    Returns (P [M0 L0/T0²], a [L0], â [-], â^{1/2})."""
     x = delta / p[PRM_DC]
     if x < -1.0:
         x = -1.0
-    s = _jkr_sqrt_a_hat(x, hist[k, H_S_HAT])
-    hist[k, H_S_HAT] = s
+    s = _jkr_sqrt_a_hat(x, s_guess)
     a_hat = s * s
     a = a_hat * p[PRM_A0]
-    return _jkr_force(a_hat, p[PRM_FC]), a, a_hat
+    return _jkr_force(a_hat, p[PRM_FC]), a, a_hat, s
+
+
+@numba.extending.register_jitable
+def normal_jkr(p, hist, k, delta):
+    """:func:`jkr_at` warm-started from ``hist[k, H_S_HAT]``, which it updates.
+    Returns (P [M0 L0/T0²], a [L0], â [-])."""
+    pn, a, a_hat, s = jkr_at(p, delta, hist[k, H_S_HAT])
+    hist[k, H_S_HAT] = s
+    return pn, a, a_hat
 
 
 @numba.extending.register_jitable
@@ -331,11 +340,7 @@ def spring_loads(kind, p, hist, k, dx, dy, dz, out):
         pn, a, a_hat = normal_hertz(p, delta)
         kr = 0.0
     else:
-        x = max(delta / p[PRM_DC], -1.0)
-        s = _jkr_sqrt_a_hat(x, hist[k, H_S_HAT])
-        a_hat = s * s
-        a = a_hat * p[PRM_A0]
-        pn = _jkr_force(a_hat, p[PRM_FC])
+        pn, a, a_hat, _s = jkr_at(p, delta, hist[k, H_S_HAT])
         kr = rolling_stiffness(p, a_hat) if p[PRM_FC] > 0.0 else 0.0
     kt = sliding_stiffness(p, a)
     c = H_XI_S
