@@ -165,7 +165,7 @@ def compare(
         v, b, s = float(row_v[q]), float(base_row[q]), float(noise.get(q, math.nan))
         out[q] = v
         out[f"{q}_change"] = v / b - 1.0 if b else math.nan
-        out[f"{q}_sigmas"] = (v - b) / s if s > 0 else math.nan
+        out[f"{q}_sigmas"] = _in_sigmas(v - b, s) if math.isfinite(s) else math.nan
     out["wall_time_ratio"] = run.wall_time / base_wall if base_wall > 0 else math.nan
     out["wall_min"] = run.wall_time / 60.0
     return out
