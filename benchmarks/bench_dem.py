@@ -86,7 +86,7 @@ def _step_by_step_flights(
         step_opening(0, n, fluid if fresh else between, True, True, True, taylor, fresh, pf, x,
                      v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg)  # fmt: skip
         for q in range(n):
-            commit_flight(q, buf, x, v, w, box)
+            commit_flight(q, buf[3], buf[4], buf[5], x, v, w, box)
 
 
 def _flight_order_cost(contact, fluid, field, n, interpolate_every=20, repeat=3):

@@ -30,7 +30,7 @@ import numba
 import numpy as np
 
 from smolagg._checks import choice, positive
-from smolagg._jit import JIT
+from smolagg._jit import JIT, LOOP
 
 __all__ = [
     "KERNELS",
@@ -54,7 +54,7 @@ __all__ = [
 KERNELS: dict[str, tuple[int, int]] = {"roma3": (0, 3), "peskin4": (1, 4)}
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def phi_roma3(r: float) -> float:
     """Roma–Peskin–Berger 3-point kernel φ(r) [-] of the offset r = (x − X)/h [-]."""
     a = abs(r)
@@ -66,7 +66,7 @@ def phi_roma3(r: float) -> float:
     return 0.0
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def phi_peskin4(r: float) -> float:
     """Peskin (2002) 4-point kernel φ(r) [-] of the offset r = (x − X)/h [-]."""
     a = abs(r)
@@ -77,7 +77,7 @@ def phi_peskin4(r: float) -> float:
     return 0.0
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def dphi_roma3(r: float) -> float:
     """dφ/dr of the Roma–Peskin–Berger 3-point kernel [-]."""
     a = abs(r)
@@ -90,7 +90,7 @@ def dphi_roma3(r: float) -> float:
     return 0.0
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def dphi_peskin4(r: float) -> float:
     """dφ/dr of the Peskin (2002) 4-point kernel [-]."""
     a = abs(r)
@@ -103,7 +103,7 @@ def dphi_peskin4(r: float) -> float:
     return 0.0
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _dweights_1d(x: float, h: float, n: int, code: int, idx, w, dw) -> None:
     # As _weights_1d, also the derivatives dφ/dX = φ'(X/h − j)/h [1/length].
     s = x / h
@@ -195,7 +195,7 @@ def _stencil_scratch():
     )
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _weights_1d(x: float, h: float, n: int, code: int, idx, w) -> None:
     # Node indices (wrapped) and 1-D weights along one axis for the coordinate x [length].
     s = x / h
@@ -213,7 +213,7 @@ def _weights_1d(x: float, h: float, n: int, code: int, idx, w) -> None:
             idx[k] = j % n
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _interpolate_one(field, pos, p, h, code, support, out, ix, iy, iz, wx, wy, wz) -> None:
     # u(X_p) into out[p, :], with scratch index/weight arrays of length 4.
     nc = field.shape[0]

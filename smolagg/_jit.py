@@ -1,7 +1,9 @@
 """numba settings of both packages, and on-disk caching that cannot go stale across modules.
 
 :data:`JIT` holds the compile options every module-level kernel of ``smolagg`` and ``dnsdem`` uses
-(``fastmath`` off, so validation numbers are reproducible; ``cache`` on; ``nogil``).
+(``fastmath`` off, so validation numbers are reproducible; ``cache`` on; ``nogil``; division
+without Python's zero check, which changes no finite result). :data:`LOOP` marks the functions
+the kernels call once per particle, pair or body.
 
 numba's ``cache=True`` checks only the source file of the function it compiled. A kernel that
 inlines formulas from another module (``dnsdem`` kernels compile ``smolagg.jkr``; the
@@ -27,7 +29,21 @@ from pathlib import Path
 from numba.core import caching, event
 
 #: Compile options of every cached kernel (``numba.njit(**JIT)``; add ``parallel=True`` where used).
-JIT: dict[str, bool] = {"cache": True, "nogil": True, "fastmath": False}
+JIT: dict[str, bool | str] = {
+    "cache": True,
+    "nogil": True,
+    "fastmath": False,
+    "error_model": "numpy",
+}
+
+#: Options of the functions the kernels call in their loops
+#: (``numba.extending.register_jitable(**LOOP)``): compiled without numba's reference counting.
+#: A compiled function increfs and decrefs every array it is passed, atomically, and numba's
+#: pruning of those pairs fails across branches and loops; on this project's 2-core VM an atomic
+#: update costs ~25 ns, so a per-particle call with ten arrays cost 5× the particle's arithmetic
+#: (``docs/benchmarks.md``). Only for functions that allocate no array and return none: numba
+#: refuses an allocation there at compile time; returning an array view would be unsafe.
+LOOP: dict[str, bool | str] = {"_nrt": False, "error_model": "numpy"}
 
 PACKAGE_DIRS = tuple(
     (Path(__file__).resolve().parent.parent / name) for name in ("smolagg", "dnsdem")

@@ -13,12 +13,12 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from smolagg._jit import JIT
+from smolagg._jit import JIT, LOOP
 
 __all__ = ["component_labels", "find", "link", "union_bonds"]
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def find(parent, a):
     """Root of element a in the forest ``parent`` (int64 array), with path halving."""
     while parent[a] != a:
@@ -27,7 +27,7 @@ def find(parent, a):
     return a
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def link(parent, a, b):
     """Union of the sets of a and b: the larger root points to the smaller. Returns the root."""
     ra = find(parent, a)
@@ -37,7 +37,7 @@ def link(parent, a, b):
     return min(ra, rb)
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def union_bonds(parent, i, j, bonded):
     """Link the pairs (i[k], j[k]) with ``bonded[k] != 0`` into the forest ``parent``."""
     for k in range(i.shape[0]):

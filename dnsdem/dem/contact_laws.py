@@ -59,7 +59,7 @@ from dnsdem.dem.contact import (
 from dnsdem.dem.events import EVENT_BROKEN, EVENT_FORMED, EVENT_NONE
 from dnsdem.dem.state import H_MECHANICS, H_S_HAT, H_T_START, H_THETA_T, H_VCN, H_XI_R, H_XI_S
 from smolagg import jkr
-from smolagg._jit import JIT
+from smolagg._jit import JIT, LOOP
 
 __all__ = [
     "contact_state",
@@ -86,7 +86,7 @@ _jkr_damping = numba.njit(jkr.normal_damping_coefficient, **JIT)
 S_TOUCH = math.sqrt(jkr.A_HAT_TOUCH)
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _tangent_rotate(h, k, c, nx, ny, nz):
     # Rotate the spring h[k, c:c+3] into the plane ⟂ n, keeping its magnitude.
     sx, sy, sz = h[k, c], h[k, c + 1], h[k, c + 2]
@@ -103,7 +103,7 @@ def _tangent_rotate(h, k, c, nx, ny, nz):
     h[k, c], h[k, c + 1], h[k, c + 2] = tx * f, ty * f, tz * f
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def open_contact(contact, hist, k, t, normal_velocity):
     """Mark pair row k in contact from time t [T0] with v_cn [U0]: the sub-models' history
     slots are reset and the contact's start time and v_cn recorded."""
@@ -114,7 +114,7 @@ def open_contact(contact, hist, k, t, normal_velocity):
     hist[k, H_VCN] = normal_velocity
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _add_torques(torque, i, j, tx, ty, tz, sign_j):
     # τ on i, sign_j·τ on j
     torque[i, 0] += tx
@@ -130,7 +130,7 @@ def _add_torques(torque, i, j, tx, ty, tz, sign_j):
         torque[j, 2] -= tz
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def contact_state(kind, p, contact, hist, k, delta, ddot, t):
     """Contact hysteresis of pair row k at overlap δ [L0] and approach rate δ̇ [U0], time t.
 
@@ -157,7 +157,7 @@ def contact_state(kind, p, contact, hist, k, delta, ddot, t):
     return True, EVENT_NONE
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def lubrication(p, in_c, delta, ddot):
     """Squeeze-film force F_l = −(6πμR²/h) δ̇ along n on i (seed Eq. 10 with R = r_p/2), for
     gaps h = −δ below h_cut, h clamped to h ≥ h_min; during contact (only if enabled there)
@@ -170,7 +170,7 @@ def lubrication(p, in_c, delta, ddot):
     return 0.0, False
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def jkr_at(p, delta, s_guess):
     """The JKR elastic force P = 4F_C(â³ − â^{3/2}) (seed Eq. 6a) at overlap δ [L0], â from
     δ/δ_C by seed Eq. (7) warm-started from s_guess = â^{1/2}. δ/δ_C is held at −1 (the end of
@@ -185,7 +185,7 @@ def jkr_at(p, delta, s_guess):
     return _jkr_force(a_hat, p[PRM_FC]), a, a_hat, s
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def normal_jkr(p, hist, k, delta):
     """:func:`jkr_at` warm-started from ``hist[k, H_S_HAT]``, which it updates.
     Returns (P [M0 L0/T0²], a [L0], â [-])."""
@@ -194,7 +194,7 @@ def normal_jkr(p, hist, k, delta):
     return pn, a, a_hat
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def normal_hertz(p, delta):
     """Hertz force P = 4E_ij a³/(3R) with a = (Rδ)^{1/2}. Returns (P, a [L0], â = 0)."""
     rr = p[PRM_R]
@@ -202,25 +202,25 @@ def normal_hertz(p, delta):
     return 4.0 * p[PRM_EIJ] * a * a * a / (3.0 * rr), a, 0.0
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def normal_damping(p, a):
     """η_N = 2α(m_ij a E_ij/3)^{1/2} [M0/T0] (seed Eq. 6a text) at contact radius a [L0]."""
     return _jkr_damping(p[PRM_ALPHA], p[PRM_MIJ], a, p[PRM_EIJ])
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def sliding_stiffness(p, a):
     """k_T = factor·G_ij a [M0/T0²] of the sliding spring (seed Eq. 6b) at contact radius a."""
     return p[PRM_KT_FACTOR] * p[PRM_GIJ] * a
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def rolling_stiffness(p, a_hat):
     """k_R = 4F_C â^{3/2} [M0 L0/T0²] of the rolling spring (seed Eq. 6d) at â [-]."""
     return 4.0 * p[PRM_FC] * a_hat * math.sqrt(a_hat)
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def sliding(p, hist, k, sticky, a, pn, eta_n, vx, vy, vz, ddot, nx, ny, nz, w, i, j, dt):
     """Sliding spring–dashpot–slider (seed Eq. 6b) on the spring ``hist[k, H_XI_S:+3]``.
 
@@ -261,7 +261,7 @@ def sliding(p, hist, k, sticky, a, pn, eta_n, vx, vy, vz, ddot, nx, ny, nz, w, i
     return ftx, fty, ftz, f_crit, kt, eta_t
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def rolling(p, hist, k, sticky, a_hat, nx, ny, nz, w, i, j, dt):
     """Rolling spring–dashpot–slider (seed Eq. 6d) on the spring ``hist[k, H_XI_R:+3]``.
 
@@ -303,7 +303,7 @@ def rolling(p, hist, k, sticky, a_hat, nx, ny, nz, w, i, j, dt):
     return ny * qz - nz * qy, nz * qx - nx * qz, nx * qy - ny * qx, True
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def twisting(p, hist, k, sticky, a, f_crit, kt, eta_t, nx, ny, nz, w, i, j, dt):
     """Twisting spring–dashpot–slider (seed Eq. 6c) on the angle ``hist[k, H_THETA_T]``.
 
@@ -324,7 +324,7 @@ def twisting(p, hist, k, sticky, a, f_crit, kt, eta_t, nx, ny, nz, w, i, j, dt):
     return mt
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def spring_loads(kind, p, hist, k, dx, dy, dz, out):
     """The elastic loads of the bonded pair k = (i, j) at its stored state, without a step and
     without changing its history: the normal force (JKR or Hertz at δ = 2r_p − |x_j − x_i|,
@@ -363,7 +363,7 @@ def spring_loads(kind, p, hist, k, dx, dy, dz, out):
     out[8] = sz - rz - mt * nz
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def pair_interaction(kind, lub, p, i, j, dx, dy, dz, v, w, contact, hist, k, dt, t, force, torque):
     """Forces and torques of pair k = (i, j) for one step; updates its history.
 

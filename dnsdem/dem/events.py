@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from smolagg._jit import LOOP
+
 __all__ = [
     "ERROR_TEXT",
     "ERR_COARSE",
@@ -92,7 +94,7 @@ def event_buffers(capacity: int) -> tuple[np.ndarray, ...]:
     )
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def record_event(ev, nev, t, i, j, kind, normal_velocity, event_id):
     """Write event number ``nev`` into the buffers ``ev`` (:func:`event_buffers`); v_cn is
     stored for formations only (NaN for breaks). Returns ``nev + 1``; the caller checks the

@@ -23,12 +23,13 @@ import numba
 import numpy as np
 
 from smolagg._checks import choice, in_closed_interval, positive
-from smolagg._jit import JIT
+from smolagg._jit import JIT, LOOP
 
 __all__ = [
     "FluidForceModel",
     "crowding_factor",
     "di_felice_exponent",
+    "fluid_force_torque",
     "fluid_forces",
     "linear_drag_coefficient",
     "mei_coefficient",
@@ -40,7 +41,7 @@ __all__ = [
 N_P = 6
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def di_felice_exponent(reynolds: float, log10: bool) -> float:
     """ζ = 3.7 − 0.65 exp[−(1.5 − log Re_p)²/2] [-] for Re_p ≥ 0 [-] (seed Eq. 5).
 
@@ -52,13 +53,13 @@ def di_felice_exponent(reynolds: float, log10: bool) -> float:
     return 3.7 - 0.65 * math.exp(-0.5 * (1.5 - lg) ** 2)
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def crowding_factor(volume_fraction: float, reynolds: float, log10: bool) -> float:
     """Di Felice factor f = (1 − φ)^{1−ζ(Re_p)} [-]; φ ∈ [0, 1) [-], Re_p [-]. Seed Eq. (5)."""
     return (1.0 - volume_fraction) ** (1.0 - di_felice_exponent(reynolds, log10))
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def mei_coefficient(re_p: float, re_omega: float) -> float:
     """Mei (1992) correction C_M(Re_p, Re_ω) of the Saffman lift [-]."""
     if not (re_p > 0.0):
@@ -70,35 +71,26 @@ def mei_coefficient(re_p: float, re_omega: float) -> float:
     return 0.0524 * math.sqrt(beta * re_p)
 
 
-@numba.extending.register_jitable
-def particle_fluid_force(p, saffman, magnus, v, w, uo, q, force, torque):
-    """Add the fluid force and torque on particle q to force[q], torque[q].
+@numba.extending.register_jitable(**LOOP)
+def fluid_force_torque(p, saffman, magnus, rx, ry, rz, sx, sy, sz, ox, oy, oz):
+    """Fluid force [M0 L0/T0²] and torque [M0 L0²/T0²] on one particle (seed Eqs. 4, 5, and the
+    lifts of the module docstring): returns (F_x, F_y, F_z, M_x, M_y, M_z, f).
 
     p : packed coefficients (:meth:`FluidForceModel.pack`); saffman, magnus : switches;
-    v, w : (n, 3) particle velocity [U0] and angular velocity [U0/L0];
-    uo : (n, 6) fluid velocity and vorticity at the particle; force, torque : (n, 3).
-    Returns the crowding factor f used.
+    r = v − u : slip velocity [U0]; s = Ω − ω/2 : slip rotation [U0/L0]; ω : fluid vorticity at
+    the particle [U0/L0]; f : the crowding factor used [-]. Scalars in and out: the kernels call
+    it once per particle and step, with their arrays indexed in their own loops.
     """
     rp = p[P_RADIUS]
     d = 2.0 * rp
     mu = p[P_MU]
     nu = p[P_NU]
-    rx = v[q, 0] - uo[q, 0]
-    ry = v[q, 1] - uo[q, 1]
-    rz = v[q, 2] - uo[q, 2]
     rel = math.sqrt(rx * rx + ry * ry + rz * rz)
     re_p = d * rel / nu
     f = crowding_factor(p[P_PHI], re_p, p[P_LOG10] > 0.0)
     c = -3.0 * math.pi * mu * d * f
     fx, fy, fz = c * rx, c * ry, c * rz
-    ox, oy, oz = uo[q, 3], uo[q, 4], uo[q, 5]
-    sx = w[q, 0] - 0.5 * ox
-    sy = w[q, 1] - 0.5 * oy
-    sz = w[q, 2] - 0.5 * oz
     cr = -math.pi * mu * d * d * d
-    torque[q, 0] += cr * sx
-    torque[q, 1] += cr * sy
-    torque[q, 2] += cr * sz
     if saffman:
         om = math.sqrt(ox * ox + oy * oy + oz * oz)
         if om > 0.0 and rel > 0.0:
@@ -113,19 +105,40 @@ def particle_fluid_force(p, saffman, magnus, v, w, uo, q, force, torque):
         fx += cmg * (sy * rz - sz * ry)
         fy += cmg * (sz * rx - sx * rz)
         fz += cmg * (sx * ry - sy * rx)
+    return fx, fy, fz, cr * sx, cr * sy, cr * sz, f
+
+
+@numba.extending.register_jitable(**LOOP)
+def particle_fluid_force(p, saffman, magnus, v, w, uo, q, force, torque):
+    """Add the fluid force and torque on particle q to force[q], torque[q]
+    (:func:`fluid_force_torque`).
+
+    p : packed coefficients (:meth:`FluidForceModel.pack`); saffman, magnus : switches;
+    v, w : (n, 3) particle velocity [U0] and angular velocity [U0/L0];
+    uo : (n, 6) fluid velocity and vorticity at the particle; force, torque : (n, 3).
+    Returns the crowding factor f used.
+    """
+    ox, oy, oz = uo[q, 3], uo[q, 4], uo[q, 5]
+    fx, fy, fz, tx, ty, tz, f = fluid_force_torque(
+        p, saffman, magnus, v[q, 0] - uo[q, 0], v[q, 1] - uo[q, 1], v[q, 2] - uo[q, 2],
+        w[q, 0] - 0.5 * ox, w[q, 1] - 0.5 * oy, w[q, 2] - 0.5 * oz, ox, oy, oz,
+    )  # fmt: skip
     force[q, 0] += fx
     force[q, 1] += fy
     force[q, 2] += fz
+    torque[q, 0] += tx
+    torque[q, 1] += ty
+    torque[q, 2] += tz
     return f
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def linear_drag_coefficient(p, crowding):
     """3πμd_p f [M0/T0], the drag per slip velocity (seed Eq. 4a) at crowding factor f [-]."""
     return 6.0 * math.pi * p[P_MU] * p[P_RADIUS] * crowding
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def rotational_drag_coefficient(p):
     """πμd_p³ [M0 L0²/T0], the torque per slip rotation rate (seed Eq. 4b)."""
     return math.pi * p[P_MU] * 8.0 * p[P_RADIUS] ** 3

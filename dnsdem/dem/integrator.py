@@ -135,7 +135,7 @@ class DEMIntegrator:
         capped by numba's pool (default: the whole pool); results do not depend on it.
     isolated_flight : ``"substeps"`` (default) or ``"exact"``: a particle with no pair in the
         neighbour list crosses the fluid step in the n_p particle steps, or in one step exact
-        for linear drag (:func:`dnsdem.dem.particle_step.exact_flight`)
+        for linear drag (:func:`dnsdem.dem.particle_step.exact_flights`)
     settled_agglomerates : ``"soft"`` (default: every agglomerate sub-stepped with its contact
         laws) or ``"rigid"``: an agglomerate of soft contacts that nothing can reach within
         the fluid step and whose members move with its rigid motion to within

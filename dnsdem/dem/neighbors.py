@@ -20,18 +20,18 @@ import numba
 import numpy as np
 
 from smolagg._checks import positive
-from smolagg._jit import JIT
+from smolagg._jit import JIT, LOOP
 
 __all__ = ["brute_force_pairs", "minimum_image", "pair_keys", "pair_list", "separation"]
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def minimum_image(d: float, box: float) -> float:
     """Minimum-image component of a displacement d [length] in a periodic box [length]."""
     return d - box * math.floor(d / box + 0.5)
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def separation(x, i, j, box):
     """Minimum-image x_j − x_i [length] of particles i, j (rows of x) in a periodic box."""
     return (

@@ -4,9 +4,9 @@ At the start of each particle step dt_p the fluid velocity and vorticity at the 
 interpolated from the frozen field (every ``interp_every`` steps; in between u is extrapolated
 to first order with the gradient of the same interpolant, u(X) = u(X_ref) + ∇u·(X − X_ref), and
 ω is held), the fluid force and torque are evaluated (:func:`dnsdem.dem.fluid_forces.
-particle_fluid_force`), and every particle takes a trial free flight by symplectic Euler
+fluid_force_torque`), and every particle takes a trial free flight by symplectic Euler
 (v, Ω from the forces at the start, then X). A particle with no neighbour in reach may instead
-cross the whole fluid step in one step exact for linear drag (:func:`exact_flight`). The
+cross the whole fluid step in one step exact for linear drag (:func:`exact_flights`). The
 functions here work on one chunk of particles;
 the kernels call them inside their ``prange`` loops, one chunk per thread, and every particle's
 update is independent of the others, so results do not depend on the thread count.
@@ -21,13 +21,13 @@ import numpy as np
 
 from dnsdem.dem.events import ERR_NAN, ERR_OK
 from dnsdem.dem.fluid_forces import (
+    fluid_force_torque,
     linear_drag_coefficient,
-    particle_fluid_force,
     rotational_drag_coefficient,
 )
 from dnsdem.dem.neighbors import minimum_image
 from dnsdem.interpolation import interpolate_chunk
-from smolagg._jit import JIT
+from smolagg._jit import JIT, LOOP
 
 __all__ = [
     "FLIGHT_EXACT",
@@ -35,12 +35,12 @@ __all__ = [
     "FlightBuffers",
     "all_finite",
     "commit_flight",
-    "exact_flight",
+    "exact_flights",
     "flight_buffers",
     "in_index_order",
     "isolated_flight",
     "isolated_flights",
-    "linearised_fluid_force",
+    "linearised_fluid_forces",
     "split_isolated",
     "step_opening",
     "step_setup",
@@ -87,12 +87,10 @@ def step_setup(x, interp_every, mass, inertia, n_threads):
 FlightBuffers = ("uo", "ff", "fm", "xt", "vt", "wt", "cdrag", "grad", "x_ref", "u_ref")
 
 
-@numba.extending.register_jitable
-def _fluid_force(q, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf, box):
-    # fluid force ff[q] and torque fm[q] on particle q at the step start (u, ω fresh from the
-    # interpolation, or by the first-order Taylor expansion about X_ref); returns the crowding
-    # factor (1 without fluid)
-    uo, ff, fm, _xt, _vt, _wt, _cd, grad, x_ref, u_ref = buf
+@numba.extending.register_jitable(**LOOP)
+def _fluid_at(q, fluid_on, taylor, fresh, x, uo, grad, x_ref, u_ref, box):
+    # u at particle q for this step, in uo[q]: fresh from the interpolation (then X, u become
+    # the reference of the Taylor expansion) or extrapolated to first order about X_ref
     if taylor and fresh:
         for c in range(3):
             x_ref[q, c] = x[q, c]
@@ -108,16 +106,51 @@ def _fluid_force(q, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf, 
                 + grad[q, 3 * c + 1] * ey
                 + grad[q, 3 * c + 2] * ez
             )
-    ff[q, 0] = 0.0
-    ff[q, 1] = 0.0
-    ff[q, 2] = 0.0
-    fm[q, 0] = 0.0
-    fm[q, 1] = 0.0
-    fm[q, 2] = 0.0
-    fcrowd = 1.0
-    if fluid_on:
-        fcrowd = particle_fluid_force(pf, saffman, magnus, v, w, uo, q, ff, fm)
-    return fcrowd
+
+
+@numba.extending.register_jitable(**LOOP)
+def _force_at(q, saffman, magnus, pf, v, w, uo):
+    # fluid force, torque and crowding factor of particle q from v, Ω and uo = (u, ω) at it
+    ox, oy, oz = uo[q, 3], uo[q, 4], uo[q, 5]
+    return fluid_force_torque(
+        pf, saffman, magnus, v[q, 0] - uo[q, 0], v[q, 1] - uo[q, 1], v[q, 2] - uo[q, 2],
+        w[q, 0] - 0.5 * ox, w[q, 1] - 0.5 * oy, w[q, 2] - 0.5 * oz, ox, oy, oz,
+    )  # fmt: skip
+
+
+@numba.extending.register_jitable(**LOOP)
+def _opening_run(
+    lo, hi, order, n_steps, commit, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf,
+    box, dt_p, n_p, inv_m, inv_i, force_avg,
+):  # fmt: skip
+    # n_steps particle steps, back to back, of each particle order[lo:hi]: the step opening
+    # (u with the interpolation fresh at the first step if ``fresh``; fluid force and torque;
+    # linear drag coefficient; trial free flight) and, with ``commit``, the commit.
+    uo, ff, fm, xt, vt, wt, cdrag, grad, x_ref, u_ref = buf
+    for k in range(lo, hi):
+        q = order[k]
+        for s in range(n_steps):
+            _fluid_at(q, fluid_on, taylor, fresh and s == 0, x, uo, grad, x_ref, u_ref, box)
+            fx = fy = fz = tx = ty = tz = 0.0
+            if fluid_on:
+                fx, fy, fz, tx, ty, tz, fcrowd = _force_at(q, saffman, magnus, pf, v, w, uo)
+                cdrag[q] = linear_drag_coefficient(pf, fcrowd)
+            ff[q, 0] = 0.0 + fx  # 0 + F, as the sum into a cleared force (the sign of a zero)
+            ff[q, 1] = 0.0 + fy
+            ff[q, 2] = 0.0 + fz
+            fm[q, 0] = 0.0 + tx
+            fm[q, 1] = 0.0 + ty
+            fm[q, 2] = 0.0 + tz
+            for c in range(3):
+                force_avg[q, c] += ff[q, c] / n_p
+                vt[q, c] = v[q, c] + dt_p * ff[q, c] * inv_m
+                wt[q, c] = w[q, c] + dt_p * fm[q, c] * inv_i
+                xt[q, c] = x[q, c] + dt_p * vt[q, c]
+            if commit:
+                for c in range(3):
+                    x[q, c] = xt[q, c] % box
+                    v[q, c] = vt[q, c]
+                    w[q, c] = wt[q, c]
 
 
 @numba.extending.register_jitable
@@ -139,14 +172,13 @@ def step_opening(
     independent of the others, so the order changes nothing in the result.
     """
     field, h, kcode, ksup, order, _every, _flight = fluid
-    uo, _ff, _fm, _xt, _vt, _wt, _cd, grad, _xr, _ur = buf
+    uo, grad = buf[0], buf[7]
     if fresh:
         interpolate_chunk(field, x, order, lo, hi, h, kcode, ksup, uo, grad, taylor)
-    for k in range(lo, hi):
-        _particle_opening(
-            order[k], fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p,
-            inv_m, inv_i, force_avg,
-        )  # fmt: skip
+    _opening_run(
+        lo, hi, order, 1, False, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf, box,
+        dt_p, n_p, inv_m, inv_i, force_avg,
+    )  # fmt: skip
 
 
 @numba.extending.register_jitable
@@ -158,23 +190,6 @@ def in_index_order(fluid, particles):
     keeps the field reads of the interpolating steps close)."""
     field, h, kcode, ksup, _order, every, flight = fluid
     return (field, h, kcode, ksup, particles, every, flight)
-
-
-@numba.extending.register_jitable
-def _particle_opening(
-    q, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i,
-    force_avg,
-):  # fmt: skip
-    # particle q's fluid force, linear drag coefficient and trial free flight (u, ω interpolated)
-    _uo, ff, fm, xt, vt, wt, cdrag, _g, _xr, _ur = buf
-    fcrowd = _fluid_force(q, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf, box)
-    if fluid_on:
-        cdrag[q] = linear_drag_coefficient(pf, fcrowd)
-    for c in range(3):
-        force_avg[q, c] += ff[q, c] / n_p
-        vt[q, c] = v[q, c] + dt_p * ff[q, c] * inv_m
-        wt[q, c] = w[q, c] + dt_p * fm[q, c] * inv_i
-        xt[q, c] = x[q, c] + dt_p * vt[q, c]
 
 
 @numba.extending.register_jitable
@@ -190,41 +205,38 @@ def isolated_flight(
     (every ``interp_every``) and at the same positions. Step by step, each particle sees the
     arithmetic of :func:`step_opening` followed by :func:`commit_flight`, in the same order, so
     the result is bit for bit that of the step-by-step loop. With the flight code
-    ``FLIGHT_EXACT`` each particle takes the fluid step in one :func:`exact_flight` instead."""
+    ``FLIGHT_EXACT`` each particle takes the fluid step in one :func:`exact_flights` instead."""
     field, h, kcode, ksup, order, every, flight = fluid
-    uo, _ff, _fm, _xt, _vt, _wt, _cd, grad, _xr, _ur = buf
+    uo, grad = buf[0], buf[7]
     if flight == FLIGHT_EXACT:
         if fluid_on:
             interpolate_chunk(field, x, order, lo, hi, h, kcode, ksup, uo, grad, taylor)
-        for k in range(lo, hi):
-            exact_flight(
-                order[k], fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box, dt_p * n_p,
-                inv_m, inv_i, force_avg,
-            )  # fmt: skip
+        exact_flights(
+            lo, hi, order, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box, dt_p * n_p,
+            inv_m, inv_i, force_avg,
+        )  # fmt: skip
         return
     for s0 in range(0, n_p, every):
         if fluid_on:
             interpolate_chunk(field, x, order, lo, hi, h, kcode, ksup, uo, grad, taylor)
-        for k in range(lo, hi):
-            q = order[k]
-            for s in range(s0, min(s0 + every, n_p)):
-                _particle_opening(
-                    q, fluid_on, saffman, magnus, taylor, fluid_on and s == s0, pf, x, v, w, buf,
-                    box, dt_p, n_p, inv_m, inv_i, force_avg,
-                )  # fmt: skip
-                commit_flight(q, buf, x, v, w, box)
+        _opening_run(
+            lo, hi, order, min(every, n_p - s0), True, fluid_on, saffman, magnus, taylor,
+            fluid_on, pf, x, v, w, buf, box, dt_p, n_p, inv_m, inv_i, force_avg,
+        )  # fmt: skip
 
 
-@numba.extending.register_jitable
-def exact_flight(
-    q, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box, dt, inv_m, inv_i, force_avg
+@numba.extending.register_jitable(**LOOP)
+def exact_flights(
+    lo, hi, order, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box, dt, inv_m, inv_i,
+    force_avg,
 ):  # fmt: skip
-    """Particle q across a whole fluid step dt [T0] in one step, exact for linear drag.
+    """The particles order[lo:hi] across a whole fluid step dt [T0], each in one step exact for
+    linear drag (u, ω and, with ``taylor``, ∇u interpolated into ``buf`` at the start).
 
-    With u, ω (and ∇u) interpolated at the start, the force is split into the linear drag
-    b m (u − v) (b = 3πμd_p f/m at the start's crowding factor f, seed Eq. 4a) and the rest L
-    (lift: Saffman, Magnus, held at the start's value), and dv/dt = b(u − v) + L/m is solved
-    exactly: with the terminal velocity U = u + L/(b m) and e = exp(−b dt),
+    With the force split into the linear drag b m (u − v) (b = 3πμd_p f/m at the start's
+    crowding factor f, seed Eq. 4a) and the rest L (lift: Saffman, Magnus, held at the start's
+    value), dv/dt = b(u − v) + L/m is solved exactly: with the terminal velocity U = u + L/(b m)
+    and e = exp(−b dt),
 
         v(dt) = U + (v0 − U) e,    X(dt) = X0 + U dt + (v0 − U)(1 − e)/b.
 
@@ -233,66 +245,84 @@ def exact_flight(
     vorticity in the same way (seed Eq. 4b): Ω(dt) = ω/2 + (Ω0 − ω/2) exp(−b_r dt). The fluid
     force averaged over the step, m (v(dt) − v0)/dt, enters ``force_avg`` (the particle's
     whole momentum change is the fluid's)."""
-    uo, ff, _fm, _xt, _vt, _wt, _cd, grad, _xr, _ur = buf
-    fcrowd = _fluid_force(q, fluid_on, saffman, magnus, taylor, True, pf, x, v, w, buf, box)
-    if not fluid_on:
-        for c in range(3):
-            x[q, c] = (x[q, c] + dt * v[q, c]) % box
-        return
-    b = linear_drag_coefficient(pf, fcrowd) * inv_m
+    uo, _ff, _fm, _xt, _vt, _wt, _cd, grad, x_ref, u_ref = buf
     br = rotational_drag_coefficient(pf) * inv_i
-    e = math.exp(-b * dt)
-    g = -math.expm1(-b * dt) / b  # (1 − e)/b
     er = math.exp(-br * dt)
-    # the lift per mass: the whole force less the drag b m (u0 − v0)
-    lx = ff[q, 0] * inv_m - b * (uo[q, 0] - v[q, 0])
-    ly = ff[q, 1] * inv_m - b * (uo[q, 1] - v[q, 1])
-    lz = ff[q, 2] * inv_m - b * (uo[q, 2] - v[q, 2])
-    ux, uy, uz = uo[q, 0], uo[q, 1], uo[q, 2]
-    if taylor:
-        hx = 0.5 * ((ux + lx / b) * dt + (v[q, 0] - ux - lx / b) * g)
-        hy = 0.5 * ((uy + ly / b) * dt + (v[q, 1] - uy - ly / b) * g)
-        hz = 0.5 * ((uz + lz / b) * dt + (v[q, 2] - uz - lz / b) * g)
-        ux, uy, uz = (
-            uo[q, 0] + grad[q, 0] * hx + grad[q, 1] * hy + grad[q, 2] * hz,
-            uo[q, 1] + grad[q, 3] * hx + grad[q, 4] * hy + grad[q, 5] * hz,
-            uo[q, 2] + grad[q, 6] * hx + grad[q, 7] * hy + grad[q, 8] * hz,
-        )
-    term = (ux + lx / b, uy + ly / b, uz + lz / b)
-    for c in range(3):
-        v0 = v[q, c]
-        v1 = term[c] + (v0 - term[c]) * e
-        x[q, c] = (x[q, c] + term[c] * dt + (v0 - term[c]) * g) % box
-        v[q, c] = v1
-        force_avg[q, c] += (v1 - v0) / (dt * inv_m)
-        half = 0.5 * uo[q, 3 + c]
-        w[q, c] = half + (w[q, c] - half) * er
+    for k in range(lo, hi):
+        q = order[k]
+        if not fluid_on:
+            for c in range(3):
+                x[q, c] = (x[q, c] + dt * v[q, c]) % box
+            continue
+        _fluid_at(q, fluid_on, taylor, True, x, uo, grad, x_ref, u_ref, box)
+        fx, fy, fz, _tx, _ty, _tz, fcrowd = _force_at(q, saffman, magnus, pf, v, w, uo)
+        b = linear_drag_coefficient(pf, fcrowd) * inv_m
+        e = math.exp(-b * dt)
+        g = -math.expm1(-b * dt) / b  # (1 − e)/b
+        # the lift per mass: the whole force less the drag b m (u0 − v0)
+        lx = (0.0 + fx) * inv_m - b * (uo[q, 0] - v[q, 0])
+        ly = (0.0 + fy) * inv_m - b * (uo[q, 1] - v[q, 1])
+        lz = (0.0 + fz) * inv_m - b * (uo[q, 2] - v[q, 2])
+        ux, uy, uz = uo[q, 0], uo[q, 1], uo[q, 2]
+        if taylor:
+            hx = 0.5 * ((ux + lx / b) * dt + (v[q, 0] - ux - lx / b) * g)
+            hy = 0.5 * ((uy + ly / b) * dt + (v[q, 1] - uy - ly / b) * g)
+            hz = 0.5 * ((uz + lz / b) * dt + (v[q, 2] - uz - lz / b) * g)
+            ux, uy, uz = (
+                uo[q, 0] + grad[q, 0] * hx + grad[q, 1] * hy + grad[q, 2] * hz,
+                uo[q, 1] + grad[q, 3] * hx + grad[q, 4] * hy + grad[q, 5] * hz,
+                uo[q, 2] + grad[q, 6] * hx + grad[q, 7] * hy + grad[q, 8] * hz,
+            )
+        term = (ux + lx / b, uy + ly / b, uz + lz / b)
+        for c in range(3):
+            v0 = v[q, c]
+            v1 = term[c] + (v0 - term[c]) * e
+            x[q, c] = (x[q, c] + term[c] * dt + (v0 - term[c]) * g) % box
+            v[q, c] = v1
+            force_avg[q, c] += (v1 - v0) / (dt * inv_m)
+            half = 0.5 * uo[q, 3 + c]
+            w[q, c] = half + (w[q, c] - half) * er
 
 
-@numba.extending.register_jitable
-def linearised_fluid_force(q, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box):
-    """Particle q's fluid force at the start of a fluid step (u, ω interpolated into ``buf``)
-    split as in :func:`exact_flight`: the linear drag coefficient c = 3πμd_p f [M0/T0] at the
-    start's crowding factor into ``cdrag[q]`` and the rest, F − c(u − v) (lift), into ``ff[q]``
-    (both 0 without fluid). The torque is linear in Ω already (``fm[q]``)."""
-    uo, ff, _fm, _xt, _vt, _wt, cdrag, _g, _xr, _ur = buf
-    fcrowd = _fluid_force(q, fluid_on, saffman, magnus, taylor, True, pf, x, v, w, buf, box)
-    cdrag[q] = linear_drag_coefficient(pf, fcrowd) if fluid_on else 0.0
-    for c in range(3):
-        ff[q, c] -= cdrag[q] * (uo[q, c] - v[q, c])
+@numba.extending.register_jitable(**LOOP)
+def linearised_fluid_forces(
+    lo, hi, order, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box
+):  # fmt: skip
+    """The fluid force of the particles order[lo:hi] at the start of a fluid step (u, ω
+    interpolated into ``buf``) split as in :func:`exact_flights`: the linear drag coefficient
+    c = 3πμd_p f [M0/T0] at the start's crowding factor into ``cdrag[q]`` and the rest,
+    F − c(u − v) (lift), into ``ff[q]`` (both 0 without fluid). The torque is linear in Ω
+    already (``fm[q]``)."""
+    uo, ff, fm, _xt, _vt, _wt, cdrag, grad, x_ref, u_ref = buf
+    for k in range(lo, hi):
+        q = order[k]
+        _fluid_at(q, fluid_on, taylor, True, x, uo, grad, x_ref, u_ref, box)
+        fx = fy = fz = tx = ty = tz = 0.0
+        cdrag[q] = 0.0
+        if fluid_on:
+            fx, fy, fz, tx, ty, tz, fcrowd = _force_at(q, saffman, magnus, pf, v, w, uo)
+            cdrag[q] = linear_drag_coefficient(pf, fcrowd)
+        ff[q, 0] = 0.0 + fx
+        ff[q, 1] = 0.0 + fy
+        ff[q, 2] = 0.0 + fz
+        fm[q, 0] = 0.0 + tx
+        fm[q, 1] = 0.0 + ty
+        fm[q, 2] = 0.0 + tz
+        for c in range(3):
+            ff[q, c] -= cdrag[q] * (uo[q, c] - v[q, c])
 
 
-@numba.extending.register_jitable
-def commit_flight(q, buf, x, v, w, box):
-    """Accept particle q's trial step: x (wrapped into the box), v, Ω from ``buf``."""
-    xt, vt, wt = buf[3], buf[4], buf[5]
+@numba.extending.register_jitable(**LOOP)
+def commit_flight(q, xt, vt, wt, x, v, w, box):
+    """Accept particle q's trial step: x (wrapped into the box), v, Ω from the trial state
+    xt, vt, wt of :func:`flight_buffers`."""
     for c in range(3):
         x[q, c] = xt[q, c] % box
         v[q, c] = vt[q, c]
         w[q, c] = wt[q, c]
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def all_finite(x, v, w):
     """``ERR_OK`` if every position, velocity and angular velocity is finite, else ``ERR_NAN``."""
     for q in range(x.shape[0]):

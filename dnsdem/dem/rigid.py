@@ -65,13 +65,13 @@ from dnsdem.dem.particle_step import (
     commit_flight,
     in_index_order,
     isolated_flights,
-    linearised_fluid_force,
+    linearised_fluid_forces,
     step_opening,
     step_setup,
 )
 from dnsdem.dem.state import H_EVENT
 from dnsdem.interpolation import interpolate_chunk
-from smolagg._jit import JIT, cache_key
+from smolagg._jit import JIT, LOOP, cache_key
 
 __all__ = [
     "B_EXTENT",
@@ -104,7 +104,7 @@ B_MASS, B_X, B_V, B_L, B_INERTIA, B_EXTENT = 0, 1, 4, 7, 10, 16
 N_BODY = 17
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def rotate(rx, ry, rz, tx, ty, tz):
     """Vector r rotated by the rotation vector θ (axis θ/|θ|, angle |θ| [rad]), Rodrigues:
     r′ = r cos θ + (k × r) sin θ + k (k·r)(1 − cos θ), with 1 − cos θ = 2 sin²(θ/2).
@@ -125,7 +125,7 @@ def rotate(rx, ry, rz, tx, ty, tz):
     return rx * c + cx * s + kx * kr, ry * c + cy * s + ky * kr, rz * c + cz * s + kz * kr
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def solve_inertia(a, lx, ly, lz):
     """Ω = I⁻¹L for the symmetric tensor I in ``a[0:6]`` = (xx, yy, zz, xy, xz, yz)
     [M0 L0²] and L [M0 L0² /T0]: Cramer's rule (I is positive definite: A I_p 1 is added).
@@ -146,7 +146,7 @@ def solve_inertia(a, lx, ly, lz):
     )
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _inertia(idx, rel, mass, ip, b):
     # I = Σ m(|r|²1 − r rᵀ) + A I_p 1 into b[B_INERTIA:]
     for c in range(6):
@@ -166,7 +166,7 @@ def _inertia(idx, rel, mass, ip, b):
     b[B_INERTIA + 2] += a_ip
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def body_moments(idx, x, v, w, mass, ip, box, rel, b):
     """Mass, centre of mass, velocity, angular momentum, inertia tensor and extent of the body
     whose members are ``idx`` (module docstring).
@@ -227,7 +227,7 @@ def body_moments(idx, x, v, w, mass, ip, box, rel, b):
     _inertia(idx, rel, mass, ip, b)
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def rigid_velocities(idx, rel, b, v, w):
     """Set the members' velocities to the rigid motion of body ``b``: Ω = I⁻¹L,
     v_q = V + Ω × r_q, w_q = Ω (``rel`` holds r_q). Returns Ω [1/T0]."""
@@ -244,7 +244,7 @@ def rigid_velocities(idx, rel, b, v, w):
     return ox, oy, oz
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def body_step(idx, f, tau, mass, ip, dt, rel, b, x, v, w):
     """One particle step dt [T0] of the rigid body ``b`` (from :func:`body_moments`, with the
     offsets in ``rel``) under the member forces f [M0 L0/T0²] and torques τ [M0 L0²/T0²]
@@ -282,7 +282,7 @@ def body_step(idx, f, tau, mass, ip, dt, rel, b, x, v, w):
     rigid_velocities(idx, rel, b, v, w)
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _mul6(a, b, out):
     # out = a b for 6×6 matrices (out distinct from a and b)
     for i in range(6):
@@ -357,7 +357,7 @@ def drag_propagators(k, dt, e, j1, j2, work):
         h *= 2.0
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _body_drag_load(idx, rel, c_lin, held, um, uo, c_rot, g):
     # g = (Σ (c_q u_q + H_q), Σ r_q × (c_q u_q + H_q) + c_r Σ ω_q/2): the load of the linear
     # body equations (body_exact_flight); u_q from um, ω_q from uo
@@ -396,7 +396,7 @@ def body_exact_flight(
     solved exactly with :func:`drag_propagators` of K = 𝕄⁻¹R (c_q, H_q in ``c_lin``, ``held``;
     u_q, ω_q in ``uo``, ∇u_q in ``grad``). With ``taylor``, u_q is taken at the member's
     midpoint, u_q + ∇u_q·Δx_q/2 (Δx_q its displacement under the start's u), as for a single
-    particle (:func:`dnsdem.dem.particle_step.exact_flight`). Then X moves by ∫V dt, the
+    particle (:func:`dnsdem.dem.particle_step.exact_flights`). Then X moves by ∫V dt, the
     members rotate by θ = ∫Ω dt (Rodrigues), and every member takes the rigid motion of V(dt),
     Ω(dt). The members' mean fluid forces c_q(u_q − v̄_q) + H_q (v̄ from the step's mean V and
     Ω) enter ``force_avg``; they sum to M ΔV/dt, the body's momentum change. A single sphere
@@ -505,7 +505,7 @@ def body_exact_flight(
     _inertia(idx, rel, mass, ip, b)
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def touching_shift(dx, dy, dz, ux, uy, uz, distance, max_rewind):
     """Increase e of the separation d = x_j − x_i [L0] of an overlapping pair (|d| ≤ distance
     = 2r_p) that brings it to touching, |d + e| = distance.
@@ -556,7 +556,7 @@ def bodies_from_bonds(pi, pj, contact, n, root, nxt, size):
         size[root[q]] += 1
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def merge_bodies(ra, rb, root, nxt, size):
     """Merge the ascending member lists of the bodies with roots ra != rb; returns the new root."""
     a, b = ra, rb
@@ -579,7 +579,7 @@ def merge_bodies(ra, rb, root, nxt, size):
     return new
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _gather(r, nxt, buf, start):
     # members of the body with root r into buf[start:]; returns the end
     q = r
@@ -591,7 +591,7 @@ def _gather(r, nxt, buf, start):
     return e
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _bond(k, i, j, xt, vt, box, hist, contact, ev, nev, t, event_id):
     # bond the overlapping pair k = (i, j) at time t: a formation event with
     # v_cn = (v_i − v_j)·n; returns (nev, the minimum-image x_j − x_i)
@@ -609,7 +609,7 @@ def _bond(k, i, j, xt, vt, box, hist, contact, ev, nev, t, event_id):
     return record_event(ev, nev, t, i, j, EVENT_FORMED, vcn, event_id), dx, dy, dz
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _move_to_touching(ra, rb, nxt, buf, xt, vt, dx, dy, dz, dist, dt_p):
     # move the bodies with roots ra, rb apart to touching along the pair (i, j) separation
     # (dx, dy, dz), split by mass so that their centre of mass stays put
@@ -644,7 +644,7 @@ def _move_to_touching(ra, rb, nxt, buf, xt, vt, dx, dy, dz, dist, dt_p):
         xt[q, 2] += fb * sz
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def gather_bodies(root, size, nxt, skip, members, start):
     """The members of every agglomerate (size > 1) whose root q has ``skip[q]`` false, body
     after body (each in ascending index order), into ``members``; ``start[b]`` is where body b
@@ -764,7 +764,7 @@ def free_body_steps(
             elif math.isfinite(row[B_EXTENT]):
                 return ERR_EXTENT
             for a in range(lo, hi):
-                commit_flight(order[a], buf, x, v, w, box)
+                commit_flight(order[a], xt, vt, wt, x, v, w, box)
     return ERR_OK
 
 
@@ -776,7 +776,7 @@ def free_body_exact_flights(
     """The free bodies b0 … b1 − 1 of :func:`free_bodies` across the fluid step dt [T0] in one
     :func:`body_exact_flight` each (with ``isolated_flight = "exact"``): u, ω (and ∇u) are
     interpolated at their members at the start and each member's force is split into linear
-    drag and lift (:func:`dnsdem.dem.particle_step.linearised_fluid_force`). Returns
+    drag and lift (:func:`dnsdem.dem.particle_step.linearised_fluid_forces`). Returns
     ``ERR_EXTENT`` if a body's extent reaches half the box, else ``ERR_OK``."""
     field, h, kcode, ksup, order, _every, _flight = fluid_free
     uo, ff, _fm, xt, vt, wt, cdrag, grad, _xr, _ur = buf
@@ -788,9 +788,9 @@ def free_body_exact_flights(
     half = 0.5 * box
     if fluid_on:
         interpolate_chunk(field, x, order, start[b0], start[b1], h, kcode, ksup, uo, grad, taylor)
-    for a in range(start[b0], start[b1]):
-        linearised_fluid_force(order[a], fluid_on, saffman, magnus, taylor, pf, x, v, w, buf,
-                               box)  # fmt: skip
+    linearised_fluid_forces(
+        start[b0], start[b1], order, fluid_on, saffman, magnus, taylor, pf, x, v, w, buf, box
+    )  # fmt: skip
     for bb in range(b0, b1):
         idx = order[start[bb] : start[bb + 1]]
         body_moments(idx, x, v, w, mass, inertia, box, rel, row)
@@ -974,7 +974,7 @@ def make_rigid_step_kernel(fluid_on: bool, saffman: bool, magnus: bool, free_at_
             # --- commit ------------------------------------------------------------------------
             for ch in numba.prange(rch):
                 for r in range(ch * n_rest // rch, (ch + 1) * n_rest // rch):
-                    commit_flight(rest[r], buf, x, v, w, box)
+                    commit_flight(rest[r], xt, vt, wt, x, v, w, box)
             counters[0] += n_rest
             counters[1] += n_rest - in_bodies
             counters[4] += nb

@@ -54,7 +54,7 @@ from dnsdem.dem.rigid import (
     solve_inertia,
     split_free_bodies,
 )
-from smolagg._jit import JIT
+from smolagg._jit import JIT, LOOP
 
 __all__ = [
     "block_unsettled",
@@ -66,7 +66,7 @@ __all__ = [
 ]
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def rigid_deviation(idx, rel, b, v, w, radius):
     """The largest departure [U0] of the members ``idx`` from the rigid motion of their body
     ``b`` (from :func:`dnsdem.dem.rigid.body_moments`, offsets r_q in ``rel``):
@@ -107,7 +107,7 @@ def spring_imbalance(pi, pj, contact, hist, kind, pc, x, box, loads):
             loads[j, 3 + c] += out[6 + c]
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def load_deviation(idx, loads, mass, ip, radius, dt):
     """The largest change [U0] of a member's velocity (or r_p × spin) that its net contact
     force (torque) in ``loads`` (:func:`spring_imbalance`) would make within dt [T0]:
@@ -150,7 +150,7 @@ def block_unsettled(
     return n_bodies
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def is_soft_step(t0, dt_fluid, soft_every):
     """Whether the fluid step starting at t0 [T0] sub-steps every agglomerate: its index
     round(t0/dt_F) is a multiple of ``soft_every`` (≥ 1)."""

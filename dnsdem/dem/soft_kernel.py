@@ -65,7 +65,7 @@ from dnsdem.dem.particle_step import (
 from dnsdem.dem.settled import is_soft_step, settled_flights
 from dnsdem.dem.state import H_EVENT, H_VCN
 from smolagg import jkr
-from smolagg._jit import JIT, cache_key
+from smolagg._jit import JIT, LOOP, cache_key
 
 __all__ = ["PARALLEL_PAIRS", "make_soft_step_kernel"]
 
@@ -76,7 +76,7 @@ PARALLEL_PAIRS = 1024
 _hertz_time = numba.njit(jkr.hertz_contact_time, **JIT)
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _gather_group(
     members, nf, act, n_active, pi, pj, x, v, w, ff, fm, cdrag, contact, hist,
     lidx, xl, vl, wl, v0l, w0l, ffl, fml, cdl, li, lj, cl, hl,
@@ -105,7 +105,7 @@ def _gather_group(
             hl[ka, h] = hist[k, h]
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _scatter_group(members, nf, act, n_active, x, v, w, contact, hist, box, xl, vl, wl, cl, hl):
     # Write the re-integrated group back (positions wrapped into the box).
     for a in range(nf):
@@ -121,7 +121,7 @@ def _scatter_group(members, nf, act, n_active, x, v, w, contact, hist, box, xl, 
             hist[k, h] = hl[ka, h]
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _cluster_layout(nf, n_active, li, lj, parent, lab, pstart, pidx, kstart, kidx):
     # Clusters = connected components of the active pairs over the group's local particles
     # 0 … nf − 1 (numbered by their smallest member): the particles of cluster c are
@@ -165,7 +165,7 @@ def _cluster_layout(nf, n_active, li, lj, parent, lab, pstart, pidx, kstart, kid
     return ncl
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _cluster_chunks(ncl, pstart, kstart, n_threads, cbound):
     # split the clusters 0 … ncl − 1 into at most n_threads consecutive chunks of about equal
     # work (particles + pairs); returns the number of chunks, bounds in cbound
@@ -182,7 +182,7 @@ def _cluster_chunks(ncl, pstart, kstart, n_threads, cbound):
     return nth
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def _cluster_substeps(
     c0, c1, pstart, pidx, kstart, kidx, kind, lub, pc, li, lj, xl, vl, wl, v0l, w0l, ffl, fml,
     cdl, cfl, ctl, cf2, ct2, cl, hl, crot, inv_m, inv_i, box, t, dt_c, n_sub, n_active, halves,
@@ -460,7 +460,7 @@ def make_soft_step_kernel(
                     members[nf] = q
                     nf += 1
                 else:
-                    commit_flight(q, buf, x, v, w, box)
+                    commit_flight(q, xt, vt, wt, x, v, w, box)
             counters[0] += n_rest
             counters[1] += n_rest - nf
             # --- roll back the interacting groups and re-integrate with dt_C --------------------

@@ -260,7 +260,7 @@ def _reference_free_flights(integ, p, field, force_avg):
             integ.dt_particle, integ.n_particle, inv_m, inv_i, force_avg,
         )  # fmt: skip
         for q in range(n):
-            commit_flight(q, buf, x, v, w, integ.box)
+            commit_flight(q, buf[3], buf[4], buf[5], x, v, w, integ.box)
 
 
 def _dilute_in_smooth_flow(rng, smooth_flow):
