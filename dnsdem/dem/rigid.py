@@ -297,7 +297,7 @@ def _mul6(a, b, out):
 N_WORK = 9
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def drag_propagators(k, dt, e, j1, j2, work):
     """For dy/dt = −K y + b with a constant 6×6 K [1/T0]: e = exp(−K dt),
     j1 = ∫₀^dt exp(−Kτ) dτ and j2 = ∫₀^dt (dt − τ) exp(−Kτ) dτ, so that
@@ -353,7 +353,9 @@ def drag_propagators(k, dt, e, j1, j2, work):
             for c in range(6):
                 j1[r, c] += t[r, c]
         _mul6(e, e, t)
-        e[:, :] = t
+        for r in range(6):
+            for c in range(6):
+                e[r, c] = t[r, c]
         h *= 2.0
 
 
@@ -377,7 +379,7 @@ def _body_drag_load(idx, rel, c_lin, held, um, uo, c_rot, g):
         g[5] += rx * fy - ry * fx + 0.5 * c_rot * uo[q, 5]
 
 
-@numba.extending.register_jitable
+@numba.extending.register_jitable(**LOOP)
 def body_exact_flight(
     idx, c_lin, held, uo, grad, taylor, c_rot, mass, ip, dt, rel, b, x, v, w, box, force_avg,
     work, vec, um,
