@@ -119,6 +119,23 @@ def _force_at(q, saffman, magnus, pf, v, w, uo):
 
 
 @numba.extending.register_jitable(**LOOP)
+def _store_force(q, fluid_on, saffman, magnus, pf, v, w, uo, ff, fm, cdrag):
+    # particle q's fluid force and torque into ff[q], fm[q] (0 without fluid) and, with fluid,
+    # its linear drag coefficient into cdrag[q]; stored as 0 + F, the sum into a cleared force
+    # that the earlier code formed (it differs from F only in the sign of a zero)
+    fx = fy = fz = tx = ty = tz = 0.0
+    if fluid_on:
+        fx, fy, fz, tx, ty, tz, fcrowd = _force_at(q, saffman, magnus, pf, v, w, uo)
+        cdrag[q] = linear_drag_coefficient(pf, fcrowd)
+    ff[q, 0] = 0.0 + fx
+    ff[q, 1] = 0.0 + fy
+    ff[q, 2] = 0.0 + fz
+    fm[q, 0] = 0.0 + tx
+    fm[q, 1] = 0.0 + ty
+    fm[q, 2] = 0.0 + tz
+
+
+@numba.extending.register_jitable(**LOOP)
 def _opening_run(
     lo, hi, order, n_steps, commit, fluid_on, saffman, magnus, taylor, fresh, pf, x, v, w, buf,
     box, dt_p, n_p, inv_m, inv_i, force_avg,
@@ -131,16 +148,7 @@ def _opening_run(
         q = order[k]
         for s in range(n_steps):
             _fluid_at(q, fluid_on, taylor, fresh and s == 0, x, uo, grad, x_ref, u_ref, box)
-            fx = fy = fz = tx = ty = tz = 0.0
-            if fluid_on:
-                fx, fy, fz, tx, ty, tz, fcrowd = _force_at(q, saffman, magnus, pf, v, w, uo)
-                cdrag[q] = linear_drag_coefficient(pf, fcrowd)
-            ff[q, 0] = 0.0 + fx  # 0 + F, as the sum into a cleared force (the sign of a zero)
-            ff[q, 1] = 0.0 + fy
-            ff[q, 2] = 0.0 + fz
-            fm[q, 0] = 0.0 + tx
-            fm[q, 1] = 0.0 + ty
-            fm[q, 2] = 0.0 + tz
+            _store_force(q, fluid_on, saffman, magnus, pf, v, w, uo, ff, fm, cdrag)
             for c in range(3):
                 force_avg[q, c] += ff[q, c] / n_p
                 vt[q, c] = v[q, c] + dt_p * ff[q, c] * inv_m
@@ -297,17 +305,8 @@ def linearised_fluid_forces(
     for k in range(lo, hi):
         q = order[k]
         _fluid_at(q, fluid_on, taylor, True, x, uo, grad, x_ref, u_ref, box)
-        fx = fy = fz = tx = ty = tz = 0.0
         cdrag[q] = 0.0
-        if fluid_on:
-            fx, fy, fz, tx, ty, tz, fcrowd = _force_at(q, saffman, magnus, pf, v, w, uo)
-            cdrag[q] = linear_drag_coefficient(pf, fcrowd)
-        ff[q, 0] = 0.0 + fx
-        ff[q, 1] = 0.0 + fy
-        ff[q, 2] = 0.0 + fz
-        fm[q, 0] = 0.0 + tx
-        fm[q, 1] = 0.0 + ty
-        fm[q, 2] = 0.0 + tz
+        _store_force(q, fluid_on, saffman, magnus, pf, v, w, uo, ff, fm, cdrag)
         for c in range(3):
             ff[q, c] -= cdrag[q] * (uo[q, c] - v[q, c])
 
