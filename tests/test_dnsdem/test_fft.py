@@ -59,6 +59,10 @@ def test_bad_input(wisdom_dir):
 
 
 def test_wisdom_is_stored(tmp_path):
+    pyfftw = pytest.importorskip("pyfftw")
+    # wisdom for this size held in memory from an earlier plan (of this process, or loaded from
+    # a shared wisdom file) would leave nothing new to store
+    pyfftw.forget_wisdom()
     make_plan(10, 1, "pyfftw", planner_effort="FFTW_MEASURE", wisdom_dir=tmp_path)
     assert (tmp_path / "fftw-wisdom.pkl").stat().st_size > 0
 
