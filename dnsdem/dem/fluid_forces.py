@@ -30,6 +30,7 @@ __all__ = [
     "crowding_factor",
     "di_felice_exponent",
     "fluid_force_torque",
+    "fluid_force_torque_at",
     "fluid_forces",
     "linear_drag_coefficient",
     "mei_coefficient",
@@ -109,6 +110,17 @@ def fluid_force_torque(p, saffman, magnus, rx, ry, rz, sx, sy, sz, ox, oy, oz):
 
 
 @numba.extending.register_jitable(**LOOP)
+def fluid_force_torque_at(p, saffman, magnus, v, w, uo, q):
+    """:func:`fluid_force_torque` of particle q from its rows of v, w (n, 3) [U0, U0/L0] and
+    uo (n, 6), the fluid velocity and vorticity at it: returns (F (3), M (3), f)."""
+    ox, oy, oz = uo[q, 3], uo[q, 4], uo[q, 5]
+    return fluid_force_torque(
+        p, saffman, magnus, v[q, 0] - uo[q, 0], v[q, 1] - uo[q, 1], v[q, 2] - uo[q, 2],
+        w[q, 0] - 0.5 * ox, w[q, 1] - 0.5 * oy, w[q, 2] - 0.5 * oz, ox, oy, oz,
+    )  # fmt: skip
+
+
+@numba.extending.register_jitable(**LOOP)
 def particle_fluid_force(p, saffman, magnus, v, w, uo, q, force, torque):
     """Add the fluid force and torque on particle q to force[q], torque[q]
     (:func:`fluid_force_torque`).
@@ -118,11 +130,7 @@ def particle_fluid_force(p, saffman, magnus, v, w, uo, q, force, torque):
     uo : (n, 6) fluid velocity and vorticity at the particle; force, torque : (n, 3).
     Returns the crowding factor f used.
     """
-    ox, oy, oz = uo[q, 3], uo[q, 4], uo[q, 5]
-    fx, fy, fz, tx, ty, tz, f = fluid_force_torque(
-        p, saffman, magnus, v[q, 0] - uo[q, 0], v[q, 1] - uo[q, 1], v[q, 2] - uo[q, 2],
-        w[q, 0] - 0.5 * ox, w[q, 1] - 0.5 * oy, w[q, 2] - 0.5 * oz, ox, oy, oz,
-    )  # fmt: skip
+    fx, fy, fz, tx, ty, tz, f = fluid_force_torque_at(p, saffman, magnus, v, w, uo, q)
     force[q, 0] += fx
     force[q, 1] += fy
     force[q, 2] += fz

@@ -21,7 +21,7 @@ import numpy as np
 
 from dnsdem.dem.events import ERR_NAN, ERR_OK
 from dnsdem.dem.fluid_forces import (
-    fluid_force_torque,
+    fluid_force_torque_at,
     linear_drag_coefficient,
     rotational_drag_coefficient,
 )
@@ -109,23 +109,13 @@ def _fluid_at(q, fluid_on, taylor, fresh, x, uo, grad, x_ref, u_ref, box):
 
 
 @numba.extending.register_jitable(**LOOP)
-def _force_at(q, saffman, magnus, pf, v, w, uo):
-    # fluid force, torque and crowding factor of particle q from v, Ω and uo = (u, ω) at it
-    ox, oy, oz = uo[q, 3], uo[q, 4], uo[q, 5]
-    return fluid_force_torque(
-        pf, saffman, magnus, v[q, 0] - uo[q, 0], v[q, 1] - uo[q, 1], v[q, 2] - uo[q, 2],
-        w[q, 0] - 0.5 * ox, w[q, 1] - 0.5 * oy, w[q, 2] - 0.5 * oz, ox, oy, oz,
-    )  # fmt: skip
-
-
-@numba.extending.register_jitable(**LOOP)
 def _store_force(q, fluid_on, saffman, magnus, pf, v, w, uo, ff, fm, cdrag):
     # particle q's fluid force and torque into ff[q], fm[q] (0 without fluid) and, with fluid,
     # its linear drag coefficient into cdrag[q]; stored as 0 + F, the sum into a cleared force
     # that the earlier code formed (it differs from F only in the sign of a zero)
     fx = fy = fz = tx = ty = tz = 0.0
     if fluid_on:
-        fx, fy, fz, tx, ty, tz, fcrowd = _force_at(q, saffman, magnus, pf, v, w, uo)
+        fx, fy, fz, tx, ty, tz, fcrowd = fluid_force_torque_at(pf, saffman, magnus, v, w, uo, q)
         cdrag[q] = linear_drag_coefficient(pf, fcrowd)
     ff[q, 0] = 0.0 + fx
     ff[q, 1] = 0.0 + fy
@@ -155,10 +145,7 @@ def _opening_run(
                 wt[q, c] = w[q, c] + dt_p * fm[q, c] * inv_i
                 xt[q, c] = x[q, c] + dt_p * vt[q, c]
             if commit:
-                for c in range(3):
-                    x[q, c] = xt[q, c] % box
-                    v[q, c] = vt[q, c]
-                    w[q, c] = wt[q, c]
+                commit_flight(q, xt, vt, wt, x, v, w, box)
 
 
 @numba.extending.register_jitable
@@ -180,7 +167,7 @@ def step_opening(
     independent of the others, so the order changes nothing in the result.
     """
     field, h, kcode, ksup, order, _every, _flight = fluid
-    uo, grad = buf[0], buf[7]
+    uo, _ff, _fm, _xt, _vt, _wt, _cd, grad, _xr, _ur = buf
     if fresh:
         interpolate_chunk(field, x, order, lo, hi, h, kcode, ksup, uo, grad, taylor)
     _opening_run(
@@ -215,7 +202,7 @@ def isolated_flight(
     the result is bit for bit that of the step-by-step loop. With the flight code
     ``FLIGHT_EXACT`` each particle takes the fluid step in one :func:`exact_flights` instead."""
     field, h, kcode, ksup, order, every, flight = fluid
-    uo, grad = buf[0], buf[7]
+    uo, _ff, _fm, _xt, _vt, _wt, _cd, grad, _xr, _ur = buf
     if flight == FLIGHT_EXACT:
         if fluid_on:
             interpolate_chunk(field, x, order, lo, hi, h, kcode, ksup, uo, grad, taylor)
@@ -263,12 +250,12 @@ def exact_flights(
                 x[q, c] = (x[q, c] + dt * v[q, c]) % box
             continue
         _fluid_at(q, fluid_on, taylor, True, x, uo, grad, x_ref, u_ref, box)
-        fx, fy, fz, _tx, _ty, _tz, fcrowd = _force_at(q, saffman, magnus, pf, v, w, uo)
+        fx, fy, fz, _tx, _ty, _tz, fcrowd = fluid_force_torque_at(pf, saffman, magnus, v, w, uo, q)
         b = linear_drag_coefficient(pf, fcrowd) * inv_m
         e = math.exp(-b * dt)
         g = -math.expm1(-b * dt) / b  # (1 − e)/b
         # the lift per mass: the whole force less the drag b m (u0 − v0)
-        lx = (0.0 + fx) * inv_m - b * (uo[q, 0] - v[q, 0])
+        lx = (0.0 + fx) * inv_m - b * (uo[q, 0] - v[q, 0])  # 0 + F as in _store_force
         ly = (0.0 + fy) * inv_m - b * (uo[q, 1] - v[q, 1])
         lz = (0.0 + fz) * inv_m - b * (uo[q, 2] - v[q, 2])
         ux, uy, uz = uo[q, 0], uo[q, 1], uo[q, 2]
