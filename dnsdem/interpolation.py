@@ -30,11 +30,12 @@ import numba
 import numpy as np
 
 from smolagg._checks import choice, positive
-from smolagg._jit import JIT, LOOP
+from smolagg._jit import JIT, LOOP, prefetch
 
 __all__ = [
     "KERNELS",
     "cell_order",
+    "cell_order_reference",
     "dphi_peskin4",
     "dphi_roma3",
     "interpolate",
@@ -52,6 +53,10 @@ __all__ = [
 
 #: Kernel name → (integer code used by the compiled loops, support in nodes per axis).
 KERNELS: dict[str, tuple[int, int]] = {"roma3": (0, 3), "peskin4": (1, 4)}
+#: How many particles ahead (in the loop's order) :func:`interpolate_chunk` prefetches the
+#: stencil: the field rows of one particle are ~50 cache misses, which would otherwise wait one
+#: after the other (a 128³ field does not fit the cache; ``docs/benchmarks.md``).
+PREFETCH_AHEAD = 2
 
 
 @numba.extending.register_jitable(**LOOP)
@@ -104,18 +109,45 @@ def dphi_peskin4(r: float) -> float:
 
 
 @numba.extending.register_jitable(**LOOP)
+def _first_node(s: float, code: int) -> int:
+    # Unwrapped index of the first node of the stencil at s = X/h [-] (3 or 4 nodes).
+    if code == 0:
+        return int(math.floor(s + 0.5)) - 1  # noqa: RUF046 (numba typing)
+    return int(math.floor(s)) - 1  # noqa: RUF046 (numba typing)
+
+
+@numba.extending.register_jitable(**LOOP)
+def _prefetch_stencil(field, x: float, y: float, z: float, h: float, code: int, support: int):
+    # Start loading the field rows of the stencil at (x, y, z) [length]: per component and
+    # (x, y) node the first and last z node's cache lines (a row of ≤ 4 doubles spans ≤ 2).
+    nc = field.shape[0]
+    n = field.shape[1]
+    bx = _first_node(x / h, code)
+    by = _first_node(y / h, code)
+    bz = _first_node(z / h, code)
+    z0 = bz % n
+    z1 = (bz + support - 1) % n
+    for a in range(support):
+        i = (bx + a) % n
+        for b in range(support):
+            j = (by + b) % n
+            for c in range(nc):
+                prefetch(field, c, i, j, z0)
+                prefetch(field, c, i, j, z1)
+
+
+@numba.extending.register_jitable(**LOOP)
 def _dweights_1d(x: float, h: float, n: int, code: int, idx, w, dw) -> None:
     # As _weights_1d, also the derivatives dφ/dX = φ'(X/h − j)/h [1/length].
     s = x / h
+    base = _first_node(s, code)
     if code == 0:
-        base = int(math.floor(s + 0.5)) - 1  # noqa: RUF046 (numba typing)
         for k in range(3):
             j = base + k
             w[k] = phi_roma3(s - j)
             dw[k] = dphi_roma3(s - j) / h
             idx[k] = j % n
     else:
-        base = int(math.floor(s)) - 1  # noqa: RUF046 (numba typing)
         for k in range(4):
             j = base + k
             w[k] = phi_peskin4(s - j)
@@ -136,6 +168,9 @@ def interpolate_chunk(field, pos, order, start, stop, h, code, support, out, gra
     dy = np.empty(4)
     dz = np.empty(4)
     for k in range(start, stop):
+        if k + PREFETCH_AHEAD < stop:  # the stencil of a later particle, while this one computes
+            q = order[k + PREFETCH_AHEAD]
+            _prefetch_stencil(field, pos[q, 0], pos[q, 1], pos[q, 2], h, code, support)
         p = order[k]
         _dweights_1d(pos[p, 0], h, n, code, ix, wx, dx)
         _dweights_1d(pos[p, 1], h, n, code, iy, wy, dy)
@@ -199,14 +234,13 @@ def _stencil_scratch():
 def _weights_1d(x: float, h: float, n: int, code: int, idx, w) -> None:
     # Node indices (wrapped) and 1-D weights along one axis for the coordinate x [length].
     s = x / h
+    base = _first_node(s, code)
     if code == 0:
-        base = int(math.floor(s + 0.5)) - 1  # noqa: RUF046 (numba typing)
         for k in range(3):
             j = base + k
             w[k] = phi_roma3(s - j)
             idx[k] = j % n
     else:
-        base = int(math.floor(s)) - 1  # noqa: RUF046 (numba typing)
         for k in range(4):
             j = base + k
             w[k] = phi_peskin4(s - j)
@@ -257,9 +291,10 @@ def _interpolate(field, pos, h, code, support, out):  # pragma: no cover - compi
 
 
 @numba.njit(parallel=True, **JIT)
-def _spread(forces, pos, order, h, code, support, out, n_chunks):  # pragma: no cover - compiled
+def _spread(forces, pos, order, h, code, support, out, n_chunks, clear):  # pragma: no cover
     # The x-slabs of ``out`` are cut into ``n_chunks`` blocks, one thread each; a block takes
-    # every particle whose support reaches it, in ``order``, and adds only into its own slabs.
+    # every particle whose support reaches it, in ``order``, and adds only into its own slabs
+    # (which it first zeroes if ``clear``: the threads share the memset of the field).
     # So every node gets its sums in the same order for any n_chunks: the result is bit for
     # bit that of one serial loop.
     n = out.shape[1]
@@ -271,7 +306,13 @@ def _spread(forces, pos, order, h, code, support, out, n_chunks):  # pragma: no 
         s0 = ch * n // n_chunks
         s1 = (ch + 1) * n // n_chunks
         ix, iy, iz, wx, wy, wz = _stencil_scratch()
+        if clear:
+            out[:, s0:s1] = 0.0
         for k in range(order.shape[0]):
+            ahead = k + PREFETCH_AHEAD
+            if ahead < order.shape[0] and (cell_x[ahead] - s0 + 2) % n <= s1 - s0 + 2:
+                q = order[ahead]
+                _prefetch_stencil(out, pos[q, 0], pos[q, 1], pos[q, 2], h, code, support)
             # a particle in cell c touches the slabs c − 1 … c + 2 (both kernels)
             if (cell_x[k] - s0 + 2) % n > s1 - s0 + 2:
                 continue
@@ -351,6 +392,7 @@ def spread(
     box: float = 2.0 * math.pi,
     kernel: str = "roma3",
     out: np.ndarray | None = None,
+    clear_out: bool = False,
 ) -> np.ndarray:
     """Spread particle forces to the nodes, s(x_i) = Σ_n F_n δ_h(x_i − X_n).
 
@@ -360,6 +402,8 @@ def spread(
     positions : (n, 3) [length]; n_nodes : N, nodes per side
     box, kernel : as in :func:`interpolate`
     out : optional (3, N, N, N) float64 array that is **added to** (zeroed when omitted)
+    clear_out : zero ``out`` first (each thread its own slabs: a reused field without a
+        separate serial memset)
 
     Returns
     -------
@@ -375,17 +419,52 @@ def spread(
     if fr.shape[0] != p.shape[0]:
         raise ValueError("forces and positions must have the same number of rows")
     if out is None:
-        out = np.zeros(shape)
+        out = np.empty(shape)
+        clear_out = True
     elif out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous:
         raise ValueError(f"out must be a C-contiguous float64 array of shape {shape}")
     n_chunks = max(1, min(numba.get_num_threads(), shape[1] // 8))
-    _spread(fr, p, cell_order(p, h, shape[1]), h, code, support, out, n_chunks)
+    _spread(fr, p, cell_order(p, h, shape[1]), h, code, support, out, n_chunks, bool(clear_out))
     return out
+
+
+@numba.njit(**JIT)
+def _cell_order(pos, h, n):  # pragma: no cover - compiled
+    # Stable LSD counting sort on the cell indices z, then y, then x: the order of a stable sort
+    # by the x-major cell key, in O(n_particles + N) instead of a comparison sort.
+    m = pos.shape[0]
+    cell = np.empty((m, 3), np.int64)
+    for p in range(m):
+        for a in range(3):
+            cell[p, a] = int(math.floor(pos[p, a] / h)) % n  # noqa: RUF046 (numba typing)
+    order = np.arange(m)
+    other = np.empty(m, np.int64)
+    count = np.empty(n + 1, np.int64)
+    for a in (2, 1, 0):
+        count[:] = 0
+        for k in range(m):
+            count[cell[order[k], a] + 1] += 1
+        for c in range(n):
+            count[c + 1] += count[c]
+        for k in range(m):
+            p = order[k]
+            c = cell[p, a]
+            other[count[c]] = p
+            count[c] += 1
+        order, other = other, order
+    return order
 
 
 def cell_order(positions: np.ndarray, h: float, n_nodes: int) -> np.ndarray:
     """Particle indices sorted by grid cell (x-major, like the field layout), so that loops
-    over particles in this order touch nearby memory of an (ncomp, N, N, N) field."""
+    over particles in this order touch nearby memory of an (ncomp, N, N, N) field. Ties keep
+    index order (a stable sort: :func:`cell_order_reference` is the plain twin)."""
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    return _cell_order(pos, float(h), int(n_nodes))
+
+
+def cell_order_reference(positions: np.ndarray, h: float, n_nodes: int) -> np.ndarray:
+    """Plain-numpy twin of :func:`cell_order` (a stable argsort of the x-major cell key)."""
     cell = np.floor(positions / h).astype(np.int64) % n_nodes
     return np.argsort((cell[:, 0] * n_nodes + cell[:, 1]) * n_nodes + cell[:, 2], kind="stable")
 

@@ -26,7 +26,9 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-from numba.core import caching, event
+from llvmlite import ir
+from numba.core import caching, cgutils, event, types
+from numba.extending import intrinsic, overload
 
 #: Compile options of every cached kernel (``numba.njit(**JIT)``; add ``parallel=True`` where used).
 JIT: dict[str, bool | str] = {
@@ -44,6 +46,49 @@ JIT: dict[str, bool | str] = {
 #: (``docs/benchmarks.md``). Only for functions that allocate no array and return none: numba
 #: refuses an allocation there at compile time; returning an array view would be unsafe.
 LOOP: dict[str, bool | str] = {"_nrt": False, "error_model": "numpy"}
+
+
+@intrinsic
+def _prefetch_4d(typingctx, array, i0, i1, i2, i3):
+    # llvm.prefetch(address of array[i0, i1, i2, i3], read, keep in all cache levels, data)
+    sig = types.void(array, i0, i1, i2, i3)
+
+    def codegen(context, builder, signature, args):
+        array_type = signature.args[0]
+        ary = context.make_array(array_type)(context, builder, args[0])
+        idx = [
+            context.cast(builder, v, t, types.intp)
+            for v, t in zip(args[1:], signature.args[1:], strict=True)
+        ]
+        ptr = cgutils.get_item_pointer(
+            context, builder, array_type, ary, idx, wraparound=False, boundscheck=False
+        )
+        i8p = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0i8")
+        flags = [ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)]
+        builder.call(fn, [builder.bitcast(ptr, i8p), *flags])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+def prefetch(array, i0: int, i1: int, i2: int, i3: int) -> None:
+    """Ask the CPU to start loading the cache line of ``array[i0, i1, i2, i3]`` (a 4-D array)
+    for a later read, in compiled code; a no-op in Python (and with ``NUMBA_DISABLE_JIT``).
+    Indices must lie in the array: they are not checked. The random-access loops over a field
+    (interpolation) issue the next particle's stencil rows while they compute this one's, so the
+    memory latencies overlap (``docs/benchmarks.md``)."""
+
+
+@overload(prefetch, inline="always")
+def _prefetch_impl(array, i0, i1, i2, i3):
+    def impl(array, i0, i1, i2, i3):
+        _prefetch_4d(array, i0, i1, i2, i3)
+
+    return impl
+
 
 PACKAGE_DIRS = tuple(
     (Path(__file__).resolve().parent.parent / name) for name in ("smolagg", "dnsdem")

@@ -6,9 +6,9 @@ contact histories are carried from one list to the next (:mod:`dnsdem.dem.state`
 returned sorted by the key i·n + j, so that two lists can be merged with ``searchsorted``.
 
 The compiled search bins the particles into an M³ grid of cells of side L/M ≥ r_s (M capped
-near 1.5·n^{1/3}, so memory stays O(n)) by a counting sort, then scans, for each particle in
-cell order, the later particles of its own cell and those of the 13 cells of the half shell
-(each neighbouring pair of cells once), and sorts the pair keys.
+near 2·n^{1/3}, so memory stays O(n): 8n cell entries) by a counting sort, then scans the
+cells in memory order, pairing each cell's particles among themselves and with those of the
+13 cells of the half shell (each neighbouring pair of cells once), and sorts the pair keys.
 For M < 3 it falls back to the all-pairs loop (tiny boxes in the tests).
 """
 
@@ -60,12 +60,12 @@ def _cell_pairs(x, box, cutoff, m, shell):  # pragma: no cover - compiled
     n = x.shape[0]
     cs = box / m
     ncell = m * m * m
-    cidx = np.empty((n, 3), np.int64)
     cell = np.empty(n, np.int64)
     for p in range(n):
-        for a in range(3):
-            cidx[p, a] = int(math.floor((x[p, a] % box) / cs)) % m  # noqa: RUF046
-        cell[p] = (cidx[p, 0] * m + cidx[p, 1]) * m + cidx[p, 2]
+        c0 = int(math.floor((x[p, 0] % box) / cs)) % m  # noqa: RUF046 (numba typing)
+        c1 = int(math.floor((x[p, 1] % box) / cs)) % m  # noqa: RUF046
+        c2 = int(math.floor((x[p, 2] % box) / cs)) % m  # noqa: RUF046
+        cell[p] = (c0 * m + c1) * m + c2
     # counting sort of the particles by cell, and their positions in that order (locality)
     start = np.zeros(ncell + 1, np.int64)
     for p in range(n):
@@ -81,33 +81,43 @@ def _cell_pairs(x, box, cutoff, m, shell):  # pragma: no cover - compiled
     for s in range(n):
         for a in range(3):
             xs[s, a] = x[order[s], a]
+    wrap = np.empty(m + 2, np.int64)  # wrap[c + 1] = c mod m for c = −1 … m
+    for c in range(m + 2):
+        wrap[c] = (c - 1) % m
     c2 = cutoff * cutoff
     cap = 1024 + 2 * n
     while True:
         keys = np.empty(cap, np.int64)
         k = 0
-        for s in range(n):
-            p = order[s]
-            c = cell[p]
-            for h in range(-1, shell.shape[0]):
-                if h < 0:  # own cell: the later particles only
-                    lo = s + 1
+        # cell by cell in memory order: the neighbour cells' entries of ``start`` and ``xs``
+        # are read in sliding windows, not at random as in a loop over the particles
+        for a0 in range(m):
+            for a1 in range(m):
+                for a2 in range(m):
+                    c = (a0 * m + a1) * m + a2
+                    lo = start[c]
                     hi = start[c + 1]
-                else:
-                    nc = (
-                        ((cidx[p, 0] + shell[h, 0]) % m) * m + (cidx[p, 1] + shell[h, 1]) % m
-                    ) * m + (cidx[p, 2] + shell[h, 2]) % m
-                    lo = start[nc]
-                    hi = start[nc + 1]
-                for u in range(lo, hi):
-                    ddx = minimum_image(xs[u, 0] - xs[s, 0], box)
-                    ddy = minimum_image(xs[u, 1] - xs[s, 1], box)
-                    ddz = minimum_image(xs[u, 2] - xs[s, 2], box)
-                    if ddx * ddx + ddy * ddy + ddz * ddz < c2:
-                        if k < cap:
-                            q = order[u]
-                            keys[k] = min(p, q) * n + max(p, q)
-                        k += 1
+                    if lo == hi:
+                        continue
+                    for h in range(-1, shell.shape[0]):
+                        if h < 0:  # own cell: each pair once
+                            nlo, nhi = lo, hi
+                        else:
+                            nc = (
+                                wrap[a0 + 1 + shell[h, 0]] * m + wrap[a1 + 1 + shell[h, 1]]
+                            ) * m + wrap[a2 + 1 + shell[h, 2]]
+                            nlo, nhi = start[nc], start[nc + 1]
+                        for s in range(lo, hi):
+                            for u in range(s + 1 if h < 0 else nlo, nhi):
+                                ddx = minimum_image(xs[u, 0] - xs[s, 0], box)
+                                ddy = minimum_image(xs[u, 1] - xs[s, 1], box)
+                                ddz = minimum_image(xs[u, 2] - xs[s, 2], box)
+                                if ddx * ddx + ddy * ddy + ddz * ddz < c2:
+                                    if k < cap:
+                                        p = order[s]
+                                        q = order[u]
+                                        keys[k] = min(p, q) * n + max(p, q)
+                                    k += 1
         if k <= cap:
             break
         cap = k  # overflow: count known, run again with room for all
@@ -150,7 +160,7 @@ def pair_list(
     ----------
     positions : (n, 3) [length] (any real values; wrapped); box : L [length];
     cutoff : search radius r_s [length], < L/2; max_cells : cap on cells per side
-        (default ⌈1.5 n^{1/3}⌉).
+        (default ⌈2 n^{1/3}⌉).
 
     Returns
     -------
@@ -166,7 +176,7 @@ def pair_list(
     if not np.all(np.isfinite(x)):
         raise ValueError("positions must be finite")
     n = x.shape[0]
-    cap = max_cells if max_cells is not None else max(3, math.ceil(1.5 * n ** (1.0 / 3.0)))
+    cap = max_cells if max_cells is not None else max(3, math.ceil(2.0 * n ** (1.0 / 3.0)))
     m = min(int(box / cutoff), int(cap))
     if m < 3:
         return _all_pairs(x, box, cutoff)

@@ -403,7 +403,7 @@ class Simulation:
                 if two_way:
                     if f_buffer is None:
                         f_buffer = np.empty((3, n_grid, n_grid, n_grid))
-                    f_buffer.fill(0.0)  # one field reused: no 50 MB allocation per step
+                    # one field reused (no 50 MB allocation per step), zeroed by the threads
                     f_p = spread(
                         force_avg * (-1.0 / self.fluid.fluid_density),
                         particles.position,
@@ -411,6 +411,7 @@ class Simulation:
                         box=BOX,
                         kernel=sc.numerics.kernel,
                         out=f_buffer,
+                        clear_out=True,
                     )
                 solver.finish_step(f_p)
             step += 1

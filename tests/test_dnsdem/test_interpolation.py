@@ -128,11 +128,29 @@ def test_spread_gives_the_same_bits_for_any_number_of_slab_blocks(kernel, rng):
     code, support = ip.KERNELS[kernel]
     order = ip.cell_order(pos, h, n)
     one = np.zeros((3, n, n, n))
-    ip._spread(F, pos, order, h, code, support, one, 1)
+    ip._spread(F, pos, order, h, code, support, one, 1, False)
     assert np.max(np.abs(one - ip.spread_reference(F, pos, n, kernel=kernel))) < 1e-12
     for blocks in (2, 3, 5, 16):
         out = np.zeros((3, n, n, n))
-        ip._spread(F, pos, order, h, code, support, out, blocks)
+        ip._spread(F, pos, order, h, code, support, out, blocks, False)
         assert np.array_equal(out, one), blocks
+        dirty = np.full((3, n, n, n), np.nan)  # zeroed by the blocks themselves
+        ip._spread(F, pos, order, h, code, support, dirty, blocks, True)
+        assert np.array_equal(dirty, one), blocks
+    again = one.copy()  # without clearing, the sums are added to what is there
+    assert np.allclose(ip.spread(F, pos, n, kernel=kernel, out=again), 2.0 * one, rtol=1e-12)
+    assert np.array_equal(ip.spread(F, pos, n, kernel=kernel, out=again, clear_out=True), one)
     with pytest.raises(ValueError, match=r"forces must have shape \(n, 3\)"):
         ip.spread(F[:, :2], pos, n)
+
+
+def test_cell_order_is_the_stable_argsort_of_the_cell_key(rng):
+    n = 16
+    h = BOX / n
+    pos = rng.uniform(-0.5, BOX + 0.5, (3000, 3))
+    pos[:50] = pos[50:100]  # ties: same cell, index order kept
+    pos[100:110] = np.arange(10)[:, None] * h  # on nodes
+    order = ip.cell_order(pos, h, n)
+    assert order.dtype == np.int64
+    assert np.array_equal(order, ip.cell_order_reference(pos, h, n))
+    assert ip.cell_order(pos[:0], h, n).shape == (0,)

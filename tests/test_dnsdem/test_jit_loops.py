@@ -93,3 +93,27 @@ def test_pair_law_has_no_reference_counting_and_the_default_would():
 
     plain_step(p, v, w, contact, hist, force, torque)
     assert _refcounts(_function_ir(plain_step, "pair_interaction")) > 0
+
+
+def test_interpolation_prefetches_the_stencil_ahead_and_python_ignores_it():
+    from dnsdem import interpolation as ip
+    from smolagg._jit import prefetch
+
+    rng = np.random.default_rng(5)
+    field = rng.normal(size=(6, 8, 8, 8))
+    pos = rng.uniform(0.0, 2.0 * math.pi, (40, 3))
+    h = 2.0 * math.pi / 8
+    order = ip.cell_order(pos, h, 8)
+
+    @numba.njit(cache=False)
+    def chunk(field, pos, order, out, grad):
+        ip.interpolate_chunk(field, pos, order, 0, order.shape[0], h, 0, 3, out, grad, True)
+
+    out = np.empty((40, 6))
+    grad = np.empty((40, 9))
+    chunk(field, pos, order, out, grad)
+    ir = chunk.inspect_llvm(chunk.signatures[0])
+    assert "@llvm.prefetch" in ir
+    # the prefetches change no value: the plain serial interpolation gives the same numbers
+    assert np.allclose(out, ip.interpolate(field, pos), rtol=0, atol=1e-12)
+    assert prefetch(field, 0, 1, 2, 3) is None  # a no-op outside compiled code
