@@ -14,7 +14,8 @@ The ablation scenes (``…_ablation_<switch>``) each change one switch of St_k =
 (:data:`ABLATIONS`); the validation compares each with its base run only (case ``ablation``),
 or with the ablation run whose shortcut it refines (:data:`ABLATION_REFERENCE`).
 The exact flight and the rigid crossing of settled agglomerates are checked at Ad = 1.3 and 64
-as well (:data:`SHORTCUT_CHECKS`).
+as well (:data:`SHORTCUT_CHECKS`), and the rigid crossing at Ad = 1.3 with seeds 2 and 3 too
+(:data:`SHORTCUT_SEEDS`).
 """
 
 from __future__ import annotations
@@ -156,10 +157,20 @@ SHORTCUT_CHECKS: dict[str, tuple[tuple[float, float], ...]] = {
 }
 
 
-def _ablation(variant: str, base_scene: tuple[float, float] = ABLATION_BASE) -> ReferenceScene:
+#: Shortcuts run with further seeds (2 and 3) on a base: switch → the (St_k, Ad) where one run
+#: cannot decide against the old step's seeds, so the shortcut's own seed ensemble is compared
+#: with the old step's (case ``ablation``).
+SHORTCUT_SEEDS: dict[str, tuple[tuple[float, float], ...]] = {
+    "rigid_settled": ((5.8, 1.3),),
+}
+
+
+def _ablation(
+    variant: str, base_scene: tuple[float, float] = ABLATION_BASE, seed: int = 1
+) -> ReferenceScene:
     st, ad = base_scene
     purpose, extra = ABLATIONS[variant]
-    base = _adhesive(st, ad, "")
+    base = _adhesive(st, ad, "", **({"scene": {"seed": seed}} if seed != 1 else {}))
     over = {k: dict(v) for k, v in base.overrides.items()}
     for section, values in extra.items():
         over.setdefault(section, {}).update(values)
@@ -185,6 +196,12 @@ def _build() -> dict[str, ReferenceScene]:
     scenes.append(_rigid(5.8, 64))
     scenes += [_ablation(v) for v in ABLATIONS]
     scenes += [_ablation(v, b) for v, bases in SHORTCUT_CHECKS.items() for b in bases]
+    scenes += [
+        _ablation(v, b, seed=s)
+        for v, bases in SHORTCUT_SEEDS.items()
+        for b in bases
+        for s in (2, 3)
+    ]
     return {s.name: s for s in scenes}
 
 
