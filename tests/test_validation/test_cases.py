@@ -485,6 +485,31 @@ def test_shortcuts_against_the_old_step_in_the_seed_spread_of_their_scene():
     assert ablation._in_sigmas(0.2, 0.1) == pytest.approx(2.0)
 
 
+def test_shortcut_seeds_against_the_old_step_seeds_in_the_standard_error():
+    from validation.cases import ablation
+
+    weak = (5.8, 1.3)
+    (switch,) = [k for k, v in ablation.SHORTCUT_SEEDS.items() if weak in v]
+    old = [load_run(f"dem_paper128_St5.8_Ad1.3{s}") for s in ("", "_seed2", "_seed3")]
+    other = [load_run(f"dem_paper128_St5.8_Ad13{s}") for s in ("", "_seed2", "_seed3")]
+    # the old step's own seeds posing as the shortcut's: no difference at all
+    rows, checks = ablation.seeds_against_old_step(True, shortcut_runs={(switch, weak): old})
+    (row,) = rows
+    assert checks[0].passed and row["seeds"] == row["seeds_old"] == 3
+    assert row["gamma_over_gamma0_ses"] == 0.0 and row["gamma_over_gamma0_se"] > 0
+    # another scene's seeds: far out; the standard error is Welch's
+    rows, checks = ablation.seeds_against_old_step(True, shortcut_runs={(switch, weak): other})
+    (row,) = rows
+    assert not checks[0].passed
+    new = ablation.seed_table(other, fast=True)["sticking"]
+    ref = ablation.seed_table(old, fast=True)["sticking"]
+    se = math.sqrt(new.var(ddof=1) / 3 + ref.var(ddof=1) / 3)
+    assert row["sticking_ses"] == pytest.approx((new.mean() - ref.mean()) / se)
+    # too few seeds: an open check, no row
+    rows, checks = ablation.seeds_against_old_step(True, shortcut_runs={(switch, weak): other[:2]})
+    assert rows == [] and "3 seeds each committed" in checks[0].name
+
+
 def test_ablation_measures_changes_in_seed_sigmas_and_sees_a_different_scene():
     import dataclasses
 

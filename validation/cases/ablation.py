@@ -20,6 +20,11 @@ Each further base is measured in the spread of its own seed ensemble
 (``validation.matrix.SEED_ADS``) once two of its seeds are committed; until then σ is the Ad = 13
 ensemble's relative spread times the base run's value (the κ's of a weakly adhesive run rest on
 fewer merges, so this σ is, if anything, too small there, and the check stricter).
+
+Where one run of a shortcut cannot decide against the old step's seeds
+(``validation.matrix.SHORTCUT_SEEDS``: the rigid settled agglomerates at Ad = 1.3), the
+shortcut has seeds of its own, and the mean of its seeds is compared with the mean of the old
+step's seeds in the standard error of that difference, √(s_new²/n_new + s_old²/n_old) (Welch).
 """
 
 from __future__ import annotations
@@ -39,6 +44,7 @@ from validation.matrix import (
     ABLATION_TAG,
     ABLATIONS,
     SHORTCUT_CHECKS,
+    SHORTCUT_SEEDS,
 )
 from validation.reference import ReferenceRun, paper_runs
 
@@ -248,6 +254,82 @@ def against_old_step(
     return rows, checks
 
 
+def _shortcut_ensembles() -> dict[tuple[str, tuple[float, float]], list[ReferenceRun]]:
+    """The committed ablation runs of every seed, by (switch, (St_k, Ad))."""
+    out: dict[tuple[str, tuple[float, float]], list[ReferenceRun]] = {}
+    for r in paper_runs(contacts=("jkr",), seeds=None, ablations=True):
+        out.setdefault((r.ablation, (r.stokes, r.adhesion)), []).append(r)
+    return {k: sorted(v, key=lambda r: r.seed) for k, v in out.items()}
+
+
+def seeds_against_old_step(
+    fast: bool,
+    min_seeds: int = MIN_SEEDS,
+    shortcut_runs: dict[tuple[str, tuple[float, float]], list[ReferenceRun]] | None = None,
+) -> tuple[list[dict], list[Check]]:
+    """Each shortcut of :data:`SHORTCUT_SEEDS` on its bases: the mean of its seeds against the
+    mean of the old step's seeds of the same scene, for every quantity of
+    :data:`OLD_STEP_QUANTITIES`, in the standard error of the difference
+    √(s_new²/n_new + s_old²/n_old) (sample std s, n seeds); one row and one check (the largest
+    |Δ|/SE within 3) per shortcut and base, open while either side has fewer than ``min_seeds``
+    seeds. ``shortcut_runs`` defaults to the committed ablation runs of every seed."""
+    runs = _shortcut_ensembles() if shortcut_runs is None else shortcut_runs
+    groups = ensembles()
+    rows: list[dict] = []
+    checks: list[Check] = []
+    for switch, bases in SHORTCUT_SEEDS.items():
+        for base_scene in bases:
+            new = runs.get((switch, tuple(base_scene)), [])
+            old = groups.get((*base_scene, "jkr"), [])
+            label = _label({"switch": switch, "adhesion": base_scene[1]})
+            name = f"{label}: mean of its seeds against the old step's seeds"
+            if len(new) < min_seeds or len(old) < min_seeds:
+                checks.append(
+                    Check(
+                        f"{name}, {min_seeds} seeds each committed",
+                        0.0,
+                        1.0,
+                        0.0,
+                        kind="absolute",
+                        required=False,
+                        note=f"{len(new)} seeds of the shortcut, {len(old)} of the old step",
+                    )
+                )
+                continue
+            new_stats = spread(seed_table(new, fast=True)).set_index("quantity")
+            old_stats = spread(seed_table(old, fast=True)).set_index("quantity")
+            row: dict = {
+                "switch": switch,
+                "adhesion": base_scene[1],
+                "seeds": len(new),
+                "seeds_old": len(old),
+            }
+            for q in OLD_STEP_QUANTITIES:
+                m_new, s_new = (float(new_stats.loc[q, c]) for c in ("mean", "std"))
+                m_old, s_old = (float(old_stats.loc[q, c]) for c in ("mean", "std"))
+                se = math.sqrt(s_new**2 / len(new) + s_old**2 / len(old))
+                row[q] = m_new
+                row[f"{q}_old"] = m_old
+                row[f"{q}_se"] = se
+                row[f"{q}_ses"] = _in_sigmas(m_new - m_old, se)
+            rows.append(row)
+            zs = {q: row[f"{q}_ses"] for q in OLD_STEP_QUANTITIES}
+            worst = max(zs, key=lambda q: abs(zs[q]) if math.isfinite(zs[q]) else math.inf)
+            checks.append(
+                Check(
+                    f"{name} ({len(new)} and {len(old)}): Γ/Γ0, κ(t = 5–20), sticking within "
+                    "3 standard errors",
+                    abs(zs[worst]),
+                    0.0,
+                    3.0,
+                    kind="at-most",
+                    required=False,
+                    note=", ".join(f"{OLD_STEP_QUANTITIES[q]} {z:+.1f} SE" for q, z in zs.items()),
+                )
+            )
+    return rows, checks
+
+
 def run(settings: Settings = Settings()) -> CaseResult:
     base, noise = _base_and_noise(settings.fast)
     variants = {
@@ -321,6 +403,8 @@ def run(settings: Settings = Settings()) -> CaseResult:
     )
     old_rows, old_checks = against_old_step(variants, settings.fast)
     checks += old_checks
+    seed_rows, seed_checks = seeds_against_old_step(settings.fast)
+    checks += seed_checks
     fig, (ax,) = new_figure(width=6.0)
     if rows:
         qs = list(QUANTITIES)
@@ -348,5 +432,20 @@ def run(settings: Settings = Settings()) -> CaseResult:
         "the old step.\n\n"
     )
     text += markdown_table(old_frame) if old_rows else "No scene has its seeds committed yet.\n"
-    tables = {"ablation": frame, "against_old_step": old_frame}
+    seed_frame = pd.DataFrame(seed_rows)
+    text += (
+        "\n### Shortcuts with seeds of their own against the old step's seeds\n\n"
+        "The mean of the shortcut's seeds against the mean of the old step's; SE is the "
+        "standard error of that difference, √(s_new²/n_new + s_old²/n_old).\n\n"
+    )
+    text += (
+        markdown_table(seed_frame)
+        if seed_rows
+        else "No shortcut has its seeds committed yet (``validation.matrix.SHORTCUT_SEEDS``).\n"
+    )
+    tables = {
+        "ablation": frame,
+        "against_old_step": old_frame,
+        "seeds_against_old_step": seed_frame,
+    }
     return CaseResult("ablation", TITLE, checks, tables, {"ablation": fig}, text)
