@@ -180,11 +180,10 @@ WORK_OF_CLASS = {
 
 
 #: The same classes with settled agglomerates crossing fluid steps rigidly
-#: (``settled_agglomerates = "rigid"``, with the exact flight) where that holds against the seed
-#: spread, at Ad ≥ 13: the ablation runs of the classes; the weak class (where it moves the
-#: sticking fraction, ``docs/validation.md``) keeps the exact flight alone.
+#: (``settled_agglomerates = "rigid"``, with the exact flight), which holds against the seed
+#: spread at Ad = 1.3, 13 and 64 (``docs/validation.md``): the ablation runs of the classes.
 WORK_OF_CLASS_SETTLED = {
-    "weak": "dem_paper128_St5.8_Ad1.3_ablation_exact_flight",
+    "weak": "dem_paper128_St5.8_Ad1.3_ablation_rigid_settled",
     "reduced": "dem_paper128_St5.8_Ad13_ablation_rigid_settled",
     "strong": "dem_paper128_St5.8_Ad64_ablation_rigid_settled",
     "ghost": "dem_paper128_St5.8_ghost",
@@ -380,7 +379,7 @@ def main() -> None:
             t_fluid + t_nb + t_sp, c_exact, c_pair, c_free, WORK_OF_CLASS_SETTLED
         )
         print(
-            "  ... and settled_agglomerates = 'rigid' at Ad >= 13 (work of the rigid_settled "
+            "  ... and settled_agglomerates = 'rigid' (work of the rigid_settled "
             "runs): "
             f"{ms['total_min'].sum() / 60:.1f} h (particles "
             f"{ms['particles_min'].sum() / 60:.1f} h)"

@@ -3,10 +3,10 @@
 For each scene — St_k = 5.8 at Ad = 64 (JKR at λ = 1/32, dt_C = 6.25e-5) and at Ad = 1.3 (JKR
 at full stiffness, the paper's dt_C = 6.25e-6) — the committed scene file of ``dnsdem/data/``
 is run as ``python -m dnsdem.dem run`` in a subprocess at 2 threads with the stepper of
-:data:`STEPPERS` (dnsdem's default exact flight of isolated particles, checked against the
-seed spread at Ad = 1.3, 13 and 64; at Ad = 64 also settled agglomerates crossing fluid steps
-as rigid bodies, which holds at Ad = 13 and 64 but moves the sticking fraction at Ad = 1.3,
-``docs/validation.md``), from process start to the last table (the spin-up
+:data:`STEPPERS` (dnsdem's default exact flight of isolated particles, and settled
+agglomerates crossing fluid steps as rigid bodies; both checked against the seed spread at
+Ad = 1.3, 13 and 64, at Ad = 1.3 the rigid crossing with three seeds of its own against the
+old step's three, ``docs/validation.md``), from process start to the last table (the spin-up
 field comes from the cache; a fresh machine computes it first, ~20 min). The 128³ fluid step
 and its 9-FFT floor at 2 threads are measured just before and just after each scene: this VM's
 speed moves by 2× within an hour, and the bracket says which speed a wall time was measured at.
@@ -42,7 +42,7 @@ GOAL_MIN = 10.0
 #: seed spread.
 STEPPERS: dict[str, dict[str, str]] = {
     "Ad64": {"settled_agglomerates": "rigid"},
-    "Ad1.3": {},
+    "Ad1.3": {"settled_agglomerates": "rigid"},
 }
 
 

@@ -9,8 +9,13 @@ def test_end_to_end_scenes_are_the_committed_ones_at_two_threads_and_the_bench_s
     default_flight = NumericsSection.__dataclass_fields__["isolated_flight"].default
     assert default_flight == "exact"
     assert set(STEPPERS) == set(SCENES)
-    # the rigid crossing of settled agglomerates only where it holds (not at weak adhesion)
-    assert "settled_agglomerates" not in STEPPERS["Ad1.3"]
+    # the rigid crossing of settled agglomerates where it holds: at weak adhesion on the three
+    # seeds of its own against the old step's three (case ablation, seeds_against_old_step)
+    for label in SCENES:
+        assert STEPPERS[label] == {"settled_agglomerates": "rigid"}
+    for seed in ("", "_seed2", "_seed3"):
+        folder = f"dem_paper128_St5.8_Ad1.3{seed}_ablation_rigid_settled"
+        assert (DATA_DIR / folder / "metadata.json").exists()
     for label, folder in SCENES.items():
         committed = load_scene(DATA_DIR / folder / "scene.toml").as_dict()
         bench = scene_for_bench(label).as_dict()
