@@ -196,6 +196,21 @@ def _in_sigmas(difference: float, sigma: float) -> float:
     return math.copysign(math.inf, difference) if math.isfinite(difference) else math.nan
 
 
+def _within_three(name: str, zs: dict[str, float], unit: str) -> Check:
+    """The check that the largest |z| of :data:`OLD_STEP_QUANTITIES` is at most 3 (z in
+    ``unit``: seed σ or standard errors), every z in its note."""
+    worst = max(zs, key=lambda q: abs(zs[q]) if math.isfinite(zs[q]) else math.inf)
+    return Check(
+        name,
+        abs(zs[worst]),
+        0.0,
+        3.0,
+        kind="at-most",
+        required=False,
+        note=", ".join(f"{OLD_STEP_QUANTITIES[q]} {z:+.1f}{unit}" for q, z in zs.items()),
+    )
+
+
 def against_old_step(
     variants: dict, fast: bool, min_seeds: int = MIN_SEEDS
 ) -> tuple[list[dict], list[Check]]:
@@ -238,17 +253,12 @@ def against_old_step(
                 row[f"{q}_sigmas"] = _in_sigmas(row[q] - row[f"{q}_old"], sigma)
             rows.append(row)
             zs = {q: row[f"{q}_sigmas"] for q in OLD_STEP_QUANTITIES}
-            worst = max(zs, key=lambda q: abs(zs[q]) if math.isfinite(zs[q]) else math.inf)
             checks.append(
-                Check(
+                _within_three(
                     f"{label} against the old step: Γ/Γ0, κ(t = 5–20), sticking within 3σ of "
                     f"its {len(group)} seeds",
-                    abs(zs[worst]),
-                    0.0,
-                    3.0,
-                    kind="at-most",
-                    required=False,
-                    note=", ".join(f"{OLD_STEP_QUANTITIES[q]} {z:+.1f}σ" for q, z in zs.items()),
+                    zs,
+                    "σ",
                 )
             )
     return rows, checks
@@ -314,17 +324,12 @@ def seeds_against_old_step(
                 row[f"{q}_ses"] = _in_sigmas(m_new - m_old, se)
             rows.append(row)
             zs = {q: row[f"{q}_ses"] for q in OLD_STEP_QUANTITIES}
-            worst = max(zs, key=lambda q: abs(zs[q]) if math.isfinite(zs[q]) else math.inf)
             checks.append(
-                Check(
+                _within_three(
                     f"{name} ({len(new)} and {len(old)}): Γ/Γ0, κ(t = 5–20), sticking within "
                     "3 standard errors",
-                    abs(zs[worst]),
-                    0.0,
-                    3.0,
-                    kind="at-most",
-                    required=False,
-                    note=", ".join(f"{OLD_STEP_QUANTITIES[q]} {z:+.1f} SE" for q, z in zs.items()),
+                    zs,
+                    " SE",
                 )
             )
     return rows, checks
