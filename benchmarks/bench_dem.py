@@ -156,18 +156,22 @@ def _contacts(contact, fluid, field, n_pairs):
     return wall / (c.collision_pair_substeps - ps0), n_bonds
 
 
-def _fluid_step(n_grid, threads):
+def _fluid_step(n_grid, threads, repeats: int = 7):
+    """Median wall time [s] of one fluid step with the plans a run uses (FFTW_MEASURE, from
+    the wisdom cache once planned) after three untimed steps, and the solver."""
     from dnsdem.navier_stokes import FluidConfig
     from dnsdem.timestepping import FluidSolver
 
-    solver = FluidSolver(FluidConfig(N=n_grid), threads=threads, planner_effort="FFTW_ESTIMATE")
+    solver = FluidSolver(FluidConfig(N=n_grid), threads=threads)
     solver.initialize_random()
-    solver.step()
-    t0 = time.perf_counter()
-    for _ in range(3):
+    solver.advance(3)  # pruned plans, and the first touch of the work arrays, not timed
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
         solver.begin_step()
         solver.finish_step(None)
-    return (time.perf_counter() - t0) / 3, solver
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times)), solver
 
 
 #: Committed runs whose work counts stand for each class of matrix scene.
