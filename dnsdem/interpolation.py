@@ -290,6 +290,13 @@ def _interpolate(field, pos, h, code, support, out):  # pragma: no cover - compi
         _interpolate_one(field, pos, p, h, code, support, out, ix, iy, iz, wx, wy, wz)
 
 
+@numba.extending.register_jitable(**LOOP)
+def _reaches_slabs(cell: int, s0: int, s1: int, n: int) -> bool:
+    # A particle in x-cell ``cell`` touches the slabs cell − 1 … cell + 2 (both kernels): does
+    # that reach the block s0 … s1 − 1 of a periodic row of n slabs?
+    return (cell - s0 + 2) % n <= s1 - s0 + 2
+
+
 @numba.njit(parallel=True, **JIT)
 def _spread(forces, pos, order, h, code, support, out, n_chunks, clear):  # pragma: no cover
     # The x-slabs of ``out`` are cut into ``n_chunks`` blocks, one thread each; a block takes
@@ -310,11 +317,10 @@ def _spread(forces, pos, order, h, code, support, out, n_chunks, clear):  # prag
             out[:, s0:s1] = 0.0
         for k in range(order.shape[0]):
             ahead = k + PREFETCH_AHEAD
-            if ahead < order.shape[0] and (cell_x[ahead] - s0 + 2) % n <= s1 - s0 + 2:
+            if ahead < order.shape[0] and _reaches_slabs(cell_x[ahead], s0, s1, n):
                 q = order[ahead]
                 _prefetch_stencil(out, pos[q, 0], pos[q, 1], pos[q, 2], h, code, support)
-            # a particle in cell c touches the slabs c − 1 … c + 2 (both kernels)
-            if (cell_x[k] - s0 + 2) % n > s1 - s0 + 2:
+            if not _reaches_slabs(cell_x[k], s0, s1, n):
                 continue
             p = order[k]
             _weights_1d(pos[p, 0], h, n, code, ix, wx)
