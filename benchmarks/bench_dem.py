@@ -22,9 +22,14 @@ The particle loops use numba's pool (2 threads here), the fluid step 2 FFTW thre
 
 from __future__ import annotations
 
+import heapq
 import json
 import math
+import os
+import subprocess
+import sys
 import time
+from collections.abc import Sequence
 
 import numba
 import numpy as np
@@ -270,10 +275,16 @@ def matrix_projection(
     return df
 
 
-def main() -> None:
+def unit_costs(fluid_threads: int) -> dict[str, float]:
+    """The costs that the projections use, measured on the paper scene (128³, 40 000
+    particles, St_k = 5.8, Ad = 64) with ``fluid_threads`` FFTW threads and numba's pool:
+    ``t_fluid``, ``t_nb``, ``t_sp`` [s] per fluid step (fluid step, neighbour list,
+    spreading); ``c_free``, ``c_free20``, ``c_exact``, ``c_iso``, ``c_stepwise``,
+    ``c_indexed`` [s] per particle step (see the module docstring); ``c_pair`` [s] per bonded
+    pair and collision step, on ``n_bonds`` doublets."""
     scene = preset("paper-St5.8-Ad64")
     contact, fluid = build_models(scene)
-    t_fluid, solver = _fluid_step(128, 2)
+    t_fluid, solver = _fluid_step(128, fluid_threads)
     field = solver.begin_step().copy()
     n = scene.scene.n_particles
     c_free, t_nb, t_sp = _free_flight(contact, fluid, field, n)
@@ -283,6 +294,71 @@ def main() -> None:
     )
     c_pair, n_bonds = _contacts(contact, fluid, field, 2000)
     c_iso, c_stepwise, c_indexed = _flight_order_cost(contact, fluid, field, n)
+    return {
+        "t_fluid": t_fluid, "t_nb": t_nb, "t_sp": t_sp, "c_free": c_free,
+        "c_free20": c_free20, "c_exact": c_exact, "c_pair": c_pair, "n_bonds": n_bonds,
+        "c_iso": c_iso, "c_stepwise": c_stepwise, "c_indexed": c_indexed,
+    }  # fmt: skip
+
+
+#: Scenes at a time in the matrix projection's second column, each with one numba and one
+#: FFTW thread: ``python -m validation refresh --all --workers 2`` on the 2 cores.
+MATRIX_WORKERS = 2
+
+
+def side_by_side_costs(workers: int = MATRIX_WORKERS, rounds: int = 2) -> list[dict]:
+    """:func:`unit_costs` with one thread, measured by ``workers`` processes at once (so each
+    shares the cores, caches and memory bus with the others, as the scenes of ``validation
+    refresh --workers`` do); each process measures ``rounds`` times and reports its last
+    round, when the processes are in step. One dict per process."""
+    env = dict(os.environ, NUMBA_NUM_THREADS="1")
+    cmd = [sys.executable, "-m", "benchmarks.bench_dem", "--unit-costs", str(rounds)]
+    procs = [
+        subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env) for _ in range(workers)
+    ]
+    outs = [p.communicate()[0] for p in procs]
+    for p in procs:
+        if p.returncode:
+            raise RuntimeError(f"{' '.join(cmd)} failed with exit code {p.returncode}")
+    return [json.loads(out.strip().splitlines()[-1]) for out in outs]
+
+
+def schedule_wall(minutes: Sequence[float], workers: int) -> float:
+    """Wall time [min] of tasks of ``minutes`` taken in this order by ``workers`` workers,
+    each starting the next task as soon as it is free (as a Dask cluster of single-task
+    workers works through the submitted scenes)."""
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    free_at = [0.0] * workers
+    for m in minutes:
+        heapq.heapreplace(free_at, free_at[0] + float(m))
+    return max(free_at)
+
+
+def matrix_spinups() -> list[int]:
+    """Fluid steps (spin-up and averaging) of each distinct stationary field that the matrix
+    scenes need, once each (scenes with equal fields share the cached one)."""
+    from dnsdem.dem.simulation import spinup_of
+    from dnsdem.spinup import cache_key
+    from validation.matrix import SCENES
+
+    steps = {}
+    for scene in SCENES.values():
+        cfg = scene.config()
+        if cfg.fluid.compute_spinup:
+            config, settings = spinup_of(cfg)
+            key = (config.N, cache_key(config, settings))
+            steps[key] = settings.steps + settings.average_steps
+    return list(steps.values())
+
+
+def main() -> None:
+    u = unit_costs(2)
+    t_fluid, t_nb, t_sp = u["t_fluid"], u["t_nb"], u["t_sp"]
+    c_free, c_free20, c_exact, c_pair = u["c_free"], u["c_free20"], u["c_exact"], u["c_pair"]
+    c_iso, c_stepwise, c_indexed = u["c_iso"], u["c_stepwise"], u["c_indexed"]
+    n_bonds = int(u["n_bonds"])
+    n = preset("paper-St5.8-Ad64").scene.n_particles
     dt_f, dt_p = 0.005, 2.5e-4
     t_end = 20.0
     n_f = t_end / dt_f
@@ -371,24 +447,93 @@ def main() -> None:
         f"  floor of one scene (no collision at all, every particle one exact step per fluid "
         f"step): {floor / 60:.1f} min (goal of the Ad = 64 scene end to end: 10 min)"
     )
-    # the same with the isolated particles' exact one-step flight (free steps at its cost)
-    me = matrix_projection(t_fluid + t_nb + t_sp, c_exact, c_pair, c_free)
+    variants = matrix_variants(u)
+    me = variants[EXACT]
     print(
         f"  whole matrix with isolated_flight = 'exact': {me['total_min'].sum() / 60:.1f} h "
         f"(particles {me['particles_min'].sum() / 60:.1f} h against "
         f"{m['particles_min'].sum() / 60:.1f} h)"
     )
-    if all((DATA_DIR / f / "metadata.json").exists() for f in WORK_OF_CLASS_SETTLED.values()):
-        ms = matrix_projection(
-            t_fluid + t_nb + t_sp, c_exact, c_pair, c_free, WORK_OF_CLASS_SETTLED
-        )
+    if SETTLED in variants:
+        ms = variants[SETTLED]
         print(
             "  ... and settled_agglomerates = 'rigid' (work of the rigid_settled "
             "runs): "
             f"{ms['total_min'].sum() / 60:.1f} h (particles "
             f"{ms['particles_min'].sum() / 60:.1f} h)"
         )
+    _print_side_by_side(u, variants)
+
+
+#: The steppers of the matrix projection: the matrix's own, the exact flight of isolated
+#: particles, and with it the rigid crossing of settled agglomerates.
+MATRIX_STEPPER, EXACT, SETTLED = (
+    "matrix stepper (isolated_flight = 'substeps')",
+    "isolated_flight = 'exact'",
+    "... and settled_agglomerates = 'rigid'",
+)
+
+
+def matrix_variants(costs: dict[str, float]) -> dict[str, pd.DataFrame]:
+    """:func:`matrix_projection` at the unit ``costs`` (:func:`unit_costs`) for each stepper
+    (:data:`MATRIX_STEPPER`, :data:`EXACT`, and :data:`SETTLED` where its runs are
+    committed)."""
+    per_fluid_step = costs["t_fluid"] + costs["t_nb"] + costs["t_sp"]
+    c_pair, c_every = costs["c_pair"], costs["c_free"]
+    out = {
+        MATRIX_STEPPER: matrix_projection(per_fluid_step, costs["c_iso"], c_pair, c_every),
+        EXACT: matrix_projection(per_fluid_step, costs["c_exact"], c_pair, c_every),
+    }
+    if all((DATA_DIR / f / "metadata.json").exists() for f in WORK_OF_CLASS_SETTLED.values()):
+        out[SETTLED] = matrix_projection(
+            per_fluid_step, costs["c_exact"], c_pair, c_every, WORK_OF_CLASS_SETTLED
+        )
+    return out
+
+
+def _print_side_by_side(alone: dict[str, float], variants: dict[str, pd.DataFrame]) -> None:
+    side = side_by_side_costs()
+    one = {k: float(np.mean([c[k] for c in side])) for k in side[0]}
+    t_fluid_one_alone, _ = _fluid_step(128, 1)
+    spin_steps = sum(matrix_spinups())
+    # refresh spins each missing field up first, in one task at 1 thread; the scenes wait
+    spin_two = spin_steps * alone["t_fluid"] / 60.0
+    spin_one = spin_steps * t_fluid_one_alone / 60.0
+    print(
+        f"The matrix {MATRIX_WORKERS} scenes at a time, 1 thread each (`python -m validation "
+        f"refresh --all --workers {MATRIX_WORKERS}`): unit costs measured by "
+        f"{MATRIX_WORKERS} processes at once"
+    )
+    print(f"  {'cost':38s} {'2 threads, alone':>17s} {'1 thread, side by side':>23s}")
+    for key, label, unit in (
+        ("t_fluid", "fluid step 128^3", 1e3),
+        ("t_nb", "neighbour list / fluid step", 1e3),
+        ("t_sp", "spreading f_P / fluid step", 1e3),
+        ("c_iso", "free flight / particle step", 1e9),
+        ("c_exact", "exact flight / particle-step equiv.", 1e9),
+        ("c_pair", "contact / pair / collision step", 1e9),
+    ):
+        u = "ms" if unit == 1e3 else "ns"
+        print(f"  {label:38s} {alone[key] * unit:14.1f} {u} {one[key] * unit:20.1f} {u}")
+    print(
+        f"  (fluid step at 1 thread alone: {t_fluid_one_alone * 1e3:.1f} ms; the spin-up of the "
+        f"matrix's {len(matrix_spinups())} shared field(s), {spin_steps} fluid steps: "
+        f"{spin_two:.0f} min at 2 threads, {spin_one:.0f} min at 1 thread, included below)"
+    )
+    side_variants = matrix_variants(one)
+    print(f"  {'stepper':46s} {'one after the other':>20s} {f'{MATRIX_WORKERS} at a time':>12s}")
+    for label, df in variants.items():
+        serial = (spin_two + df["total_min"].sum()) / 60.0
+        parallel = (
+            spin_one + schedule_wall(side_variants[label]["total_min"], MATRIX_WORKERS)
+        ) / 60.0
+        print(f"  {label:46s} {serial:18.1f} h {parallel:10.1f} h  (goal 4 h)")
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:2] == ["--unit-costs"]:  # one process of side_by_side_costs
+        for _ in range(int(sys.argv[2])):
+            costs = unit_costs(1)
+        print(json.dumps(costs))
+    else:
+        main()
