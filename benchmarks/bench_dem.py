@@ -35,7 +35,7 @@ import numba
 import numpy as np
 import pandas as pd
 
-from dnsdem.config import preset
+from dnsdem.config import NumericsSection, preset
 from dnsdem.dem import state as S
 from dnsdem.dem.integrator import DEMIntegrator
 from dnsdem.dem.particle_step import commit_flight, step_opening, step_setup
@@ -188,6 +188,17 @@ WORK_OF_CLASS = {
 }
 
 
+#: The same classes with the exact flight of isolated particles: the ablation runs of the
+#: classes (``docs/validation.md``; the contact-free class has no such run, see
+#: :data:`ISOLATED_SHARE_OF_GHOSTS`).
+WORK_OF_CLASS_EXACT = {
+    "weak": "dem_paper128_St5.8_Ad1.3_ablation_exact_flight",
+    "reduced": "dem_paper128_St5.8_Ad13_ablation_exact_flight",
+    "strong": "dem_paper128_St5.8_Ad64_ablation_exact_flight",
+    "ghost": "dem_paper128_St5.8_ghost",
+}
+
+
 #: The same classes with settled agglomerates crossing fluid steps rigidly
 #: (``settled_agglomerates = "rigid"``, with the exact flight), which holds against the seed
 #: spread at Ad = 1.3, 13 and 64 (``docs/validation.md``): the ablation runs of the classes.
@@ -198,20 +209,39 @@ WORK_OF_CLASS_SETTLED = {
     "ghost": "dem_paper128_St5.8_ghost",
 }
 
+#: With the exact flight, the contact-free scenes' share of isolated particle steps is taken
+#: from this class's exact-flight run (their committed runs stepped every particle; weak
+#: adhesion forms the fewest agglomerates, so its particles are spread most like ghosts).
+ISOLATED_SHARE_OF_GHOSTS = "weak"
 
-def _class_work(folder: str) -> tuple[float, float, float]:
-    """(free particle steps, collision pair sub-steps, dt_C) of a committed run; the particle
-    steps of agglomerates that crossed fluid steps rigidly count as free steps (one exact step
-    per member and fluid step, as an isolated particle's)."""
+
+def _class_work(folder: str, isolated_share: float | None = None) -> tuple[float, ...]:
+    """(exact particle steps, stepped particle steps, collision pair sub-steps, dt_C) of a
+    committed run. Exact: the steps of isolated particles that crossed fluid steps in one
+    exact flight (``isolated_flight = "exact"``; for a run that stepped every particle, the
+    share ``isolated_share`` of its particle steps where given) and of the members of
+    agglomerates that crossed them rigidly (one exact step per member and fluid step, as an
+    isolated particle's). Stepped: every other particle step (each one's trial flight, rolled
+    back where the particle meets another)."""
     meta = json.loads((DATA_DIR / folder / "metadata.json").read_text())
     c = meta["counters"]
     num = meta["scene"]["numerics"]
-    free = float(c["free_particle_steps"])
+    steps = float(c["particle_steps"])
+    exact = 0.0
+    if num.get("isolated_flight", "substeps") == "exact":
+        exact = float(c["isolated_particle_steps"])
+    elif isolated_share is not None:
+        exact = isolated_share * steps
     if meta["scene"]["physics"]["contact"] in ("jkr", "elastic"):
         n_sub = round(float(num["dt_particle"]) / float(num["dt_collision"]))
         flagged = float(c["collision_particle_substeps"]) / n_sub
-        free += float(c["particle_steps"]) - float(c["free_particle_steps"]) - flagged
-    return free, float(c["collision_pair_substeps"]), float(num["dt_collision"])
+        exact += steps - float(c["free_particle_steps"]) - flagged
+    return exact, steps - exact, float(c["collision_pair_substeps"]), float(num["dt_collision"])
+
+
+def _isolated_share(folder: str) -> float:
+    c = json.loads((DATA_DIR / folder / "metadata.json").read_text())["counters"]
+    return float(c["isolated_particle_steps"]) / float(c["particle_steps"])
 
 
 #: Class "stiff" (full stiffness where bonds last, Ad ≥ 13) takes the work of this class's run
@@ -230,44 +260,52 @@ def _scene_class(cfg) -> str:
 
 def matrix_projection(
     t_fluid_step: float,
-    c_free: float,
+    c_exact: float,
+    c_stepped: float,
     c_pair: float,
     c_free_every_step: float | None = None,
     work_of_class: dict[str, str] | None = None,
 ) -> pd.DataFrame:
     """Projected wall time [min] of every reference scene: its fluid steps at ``t_fluid_step``
-    [s] (fluid + neighbour list + spreading), and the free particle steps and collision pair
-    sub-steps of the committed St_k = 5.8 run of its class (weak adhesion at full stiffness,
-    λ = 1/32 below and from Ad = 64, contact-free; full stiffness from Ad = 13 as
-    :data:`STIFF_BASE`) at ``c_free`` and ``c_pair`` [s] each; the free steps of a scene that
-    interpolates u, ω and ∇u at every particle step (``interpolate_every = 1``) at
+    [s] (fluid + neighbour list + spreading), and the particle work of the committed St_k =
+    5.8 run of its class (weak adhesion at full stiffness, λ = 1/32 below and from Ad = 64,
+    contact-free; full stiffness from Ad = 13 as :data:`STIFF_BASE`; :func:`_class_work`): its
+    exact particle steps at ``c_exact``, its stepped particle steps at ``c_stepped`` and its
+    collision pair sub-steps at ``c_pair`` [s] each; the particle steps of a scene that
+    interpolates u, ω and ∇u at every particle step (``interpolate_every = 1``) all at
     ``c_free_every_step`` where given. ``work_of_class`` names the runs whose work is taken
-    (default :data:`WORK_OF_CLASS`). The Stokes number's effect on the collision rate is not
-    modelled."""
+    (default :data:`WORK_OF_CLASS`); where its weak class flew isolated particles exactly, the
+    contact-free class takes that run's isolated share (:data:`ISOLATED_SHARE_OF_GHOSTS`). The
+    Stokes number's effect on the collision rate is not modelled."""
     from validation.matrix import SCENES
 
+    classes = work_of_class or WORK_OF_CLASS
+    share = None
+    meta = json.loads((DATA_DIR / classes[ISOLATED_SHARE_OF_GHOSTS] / "metadata.json").read_text())
+    if meta["scene"]["numerics"].get("isolated_flight") == "exact":
+        share = _isolated_share(classes[ISOLATED_SHARE_OF_GHOSTS])
     work = {}
     dt_c = {}
-    for cls, folder in (work_of_class or WORK_OF_CLASS).items():
-        free, pair, dt_c[cls] = _class_work(folder)
-        work[cls] = (free, pair)
-    free, pair = work[STIFF_BASE]
-    work["stiff"] = (free, pair * dt_c[STIFF_BASE] / dt_c["weak"])
+    for cls, folder in classes.items():
+        *work[cls], dt_c[cls] = _class_work(folder, share if cls == "ghost" else None)
+    exact, stepped, pair = work[STIFF_BASE]
+    work["stiff"] = (exact, stepped, pair * dt_c[STIFF_BASE] / dt_c["weak"])
     rows = []
     for name, scene in SCENES.items():
         cfg = scene.config()
         cls = _scene_class(cfg)
-        free, pair = work[cls]
-        c_f = c_free
+        exact, stepped, pair = work[cls]
         if c_free_every_step is not None and cfg.numerics.interpolate_every == 1:
-            c_f = c_free_every_step
+            particles = (exact + stepped) * c_free_every_step
+        else:
+            particles = exact * c_exact + stepped * c_stepped
         n_f = cfg.scene.t_end / cfg.numerics.dt_fluid
         rows.append(
             {
                 "scene": name,
                 "class": cls,
                 "fluid_min": n_f * t_fluid_step / 60.0,
-                "particles_min": (free * c_f + pair * c_pair) / 60.0,
+                "particles_min": (particles + pair * c_pair) / 60.0,
             }
         )
     df = pd.DataFrame(rows)
@@ -304,15 +342,64 @@ def unit_costs(fluid_threads: int) -> dict[str, float]:
 #: Scenes at a time in the matrix projection's second column, each with one numba and one
 #: FFTW thread: ``python -m validation refresh --all --workers 2`` on the 2 cores.
 MATRIX_WORKERS = 2
+#: Bonded doublets (at rest in their JKR equilibrium, small random velocities) among the
+#: 40 000 particles of :func:`scene_step`; the others are free.
+SCENE_STEP_DOUBLETS = 8000
 
 
-def side_by_side_costs(workers: int = MATRIX_WORKERS, rounds: int = 2) -> list[dict]:
-    """:func:`unit_costs` with one thread, measured by ``workers`` processes at once (so each
-    shares the cores, caches and memory bus with the others, as the scenes of ``validation
-    refresh --workers`` do); each process measures ``rounds`` times and reports its last
-    round, when the processes are in step. One dict per process."""
+def scene_step(threads: int, n_steps: int = 10) -> float:
+    """Median wall time [s] of one whole DNS-DEM fluid step of the matrix's St_k = 5.8, Ad =
+    64 scene (λ = 1/32) with dnsdem's default stepper, as the time loop of
+    :class:`dnsdem.dem.simulation.Simulation` takes it (fluid half-steps, neighbour list,
+    particle kernel, spreading of f_P), at ``threads`` FFTW threads and numba's pool, after
+    three untimed steps: 40 000 particles, :data:`SCENE_STEP_DOUBLETS` bonded doublets and
+    the rest free at random, in a random solenoidal 128³ field."""
+    import tempfile
+
+    from dnsdem.config import parse_scene
+    from dnsdem.dem.simulation import Simulation
+    from dnsdem.navier_stokes import FluidConfig
+    from dnsdem.timestepping import FluidSolver
+    from validation.matrix import SCENES
+
+    data = SCENES["paper128_St5.8_Ad64"].config(threads).as_dict()
+    for key in ("isolated_flight", "settled_agglomerates"):
+        data["numerics"][key] = getattr(NumericsSection(), key)
+    scene = parse_scene(data)
+    with tempfile.TemporaryDirectory() as tmp:
+        sim = Simulation(scene, tmp, progress=False)
+    integ, contact = sim.integrator, sim.contact
+    solver = FluidSolver(FluidConfig(N=128, dt=scene.numerics.dt_fluid), threads=threads)
+    solver.initialize_random()
+    solver.advance(3)
+    xd, vd = bonded_doublets(contact, SCENE_STEP_DOUBLETS)
+    n_free = scene.scene.n_particles - 2 * SCENE_STEP_DOUBLETS
+    xf = S.random_positions(n_free, contact.radius, BOX, seed=8, gap=0.05)
+    x = np.vstack([xd, xf])
+    p = S.ParticleState(x, np.vstack([vd, np.zeros_like(xf)]), np.zeros_like(x))
+    force = np.zeros((p.n, 3))
+    f_buffer = np.empty((3, 128, 128, 128))
+    pairs = integ.pairs(p)
+    times = []
+    for k in range(3 + n_steps):
+        t0 = time.perf_counter()
+        field = solver.begin_step()
+        pairs = integ.pairs(p, pairs)
+        force[:] = 0.0
+        integ.fluid_step(p, pairs, field, k * scene.numerics.dt_fluid, force)
+        f_p = spread(force * (-1.0 / sim.fluid.fluid_density), p.position, 128, box=BOX,
+                     out=f_buffer, clear_out=True)  # fmt: skip
+        solver.finish_step(f_p)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times[3:]))
+
+
+def side_by_side_steps(workers: int = MATRIX_WORKERS) -> list[float]:
+    """:func:`scene_step` with one thread, measured by ``workers`` processes at once (each
+    sharing the cores, caches and memory bus with the others, their phases interleaving as
+    the scenes of ``validation refresh --workers`` do). One time [s] per process."""
     env = dict(os.environ, NUMBA_NUM_THREADS="1")
-    cmd = [sys.executable, "-m", "benchmarks.bench_dem", "--unit-costs", str(rounds)]
+    cmd = [sys.executable, "-m", "benchmarks.bench_dem", "--scene-step"]
     procs = [
         subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env) for _ in range(workers)
     ]
@@ -320,7 +407,7 @@ def side_by_side_costs(workers: int = MATRIX_WORKERS, rounds: int = 2) -> list[d
     for p in procs:
         if p.returncode:
             raise RuntimeError(f"{' '.join(cmd)} failed with exit code {p.returncode}")
-    return [json.loads(out.strip().splitlines()[-1]) for out in outs]
+    return [float(json.loads(out.strip().splitlines()[-1])["t_step"]) for out in outs]
 
 
 def schedule_wall(minutes: Sequence[float], workers: int) -> float:
@@ -423,7 +510,8 @@ def main() -> None:
         "      (the paper's dt_C resolves the λ = 1 material with 285); the cost per pair and "
         "step does not depend on λ"
     )
-    m = matrix_projection(t_fluid + t_nb + t_sp, c_iso, c_pair, c_free)
+    variants = matrix_variants(u)
+    m = variants[MATRIX_STEPPER]
     print(
         f"Projected wall time of the reference matrix ({len(m)} scenes, one after the other, "
         "2 threads; work counts of the committed St_k = 5.8 run of each class):"
@@ -447,21 +535,15 @@ def main() -> None:
         f"  floor of one scene (no collision at all, every particle one exact step per fluid "
         f"step): {floor / 60:.1f} min (goal of the Ad = 64 scene end to end: 10 min)"
     )
-    variants = matrix_variants(u)
-    me = variants[EXACT]
-    print(
-        f"  whole matrix with isolated_flight = 'exact': {me['total_min'].sum() / 60:.1f} h "
-        f"(particles {me['particles_min'].sum() / 60:.1f} h against "
-        f"{m['particles_min'].sum() / 60:.1f} h)"
-    )
-    if SETTLED in variants:
-        ms = variants[SETTLED]
-        print(
-            "  ... and settled_agglomerates = 'rigid' (work of the rigid_settled "
-            "runs): "
-            f"{ms['total_min'].sum() / 60:.1f} h (particles "
-            f"{ms['particles_min'].sum() / 60:.1f} h)"
-        )
+    for label in (EXACT, SETTLED):
+        if label in variants:
+            mv = variants[label]
+            print(
+                f"  whole matrix with {label} (work of its runs): "
+                f"{mv['total_min'].sum() / 60:.1f} h (particles "
+                f"{mv['particles_min'].sum() / 60:.1f} h against "
+                f"{m['particles_min'].sum() / 60:.1f} h)"
+            )
     _print_side_by_side(u, variants)
 
 
@@ -475,25 +557,32 @@ MATRIX_STEPPER, EXACT, SETTLED = (
 
 
 def matrix_variants(costs: dict[str, float]) -> dict[str, pd.DataFrame]:
-    """:func:`matrix_projection` at the unit ``costs`` (:func:`unit_costs`) for each stepper
-    (:data:`MATRIX_STEPPER`, :data:`EXACT`, and :data:`SETTLED` where its runs are
-    committed)."""
+    """:func:`matrix_projection` at the unit ``costs`` (:func:`unit_costs`) for each stepper,
+    each with the work of its own runs: :data:`MATRIX_STEPPER` (:data:`WORK_OF_CLASS`, every
+    particle step at the back-to-back flight's cost), :data:`EXACT`
+    (:data:`WORK_OF_CLASS_EXACT`) and :data:`SETTLED` (:data:`WORK_OF_CLASS_SETTLED`), where
+    the particles with listed pairs step together (``c_indexed``) and the others take one exact
+    step (``c_exact``); the variants whose runs are all committed."""
     per_fluid_step = costs["t_fluid"] + costs["t_nb"] + costs["t_sp"]
     c_pair, c_every = costs["c_pair"], costs["c_free"]
-    out = {
-        MATRIX_STEPPER: matrix_projection(per_fluid_step, costs["c_iso"], c_pair, c_every),
-        EXACT: matrix_projection(per_fluid_step, costs["c_exact"], c_pair, c_every),
-    }
-    if all((DATA_DIR / f / "metadata.json").exists() for f in WORK_OF_CLASS_SETTLED.values()):
-        out[SETTLED] = matrix_projection(
-            per_fluid_step, costs["c_exact"], c_pair, c_every, WORK_OF_CLASS_SETTLED
-        )
+    out = {}
+    for label, classes, c_stepped in (
+        (MATRIX_STEPPER, WORK_OF_CLASS, costs["c_iso"]),
+        (EXACT, WORK_OF_CLASS_EXACT, costs["c_indexed"]),
+        (SETTLED, WORK_OF_CLASS_SETTLED, costs["c_indexed"]),
+    ):
+        if all((DATA_DIR / f / "metadata.json").exists() for f in classes.values()):
+            out[label] = matrix_projection(
+                per_fluid_step, costs["c_exact"], c_stepped, c_pair, c_every, classes
+            )
     return out
 
 
 def _print_side_by_side(alone: dict[str, float], variants: dict[str, pd.DataFrame]) -> None:
-    side = side_by_side_costs()
-    one = {k: float(np.mean([c[k] for c in side])) for k in side[0]}
+    t_alone = scene_step(2)
+    sides = side_by_side_steps()
+    # a scene two at a time takes this many times its wall time alone at 2 threads
+    slow = float(np.mean(sides)) / t_alone
     t_fluid_one_alone, _ = _fluid_step(128, 1)
     spin_steps = sum(matrix_spinups())
     # refresh spins each missing field up first, in one task at 1 thread; the scenes wait
@@ -501,26 +590,23 @@ def _print_side_by_side(alone: dict[str, float], variants: dict[str, pd.DataFram
     spin_one = spin_steps * t_fluid_one_alone / 60.0
     print(
         f"The matrix {MATRIX_WORKERS} scenes at a time, 1 thread each (`python -m validation "
-        f"refresh --all --workers {MATRIX_WORKERS}`): unit costs measured by "
-        f"{MATRIX_WORKERS} processes at once"
+        f"refresh --all --workers {MATRIX_WORKERS}`):"
     )
-    print(f"  {'cost':38s} {'2 threads, alone':>17s} {'1 thread, side by side':>23s}")
-    for key, label, unit in (
-        ("t_fluid", "fluid step 128^3", 1e3),
-        ("t_nb", "neighbour list / fluid step", 1e3),
-        ("t_sp", "spreading f_P / fluid step", 1e3),
-        ("c_iso", "free flight / particle step", 1e9),
-        ("c_exact", "exact flight / particle-step equiv.", 1e9),
-        ("c_pair", "contact / pair / collision step", 1e9),
-    ):
-        u = "ms" if unit == 1e3 else "ns"
-        print(f"  {label:38s} {alone[key] * unit:14.1f} {u} {one[key] * unit:20.1f} {u}")
     print(
-        f"  (fluid step at 1 thread alone: {t_fluid_one_alone * 1e3:.1f} ms; the spin-up of the "
-        f"matrix's {len(matrix_spinups())} shared field(s), {spin_steps} fluid steps: "
-        f"{spin_two:.0f} min at 2 threads, {spin_one:.0f} min at 1 thread, included below)"
+        f"  whole fluid step of the Ad = 64 scene ({SCENE_STEP_DOUBLETS} doublets, the rest "
+        f"free): {t_alone:.3f} s alone at 2 threads, "
+        + " + ".join(f"{t:.3f}" for t in sides)
+        + f" s for {MATRIX_WORKERS} at once at 1 thread each: each scene {slow:.2f}x its time "
+        f"alone, {MATRIX_WORKERS / slow:.2f}x the throughput"
     )
-    side_variants = matrix_variants(one)
+    print(
+        f"  the spin-up of the matrix's {len(matrix_spinups())} shared field(s), {spin_steps} "
+        f"fluid steps: {spin_two:.0f} min at 2 threads, {spin_one:.0f} min at 1 thread "
+        f"({t_fluid_one_alone * 1e3:.1f} ms a step), included below"
+    )
+    side_variants = {}
+    for label, df in variants.items():
+        side_variants[label] = df.assign(total_min=df["total_min"] * slow)
     print(f"  {'stepper':46s} {'one after the other':>20s} {f'{MATRIX_WORKERS} at a time':>12s}")
     for label, df in variants.items():
         serial = (spin_two + df["total_min"].sum()) / 60.0
@@ -528,12 +614,60 @@ def _print_side_by_side(alone: dict[str, float], variants: dict[str, pd.DataFram
             spin_one + schedule_wall(side_variants[label]["total_min"], MATRIX_WORKERS)
         ) / 60.0
         print(f"  {label:46s} {serial:18.1f} h {parallel:10.1f} h  (goal 4 h)")
+    _print_model_check(side_variants)
+
+
+#: Committed runs made two at a time at one thread each with the settled crossing, in the
+#: code the projection measures (``dnsdem/data/dem_README.md``): the check of the model.
+SIDE_BY_SIDE_RUNS = (
+    "dem_paper128_St5.8_Ad1.3_seed2_ablation_rigid_settled",
+    "dem_paper128_St5.8_Ad1.3_seed3_ablation_rigid_settled",
+    "dem_paper128_St5.8_Ad13_ablation_rigid_settled",
+    "dem_paper128_St5.8_Ad64_ablation_rigid_settled",
+)
+
+
+def model_check(side_variants: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """The recorded wall time [min] of each of :data:`SIDE_BY_SIDE_RUNS` (``run.json``)
+    against the side-by-side projection of its scene with :data:`SETTLED`."""
+    proj = side_variants[SETTLED].set_index("scene")["total_min"]
+    rows = []
+    for folder in SIDE_BY_SIDE_RUNS:
+        run = json.loads((DATA_DIR / folder / "run.json").read_text())
+        scene = folder.removeprefix("dem_")
+        rows.append(
+            {
+                "run": scene,
+                "date": run["date"],
+                "measured_min": float(run["wall_time_s"]) / 60.0,
+                "model_min": float(proj[scene]),
+            }
+        )
+    df = pd.DataFrame(rows)
+    df["measured_over_model"] = df["measured_min"] / df["model_min"]
+    return df
+
+
+def _print_model_check(side_variants: dict[str, pd.DataFrame]) -> None:
+    if SETTLED not in side_variants or not all(
+        (DATA_DIR / f / "run.json").exists() for f in SIDE_BY_SIDE_RUNS
+    ):
+        return
+    check = model_check(side_variants)
+    print(
+        "  check: committed runs made two at a time at 1 thread with the settled crossing "
+        "(their wall times in their own minute of this VM; the model at this run's costs "
+        "and slow-down)"
+    )
+    for r in check.itertuples():
+        print(
+            f"    {r.run:52s} {r.date}: {r.measured_min:5.1f} min measured, "
+            f"{r.model_min:5.1f} min modelled ({r.measured_over_model:.2f}x)"
+        )
 
 
 if __name__ == "__main__":
-    if sys.argv[1:2] == ["--unit-costs"]:  # one process of side_by_side_costs
-        for _ in range(int(sys.argv[2])):
-            costs = unit_costs(1)
-        print(json.dumps(costs))
+    if sys.argv[1:2] == ["--scene-step"]:  # one process of side_by_side_steps
+        print(json.dumps({"t_step": scene_step(1)}))
     else:
         main()

@@ -2,8 +2,8 @@
 
 For each scene — St_k = 5.8 at Ad = 64 (JKR at λ = 1/32, dt_C = 6.25e-5) and at Ad = 1.3 (JKR
 at full stiffness, the paper's dt_C = 6.25e-6) — the committed scene file of ``dnsdem/data/``
-is run as ``python -m dnsdem.dem run`` in a subprocess at 2 threads with the stepper of
-:data:`STEPPERS` (dnsdem's default exact flight of isolated particles, and settled
+is run as ``python -m dnsdem.dem run`` in a subprocess at 2 threads with dnsdem's default
+stepper (:data:`STEPPER_KEYS`: the exact flight of isolated particles, and settled
 agglomerates crossing fluid steps as rigid bodies; both checked against the seed spread at
 Ad = 1.3, 13 and 64, at Ad = 1.3 the rigid crossing with three seeds of its own against the
 old step's three, ``docs/validation.md``), from process start to the last table (the spin-up
@@ -36,23 +36,19 @@ SCENES = {
 }
 THREADS = 2
 GOAL_MIN = 10.0
-#: The [numerics] keys the bench sets on each committed scene (the committed runs recorded the
-#: stepper they used: ``isolated_flight = "substeps"``, soft agglomerates); a key absent here
-#: takes dnsdem's default. Only the shortcuts that hold on the scene's adhesion against its
-#: seed spread.
-STEPPERS: dict[str, dict[str, str]] = {
-    "Ad64": {"settled_agglomerates": "rigid"},
-    "Ad1.3": {"settled_agglomerates": "rigid"},
-}
+#: The [numerics] keys of the stepper, which the bench takes from dnsdem's defaults (the
+#: committed runs recorded the stepper they used: ``isolated_flight = "substeps"`` and
+#: ``settled_agglomerates = "soft"``).
+STEPPER_KEYS = ("isolated_flight", "settled_agglomerates")
 
 
 def scene_for_bench(label: str, threads: int = THREADS) -> SceneConfig:
     """The committed scene of :data:`SCENES` ``label`` at ``threads`` threads with dnsdem's
-    default isolated flight and the settings of :data:`STEPPERS`."""
+    default stepper (:data:`STEPPER_KEYS`)."""
     data = tomllib.loads((DATA_DIR / SCENES[label] / "scene.toml").read_text())
     data["fluid"]["threads"] = threads
-    data["numerics"].pop("isolated_flight", None)
-    data["numerics"].update(STEPPERS[label])
+    for key in STEPPER_KEYS:
+        data["numerics"].pop(key, None)
     data["scene"]["name"] = f"bench-{data['scene']['name']}"
     return parse_scene(data)
 
@@ -100,8 +96,8 @@ def run_scene(label: str) -> dict:
 def main(argv: list[str] | None = None) -> None:
     labels = [a for a in (argv or []) if a in SCENES] or list(SCENES)
     print(
-        f"End to end at {THREADS} threads, dnsdem defaults with {STEPPERS} (committed scene "
-        "files; goal "
+        f"End to end at {THREADS} threads, dnsdem's default stepper (committed scene files; "
+        "goal "
         f"{GOAL_MIN:g} min each), with the 128³ fluid step and 9-FFT floor before / after"
     )
     print(

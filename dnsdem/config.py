@@ -17,7 +17,7 @@ an error::
     [numerics]    dt_fluid, dt_particle, dt_collision, kernel ("roma3" | "peskin4"),
                   v_max, flag_gap_ratio, min_contact_steps, stick_time, interpolate_every,
                   isolated_flight ("substeps" | "exact"),
-                  settled_agglomerates ("soft" | "rigid"), settle_speed, soft_every
+                  settled_agglomerates ("auto" | "soft" | "rigid"), settle_speed, soft_every
 
 Units are the seed paper's (L0 = 1 mm, U0 = 10 m/s, M0 = ρ_f L0³). Material defaults are
 those of :class:`smolagg.params.Particles` converted with :data:`smolagg.units.PAPER_UNITS`
@@ -70,6 +70,7 @@ __all__ = [
     "parse_scene",
     "preset",
     "preset_names",
+    "settled_stepping",
 ]
 
 #: Table I values used to set ρ_p and γ (paper units): τ_k = (ν/ε)^{1/2}, u′, ν.
@@ -83,7 +84,9 @@ _DEFAULT_PARTICLES = Particles()
 #: How an isolated particle crosses a fluid step (the index is the kernels' code).
 ISOLATED_FLIGHTS = ("substeps", "exact")
 #: How an agglomerate of soft contacts that is free and settled crosses a fluid step.
-SETTLED_AGGLOMERATES = ("soft", "rigid")
+SETTLED_AGGLOMERATES = ("auto", "soft", "rigid")
+#: Contacts whose settled agglomerates may cross a fluid step as rigid bodies.
+SOFT_CONTACTS = ("jkr", "elastic")
 
 
 def check_settled_agglomerates(settled: str, contact: str, isolated_flight: str) -> None:
@@ -92,13 +95,24 @@ def check_settled_agglomerates(settled: str, contact: str, isolated_flight: str)
     choice("settled_agglomerates", settled, SETTLED_AGGLOMERATES)
     if settled != "rigid":
         return
-    if contact not in ("jkr", "elastic"):
+    if contact not in SOFT_CONTACTS:
         raise ValueError(
             "settled_agglomerates = 'rigid' applies to soft contacts ('jkr', 'elastic'), not to "
             f"contact = {contact!r}"
         )
     if isolated_flight != "exact":
         raise ValueError("settled_agglomerates = 'rigid' needs isolated_flight = 'exact'")
+
+
+def settled_stepping(settled: str, contact: str, isolated_flight: str) -> str:
+    """How settled agglomerates step, ``"soft"`` or ``"rigid"``, for ``settled_agglomerates =
+    settled``: ``"auto"`` is ``"rigid"`` where the rigid crossing applies (soft contacts with
+    the exact isolated flight) and ``"soft"`` elsewhere; an explicit value is checked by
+    :func:`check_settled_agglomerates` and kept."""
+    check_settled_agglomerates(settled, contact, isolated_flight)
+    if settled == "auto":
+        return "rigid" if contact in SOFT_CONTACTS and isolated_flight == "exact" else "soft"
+    return settled
 
 
 @dataclass(frozen=True)
@@ -261,12 +275,14 @@ class NumericsSection:
     seed spread, docs/validation.md; with ``contact = "hit-and-stick"`` free rigid bodies
     too) or ``"substeps"`` (the n_p particle steps of everyone
     else, as the committed reference matrix ran);
-    settled_agglomerates: ``"soft"`` (default: every agglomerate is sub-stepped with its
-    contact laws) or ``"rigid"``: an agglomerate that nothing can reach within the fluid step
-    and whose members move with its rigid motion to within settle_speed [U0] crosses the step
-    as one rigid body, except on every soft_every-th fluid step, when all take up the fluid
-    load of the moment with their contact laws (docs/dem-models.md; jkr and elastic contacts,
-    with isolated_flight = "exact")."""
+    settled_agglomerates: ``"soft"`` (every agglomerate is sub-stepped with its contact laws)
+    or ``"rigid"``: an agglomerate that nothing can reach within the fluid step and whose
+    members move with its rigid motion to within settle_speed [U0] crosses the step as one
+    rigid body, except on every soft_every-th fluid step, when all take up the fluid load of
+    the moment with their contact laws (docs/dem-models.md; jkr and elastic contacts, with
+    isolated_flight = "exact"; checked against the soft stepping at Ad = 1.3, 13 and 64,
+    docs/validation.md); ``"auto"`` (default): ``"rigid"`` where it applies, ``"soft"``
+    elsewhere (:attr:`SceneConfig.settled_stepping`)."""
 
     dt_fluid: float = 0.005
     dt_particle: float = 2.5e-4
@@ -278,7 +294,7 @@ class NumericsSection:
     stick_time: float = 0.01
     interpolate_every: int = 1
     isolated_flight: str = "exact"
-    settled_agglomerates: str = "soft"
+    settled_agglomerates: str = "auto"
     settle_speed: float = 1e-3
     soft_every: int = 10
 
@@ -338,6 +354,13 @@ class SceneConfig:
             r = a / b
             if round(r) < 1 or abs(r - round(r)) > 1e-9 * r:
                 raise ValueError(f"{name} must be a positive integer, got {r:g}")
+
+    @property
+    def settled_stepping(self) -> str:
+        """How this scene's settled agglomerates step, ``"soft"`` or ``"rigid"``
+        (:func:`settled_stepping` of ``[numerics] settled_agglomerates``)."""
+        num = self.numerics
+        return settled_stepping(num.settled_agglomerates, self.physics.contact, num.isolated_flight)
 
     @property
     def n_fluid_steps(self) -> int:

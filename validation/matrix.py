@@ -29,6 +29,9 @@ REDUCED_STIFFNESS = {"stiffness_scale": 1.0 / 32.0}
 REDUCED_DT = {"dt_collision": 6.25e-5}
 #: How the matrix's isolated particles cross a fluid step (``[numerics] isolated_flight``).
 MATRIX_FLIGHT = "substeps"
+#: How the matrix's settled agglomerates cross a fluid step (``[numerics]
+#: settled_agglomerates``).
+MATRIX_SETTLED = "soft"
 
 
 @dataclass(frozen=True)
@@ -47,8 +50,10 @@ class ReferenceScene:
         numerics = sections.setdefault("numerics", {})
         numerics.setdefault("interpolate_every", 20)
         # the stepper the committed matrix ran with: one stepper for all reference data (the
-        # exact flight, dnsdem's default, is an ablation here)
+        # exact flight and the rigid crossing of settled agglomerates, dnsdem's defaults, are
+        # ablations here)
         numerics.setdefault("isolated_flight", MATRIX_FLIGHT)
+        numerics.setdefault("settled_agglomerates", MATRIX_SETTLED)
         return preset(self.preset, **sections)
 
     @property

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from dnsdem.config import ISOLATED_FLIGHTS, check_settled_agglomerates
+from dnsdem.config import ISOLATED_FLIGHTS, settled_stepping
 from dnsdem.dem import contact as C
 from dnsdem.dem.events import (
     ERR_OK,
@@ -141,7 +141,9 @@ class DEMIntegrator:
         the fluid step and whose members move with its rigid motion to within
         ``settle_speed`` [U0] crosses the step as one rigid body, except on every
         ``soft_every``-th fluid step (:mod:`dnsdem.dem.settled`; needs ``isolated_flight =
-        "exact"`` and a ``"jkr"`` or ``"elastic"`` contact)
+        "exact"`` and a ``"jkr"`` or ``"elastic"`` contact); ``"auto"``: ``"rigid"`` where
+        it applies, else ``"soft"`` (:func:`dnsdem.config.settled_stepping`; the attribute
+        holds the stepping chosen)
     """
 
     def __init__(
@@ -200,8 +202,9 @@ class DEMIntegrator:
         self.interpolate_every = int(interpolate_every)
         self.isolated_flight = choice("isolated_flight", isolated_flight, ISOLATED_FLIGHTS)
         self._flight = ISOLATED_FLIGHTS.index(self.isolated_flight)
-        check_settled_agglomerates(settled_agglomerates, contact.kind, self.isolated_flight)
-        self.settled_agglomerates = settled_agglomerates
+        self.settled_agglomerates = settled_stepping(
+            settled_agglomerates, contact.kind, self.isolated_flight
+        )
         self.settle_speed = positive("settle_speed", settle_speed)
         if int(soft_every) != soft_every or soft_every < 1:
             raise ValueError(f"soft_every must be an integer >= 1, got {soft_every}")

@@ -124,11 +124,15 @@ def spinup_of(scene: SceneConfig):
 
 def _physics_of(scene: dict) -> dict:
     # through parse_scene, so that a key added later with its default compares equal
+    settled = None
     try:
-        scene = parse_scene(json.loads(json.dumps(scene))).as_dict()
+        parsed = parse_scene(json.loads(json.dumps(scene)))
+        scene, settled = parsed.as_dict(), parsed.settled_stepping
     except ValueError:  # not a scene of this version: compared as stored, so it differs
         pass
     out = {k: dict(v) if isinstance(v, dict) else v for k, v in scene.items()}
+    if settled is not None:  # "auto" compares equal to the stepping it chose
+        out["numerics"]["settled_agglomerates"] = settled
     for section, key in EXECUTION_SETTINGS:
         if isinstance(out.get(section), dict):
             out[section].pop(key, None)
@@ -217,7 +221,7 @@ class Simulation:
             interpolate_every=num.interpolate_every,
             threads=scene.fluid.threads,
             isolated_flight=num.isolated_flight,
-            settled_agglomerates=num.settled_agglomerates,
+            settled_agglomerates=scene.settled_stepping,
             settle_speed=num.settle_speed,
             soft_every=num.soft_every,
         )
@@ -558,6 +562,7 @@ class Simulation:
             "kappa_fits": kappas,
             "counters": vars(c),
             "models": {"contact": repr(self.contact), "fluid": repr(self.fluid)},
+            "settled_stepping": self.scene.settled_stepping,
         }
         tmp = out / ".metadata.json.tmp"
         try:

@@ -285,3 +285,42 @@ def test_settled_rigid_choice_is_checked():
                physics={"contact": "hit-and-stick", "lubrication": False})  # fmt: skip
     cfg = preset("lean32-St5.8-Ad64", numerics={"settled_agglomerates": "rigid"})
     assert cfg.numerics.soft_every == 10 and cfg.numerics.settle_speed == 1e-3
+
+
+def test_auto_is_the_rigid_crossing_where_it_applies_and_soft_elsewhere():
+    from dnsdem.config import NumericsSection, settled_stepping
+
+    assert NumericsSection().settled_agglomerates == "auto"
+    assert preset("lean32-St5.8-Ad64").settled_stepping == "rigid"  # JKR, exact flight
+    substeps = preset("lean32-St5.8-Ad64", numerics={"isolated_flight": "substeps"})
+    assert substeps.settled_stepping == "soft"
+    stick = preset("lean32-St5.8-Ad64", physics={"contact": "hit-and-stick", "lubrication": False})
+    assert stick.settled_stepping == "soft"
+    soft = preset("lean32-St5.8-Ad64", numerics={"settled_agglomerates": "soft"})
+    assert soft.settled_stepping == "soft"
+    for contact, flight, expected in (
+        ("jkr", "exact", "rigid"), ("elastic", "exact", "rigid"), ("ghost", "exact", "soft"),
+        ("jkr", "substeps", "soft"), ("hit-and-stick", "exact", "soft"),
+    ):  # fmt: skip
+        assert settled_stepping("auto", contact, flight) == expected
+        assert settled_stepping("soft", contact, flight) == "soft"
+    # the integrator holds the stepping it chose
+    assert _integrator("auto").settled_agglomerates == "rigid"
+    auto_substeps = I.DEMIntegrator(MODEL, FLUID, box=BOX, dt_collision=6.25e-5)
+    assert auto_substeps.settled_agglomerates == "soft"
+    assert (
+        I.DEMIntegrator(
+            MODEL, FLUID, box=BOX, dt_collision=6.25e-5, settled_agglomerates="auto"
+        ).settled_agglomerates
+        == "soft"
+    )
+
+
+def test_a_resumed_auto_scene_matches_a_checkpoint_of_the_stepping_it_chose():
+    from dnsdem.dem.simulation import _physics_of
+
+    auto = preset("lean32-St5.8-Ad64").as_dict()
+    rigid = preset("lean32-St5.8-Ad64", numerics={"settled_agglomerates": "rigid"}).as_dict()
+    soft = preset("lean32-St5.8-Ad64", numerics={"settled_agglomerates": "soft"}).as_dict()
+    assert _physics_of(auto) == _physics_of(rigid)
+    assert _physics_of(auto) != _physics_of(soft)

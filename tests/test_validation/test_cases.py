@@ -371,19 +371,22 @@ def test_ablation_scenes_change_one_switch_each():
 def test_the_matrix_keeps_one_stepper_and_every_committed_run_records_its_own():
     import tomllib
 
-    from validation.matrix import MATRIX_FLIGHT, SCENES
+    from validation.matrix import MATRIX_FLIGHT, MATRIX_SETTLED, SCENES
     from validation.reference import DATA_DIR
 
     for name, scene in SCENES.items():
-        num = scene.config().numerics
+        cfg = scene.config()
+        num = cfg.numerics
         exact = name.endswith(("_exact_flight", "_rigid_settled"))
         assert num.isolated_flight == ("exact" if exact else MATRIX_FLIGHT), name
-        rigid = "rigid" if name.endswith("_rigid_settled") else "soft"
+        rigid = "rigid" if name.endswith("_rigid_settled") else MATRIX_SETTLED
         assert num.settled_agglomerates == rigid, name
+        assert cfg.settled_stepping == rigid, name
     for path in sorted(DATA_DIR.glob("dem_*/scene.toml")):
         with open(path, "rb") as fh:
             numerics = tomllib.load(fh)["numerics"]
         assert numerics["isolated_flight"] in ("substeps", "exact"), path
+        assert numerics["settled_agglomerates"] in ("soft", "rigid"), path
 
 
 def test_shortcut_checks_on_further_bases_change_only_the_switch():
