@@ -347,13 +347,15 @@ MATRIX_WORKERS = 2
 SCENE_STEP_DOUBLETS = 8000
 
 
-def scene_step(threads: int, n_steps: int = 10) -> float:
+def scene_step(threads: int, n_steps: int = 10, barrier: tuple[str, int] | None = None) -> float:
     """Median wall time [s] of one whole DNS-DEM fluid step of the matrix's St_k = 5.8, Ad =
     64 scene (λ = 1/32) with dnsdem's default stepper, as the time loop of
     :class:`dnsdem.dem.simulation.Simulation` takes it (fluid half-steps, neighbour list,
     particle kernel, spreading of f_P), at ``threads`` FFTW threads and numba's pool, after
     three untimed steps: 40 000 particles, :data:`SCENE_STEP_DOUBLETS` bonded doublets and
-    the rest free at random, in a random solenoidal 128³ field."""
+    the rest free at random, in a random solenoidal 128³ field. ``barrier`` = (folder,
+    processes): once set up, wait for that many processes to be ready (:func:`_wait_for_all`)
+    before stepping, so that processes measured at once step at the same time."""
     import tempfile
 
     from dnsdem.config import parse_scene
@@ -380,6 +382,8 @@ def scene_step(threads: int, n_steps: int = 10) -> float:
     force = np.zeros((p.n, 3))
     f_buffer = np.empty((3, 128, 128, 128))
     pairs = integ.pairs(p)
+    if barrier is not None:
+        _wait_for_all(*barrier)
     times = []
     for k in range(3 + n_steps):
         t0 = time.perf_counter()
@@ -394,20 +398,47 @@ def scene_step(threads: int, n_steps: int = 10) -> float:
     return float(np.median(times[3:]))
 
 
+def _wait_for_all(folder: str, processes: int, timeout: float = 600.0) -> None:
+    """Mark this process ready in ``folder`` and wait until ``processes`` are."""
+    from pathlib import Path
+
+    Path(folder, f"ready-{os.getpid()}").touch()
+    end = time.monotonic() + timeout
+    while len(list(Path(folder).glob("ready-*"))) < processes:
+        if time.monotonic() > end:
+            raise TimeoutError(f"fewer than {processes} processes ready in {folder}")
+        time.sleep(0.01)
+
+
 def side_by_side_steps(workers: int = MATRIX_WORKERS) -> list[float]:
-    """:func:`scene_step` with one thread, measured by ``workers`` processes at once (each
-    sharing the cores, caches and memory bus with the others, their phases interleaving as
-    the scenes of ``validation refresh --workers`` do). One time [s] per process."""
+    """:func:`scene_step` with one thread, measured by ``workers`` processes at once, which
+    start stepping together (each sharing the cores, caches and memory bus with the others,
+    their phases interleaving as the scenes of ``validation refresh --workers`` do). One time
+    [s] per process."""
+    import tempfile
+
     env = dict(os.environ, NUMBA_NUM_THREADS="1")
-    cmd = [sys.executable, "-m", "benchmarks.bench_dem", "--scene-step"]
-    procs = [
-        subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env) for _ in range(workers)
-    ]
-    outs = [p.communicate()[0] for p in procs]
+    with tempfile.TemporaryDirectory(prefix="bench-dem-") as tmp:
+        cmd = [
+            sys.executable, "-m", "benchmarks.bench_dem", "--scene-step", tmp, str(workers),
+        ]  # fmt: skip
+        procs = [
+            subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env)
+            for _ in range(workers)
+        ]
+        outs = [p.communicate()[0] for p in procs]
     for p in procs:
         if p.returncode:
             raise RuntimeError(f"{' '.join(cmd)} failed with exit code {p.returncode}")
     return [float(json.loads(out.strip().splitlines()[-1])["t_step"]) for out in outs]
+
+
+def slow_down(t_alone: float, t_side: Sequence[float]) -> float:
+    """How many times its wall time alone (``t_alone`` [s] a step) a scene takes when
+    ``len(t_side)`` run at once, each stepping at ``t_side`` [s]: the harmonic mean of
+    ``t_side`` over ``t_alone`` (the processes' summed rate is the throughput)."""
+    rates = sum(1.0 / t for t in t_side)
+    return len(t_side) / (rates * t_alone)
 
 
 def schedule_wall(minutes: Sequence[float], workers: int) -> float:
@@ -581,8 +612,9 @@ def matrix_variants(costs: dict[str, float]) -> dict[str, pd.DataFrame]:
 def _print_side_by_side(alone: dict[str, float], variants: dict[str, pd.DataFrame]) -> None:
     t_alone = scene_step(2)
     sides = side_by_side_steps()
-    # a scene two at a time takes this many times its wall time alone at 2 threads
-    slow = float(np.mean(sides)) / t_alone
+    # a scene two at a time takes this many times its wall time alone at 2 threads: the
+    # workers' summed rate sets the throughput, so the harmonic mean of their step times
+    slow = slow_down(t_alone, sides)
     t_fluid_one_alone, _ = _fluid_step(128, 1)
     spin_steps = sum(matrix_spinups())
     # refresh spins each missing field up first, in one task at 1 thread; the scenes wait
@@ -668,6 +700,7 @@ def _print_model_check(side_variants: dict[str, pd.DataFrame]) -> None:
 
 if __name__ == "__main__":
     if sys.argv[1:2] == ["--scene-step"]:  # one process of side_by_side_steps
-        print(json.dumps({"t_step": scene_step(1)}))
+        barrier = (sys.argv[2], int(sys.argv[3]))
+        print(json.dumps({"t_step": scene_step(1, barrier=barrier)}))
     else:
         main()

@@ -132,7 +132,8 @@ def test_side_by_side_steps_start_every_process_before_waiting_and_read_their_la
 
     class FakeProcess:
         def __init__(self, cmd, stdout, text, env):
-            assert env["NUMBA_NUM_THREADS"] == "1" and cmd[-1] == "--scene-step"
+            assert env["NUMBA_NUM_THREADS"] == "1" and cmd[-3] == "--scene-step"
+            assert cmd[-1] == str(n_workers)  # the barrier waits for all of them
             self.k = len(started)
             self.returncode = 0
             started.append(self.k)
@@ -141,6 +142,7 @@ def test_side_by_side_steps_start_every_process_before_waiting_and_read_their_la
             waited.append((self.k, len(started)))
             return "compiling\n" + json.dumps({"t_step": 0.1 * (self.k + 1)}) + "\n", None
 
+    n_workers = 3
     monkeypatch.setattr(subprocess, "Popen", FakeProcess)
     assert B.side_by_side_steps(workers=3) == pytest.approx([0.1, 0.2, 0.3])
     assert all(n == 3 for _, n in waited)  # all three running before the first wait
@@ -150,6 +152,31 @@ def test_side_by_side_steps_start_every_process_before_waiting_and_read_their_la
             self.returncode = 1
             return "", None
 
+    n_workers = 2
     monkeypatch.setattr(subprocess, "Popen", Failing)
     with pytest.raises(RuntimeError, match="exit code 1"):
         B.side_by_side_steps(workers=2)
+
+
+def test_the_barrier_waits_for_every_process(tmp_path):
+    import pytest
+
+    from benchmarks.bench_dem import _wait_for_all
+
+    _wait_for_all(str(tmp_path), 1)
+    assert len(list(tmp_path.glob("ready-*"))) == 1
+    (tmp_path / "ready-other").touch()
+    _wait_for_all(str(tmp_path), 2)  # this one and the other
+    with pytest.raises(TimeoutError, match="fewer than 3 processes"):
+        _wait_for_all(str(tmp_path), 3, timeout=0.05)
+
+
+def test_slow_down_is_the_harmonic_mean_over_the_time_alone():
+    import pytest
+
+    from benchmarks.bench_dem import slow_down
+
+    assert slow_down(1.0, [2.0, 2.0]) == pytest.approx(2.0)  # no gain from running two
+    assert slow_down(1.0, [1.0, 1.0]) == pytest.approx(1.0)  # twice the throughput
+    # rates 1/1 + 1/3 = 4/3 steps per second for two scenes: each 1.5x its time alone
+    assert slow_down(1.0, [1.0, 3.0]) == pytest.approx(1.5)
