@@ -15,7 +15,13 @@ Prints, in one run:
 * the projected wall time of the paper scene (128³, 40 000 particles, t = 20, St_k = 5.8,
   Ad = 64), with the number of bonded pairs in dt_C integration taken from a constant-kernel
   Smoluchowski estimate (stated in the table), for the paper's numerics and for the cheaper
-  variants (interpolation once per fluid step; reduced stiffness with a longer dt_C).
+  variants (interpolation once per fluid step; reduced stiffness with a longer dt_C);
+* the projected wall time of the reference matrix (``validation.matrix``) for three steppers,
+  one scene after the other at 2 threads and two at a time at 1 thread each (``python -m
+  validation refresh --all --workers 2``; the slow-down of a scene two at a time from whole
+  DNS-DEM fluid steps timed alone and in two processes at once), with the spin-up of the
+  shared field, and the model against the recorded wall times of the committed runs made two
+  at a time.
 
 The particle loops use numba's pool (2 threads here), the fluid step 2 FFTW threads.
 """
