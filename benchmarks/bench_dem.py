@@ -245,8 +245,13 @@ def _class_work(folder: str, isolated_share: float | None = None) -> tuple[float
     return exact, steps - exact, float(c["collision_pair_substeps"]), float(num["dt_collision"])
 
 
-def _isolated_share(folder: str) -> float:
-    c = json.loads((DATA_DIR / folder / "metadata.json").read_text())["counters"]
+def _isolated_share(folder: str) -> float | None:
+    """The share of a committed run's particle steps taken by isolated particles in one exact
+    flight; None for a run that stepped every particle."""
+    meta = json.loads((DATA_DIR / folder / "metadata.json").read_text())
+    if meta["scene"]["numerics"].get("isolated_flight") != "exact":
+        return None
+    c = meta["counters"]
     return float(c["isolated_particle_steps"]) / float(c["particle_steps"])
 
 
@@ -286,10 +291,7 @@ def matrix_projection(
     from validation.matrix import SCENES
 
     classes = work_of_class or WORK_OF_CLASS
-    share = None
-    meta = json.loads((DATA_DIR / classes[ISOLATED_SHARE_OF_GHOSTS] / "metadata.json").read_text())
-    if meta["scene"]["numerics"].get("isolated_flight") == "exact":
-        share = _isolated_share(classes[ISOLATED_SHARE_OF_GHOSTS])
+    share = _isolated_share(classes[ISOLATED_SHARE_OF_GHOSTS])
     work = {}
     dt_c = {}
     for cls, folder in classes.items():

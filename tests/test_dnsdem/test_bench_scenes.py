@@ -77,6 +77,7 @@ def test_class_work_prices_isolated_and_rigidly_crossed_steps_as_exact(tmp_path,
     assert B._class_work("ghost") == (0.0, 100.0, 0.0, 6.25e-5)
     assert B._class_work("ghost", isolated_share=0.25) == (25.0, 75.0, 0.0, 6.25e-5)
     assert B._isolated_share("soft") == pytest.approx(0.3)
+    assert B._isolated_share("stepped") is None
 
 
 def test_the_model_check_reads_the_recorded_walls_of_the_side_by_side_runs():
